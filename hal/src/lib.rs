@@ -1,0 +1,23 @@
+//! The hardware seams of the servo firmware.
+//!
+//! Owns: the Movemaster command language (`command`, `reply`), the small fallible traits
+//! through which the firmware sees a camera and a serial link (`link`), the real Linux drivers
+//! (feature `std`, `v4l`) and their simulated twins (feature `sim`).
+//! Never: depends on the firmware's own crates, or allocates in the `no_std` part.
+#![no_std]
+
+#[cfg(feature = "std")]
+extern crate std;
+
+pub mod command;
+pub mod link;
+pub mod reply;
+
+#[cfg(feature = "std")]
+pub mod camera_link;
+#[cfg(feature = "std")]
+pub mod serial;
+#[cfg(feature = "sim")]
+pub mod sim;
+#[cfg(feature = "v4l")]
+pub mod v4l_camera;

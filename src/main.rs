@@ -1,0 +1,2 @@
+//! The `servo` Linux program (being written).
+fn main() {}
