@@ -1,1 +1,16 @@
-//! The simulated rig (being written).
+//! The simulated rig (feature `sim`): arm kinematics, camera and renderer, fake Movemaster
+//! controller on a pseudo-terminal, the camera link server, and the rig that wires them.
+//!
+//! Owns: nothing itself; it only declares the sim modules.
+//! Never: compiled into the firmware's hardware build paths unless the `sim` feature is on.
+
+pub mod camera;
+pub mod camera_server;
+pub mod config;
+pub mod controller;
+pub mod kinematics;
+pub mod render;
+pub mod rig;
+pub mod scene;
+pub mod serial_server;
+pub mod world;
