@@ -3,11 +3,20 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod collect;
+mod dataset;
+mod export;
+mod lm;
+mod output;
+mod plot;
 mod rig;
 mod train;
 
 #[derive(Parser)]
-#[command(name = "servo-tools", version, about = "Host-side tools of the servo firmware")]
+#[command(
+    name = "servo-tools",
+    version,
+    about = "Host-side tools of the servo firmware"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
