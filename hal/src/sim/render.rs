@@ -1,1 +1,687 @@
-//! (being written by H2)
+//! The simulated camera's image: the scene rasterised into a YUYV frame.
+//!
+//! Owns: the rendering settings (noise amplitude, brightness factor and gradient, per-marker
+//! occlusion switches), the sRGB → YUV conversion the rig's images use (BT.601, limited range:
+//! Y 16..235, U/V 16..240 around 128, as V4L2 webcams deliver YUYV), the rasteriser (convex
+//! polygon scanline fill over each shape's bounding rows), and the deterministic per-pixel,
+//! per-frame noise.
+//! Never: allocates per frame (the prepared background is built once, and again only when the
+//! lighting changes), reads clocks, or panics on a wrong buffer (an error says what size was
+//! expected).
+//!
+//! Choices (DESIGN.md leaves them open):
+//! - Brightness: every colour is scaled in RGB by `gain(u, v) = brightness · lighting ·
+//!   (1 + gradient[0]·(u − W/2)/W + gradient[1]·(v − H/2)/H)` (clamped at 0), which scales
+//!   Y − 16 and the chroma offsets U − 128, V − 128 alike, so hue is kept.
+//! - Chroma subsampling: a YUYV pixel pair shares U and V. Where a shape's edge splits a pair,
+//!   the pair's chroma becomes the mean of the shape's and what was there before (a box
+//!   filter, as a 4:2:2 camera does); each pixel keeps its own Y.
+//! - Noise: uniform integer noise in −noise..=noise added to every byte (Y, U and V) after
+//!   drawing, from a counter-based hash of (seed, frame, byte index): the same seed, frame and
+//!   scene give the same bytes on every run and machine.
+//! - Speed: the background (with its gradient) is prepared once — one row when the gradient
+//!   has no vertical part, else the whole frame — and copied per frame; shapes are rasterised
+//!   over their own rows only.
+
+use std::prelude::rust_2021::*;
+
+use crate::sim::config::InvalidField;
+use crate::sim::kinematics::{tool_point, Joints};
+use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
+use heapless::Vec as FixedVec;
+use serde::{Deserialize, Serialize};
+
+/// Largest accepted noise amplitude (grey levels).
+pub const MAX_NOISE: u8 = 64;
+
+/// Which markers are switched off (not drawn at all).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Occlusion {
+    /// Hide the effector disc.
+    pub effector: bool,
+    /// Hide the cube.
+    pub object: bool,
+    /// Hide the fixed mark.
+    pub fixed: bool,
+}
+
+impl Occlusion {
+    /// As flags indexed by `SceneMarker as usize`.
+    pub fn as_flags(&self) -> [bool; 3] {
+        [self.effector, self.object, self.fixed]
+    }
+}
+
+/// How the image is made (static for a run; faults vary lighting and occlusion per frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderSettings {
+    /// Noise amplitude in grey levels (uniform in −noise..=noise on every byte), ≤ 64.
+    pub noise: u8,
+    /// Overall brightness factor (1 = the colours as configured), 0..=4.
+    pub brightness: f64,
+    /// Relative brightness change across the image width and height, each in −2..=2
+    /// (0.4 = 20 % darker at the left edge and 20 % brighter at the right).
+    pub gradient: [f64; 2],
+    /// Markers switched off for the whole run.
+    pub occlude: Occlusion,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            noise: 3,
+            brightness: 1.0,
+            gradient: [0.0, 0.0],
+            occlude: Occlusion::default(),
+        }
+    }
+}
+
+impl RenderSettings {
+    /// Checks ranges; the field is named relative to the render section.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        if self.noise > MAX_NOISE {
+            return Err(InvalidField {
+                field: "noise",
+                problem: format!("must be ≤ {MAX_NOISE}, got {}", self.noise),
+            });
+        }
+        if !(self.brightness.is_finite() && (0.0..=4.0).contains(&self.brightness)) {
+            return Err(InvalidField {
+                field: "brightness",
+                problem: format!("must be in 0..=4, got {}", self.brightness),
+            });
+        }
+        if !self
+            .gradient
+            .iter()
+            .all(|g| g.is_finite() && (-2.0..=2.0).contains(g))
+        {
+            return Err(InvalidField {
+                field: "gradient",
+                problem: format!("each must be in -2..=2, got {:?}", self.gradient),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What changes from frame to frame (driven by the fault schedule).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conditions {
+    /// Lighting factor multiplying the brightness (1 = normal), 0..=4.
+    pub lighting: f64,
+    /// Markers hidden on this frame, indexed by `SceneMarker as usize` (in addition to the
+    /// settings' occlusion).
+    pub hidden: [bool; 3],
+}
+
+impl Default for Conditions {
+    fn default() -> Self {
+        Conditions {
+            lighting: 1.0,
+            hidden: [false; 3],
+        }
+    }
+}
+
+/// A frame could not be rendered into the given buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderError {
+    /// The buffer is not exactly width·height·2 bytes.
+    BufferSize {
+        /// Bytes a YUYV frame of this camera takes.
+        expected: usize,
+        /// Bytes given.
+        got: usize,
+    },
+}
+
+impl core::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RenderError::BufferSize { expected, got } => write!(
+                f,
+                "frame buffer is {got} bytes, a YUYV frame of this camera takes {expected}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// sRGB (8 bit) → Y, U, V (BT.601 limited range), unrounded.
+fn yuv_f(rgb: [u8; 3]) -> [f32; 3] {
+    let [r, g, b] = rgb.map(f32::from);
+    [
+        16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0,
+        128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0,
+        128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0,
+    ]
+}
+
+/// sRGB (8 bit) → Y, U, V bytes as the renderer writes them (BT.601, limited range).
+pub fn rgb_to_yuv(rgb: [u8; 3]) -> [u8; 3] {
+    scaled_yuv(yuv_f(rgb), 1.0)
+}
+
+#[inline]
+fn to_byte(x: f32) -> u8 {
+    // Float → int casts saturate (and map NaN to 0).
+    (x + 0.5) as u8
+}
+
+/// The colour `yuv` with its RGB scaled by `gain`.
+#[inline]
+fn scaled_yuv(yuv: [f32; 3], gain: f32) -> [u8; 3] {
+    [
+        to_byte(16.0 + gain * (yuv[0] - 16.0)),
+        to_byte(128.0 + gain * (yuv[1] - 128.0)),
+        to_byte(128.0 + gain * (yuv[2] - 128.0)),
+    ]
+}
+
+/// splitmix64's finaliser: a good 64-bit mix of a counter.
+#[inline]
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// Renders the scene into YUYV frames.
+#[derive(Clone, Debug)]
+pub struct Renderer {
+    scene: Scene,
+    settings: RenderSettings,
+    seed: u64,
+    /// The prepared background: one row, or `height` rows when the gradient is vertical.
+    background: Vec<u8>,
+    /// The lighting factor `background` was prepared for.
+    background_lighting: f64,
+    /// Scratch list of shapes, reused every frame.
+    shapes: FixedVec<Shape, MAX_SHAPES>,
+}
+
+impl Renderer {
+    /// A renderer for `scene` (validated) with `settings`; `seed` drives the noise.
+    pub fn new(
+        scene: Scene,
+        settings: RenderSettings,
+        seed: u64,
+    ) -> Result<Renderer, InvalidField> {
+        scene.camera.validate()?;
+        scene.config.validate()?;
+        settings.validate()?;
+        let rows = if settings.gradient[1] == 0.0 {
+            1
+        } else {
+            usize::from(scene.camera.height)
+        };
+        let mut r = Renderer {
+            scene,
+            settings,
+            seed,
+            background: std::vec![0; rows * usize::from(scene.camera.width) * 2],
+            background_lighting: f64::NAN,
+            shapes: FixedVec::new(),
+        };
+        r.prepare_background(1.0);
+        Ok(r)
+    }
+
+    /// The scene being rendered.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The render settings.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Bytes of one YUYV frame (width · height · 2).
+    pub fn frame_len(&self) -> usize {
+        usize::from(self.scene.camera.width) * usize::from(self.scene.camera.height) * 2
+    }
+
+    /// The gain at pixel (u, v) is `row_gain(v) + slope · u`; returns (row_gain(v), slope).
+    fn gain_line(&self, v: f64, lighting: f64) -> (f32, f32) {
+        let w = f64::from(self.scene.camera.width);
+        let h = f64::from(self.scene.camera.height);
+        let base = self.settings.brightness * lighting;
+        let [gx, gy] = self.settings.gradient;
+        let slope = base * gx / w;
+        let at_zero = base * (1.0 - gx / 2.0 + gy * (v - h / 2.0) / h);
+        (at_zero as f32, slope as f32)
+    }
+
+    fn prepare_background(&mut self, lighting: f64) {
+        let width = usize::from(self.scene.camera.width);
+        let bg = yuv_f(self.scene.config.background);
+        let rows = self.background.len() / (width * 2);
+        for j in 0..rows {
+            let (a, b) = self.gain_line(j as f64, lighting);
+            let row = &mut self.background[j * width * 2..(j + 1) * width * 2];
+            for (i, px) in row.chunks_exact_mut(2).enumerate() {
+                let c = scaled_yuv(bg, (a + b * i as f32).max(0.0));
+                px[0] = c[0];
+                px[1] = if i % 2 == 0 { c[1] } else { c[2] };
+            }
+        }
+        self.background_lighting = lighting;
+    }
+
+    /// The blob `marker` should make with the arm at `joints` (see `Scene::expected_blob`).
+    pub fn expected_blob(&self, marker: SceneMarker, joints: &Joints) -> Option<ExpectedBlob> {
+        self.scene.expected_blob(marker, tool_point(joints))
+    }
+
+    /// Renders frame number `frame` with the arm at `joints` into `out` (width·height·2 bytes).
+    pub fn render(
+        &mut self,
+        joints: &Joints,
+        frame: u32,
+        conditions: &Conditions,
+        out: &mut [u8],
+    ) -> Result<(), RenderError> {
+        self.render_at(tool_point(joints), frame, conditions, out)
+    }
+
+    /// Renders with the effector disc at `tool_point` (mm, base frame).
+    pub fn render_at(
+        &mut self,
+        tool_point: [f64; 3],
+        frame: u32,
+        conditions: &Conditions,
+        out: &mut [u8],
+    ) -> Result<(), RenderError> {
+        let expected = self.frame_len();
+        if out.len() != expected {
+            return Err(RenderError::BufferSize {
+                expected,
+                got: out.len(),
+            });
+        }
+        let lighting = if conditions.lighting.is_finite() {
+            conditions.lighting.clamp(0.0, 4.0)
+        } else {
+            1.0
+        };
+        if lighting != self.background_lighting {
+            self.prepare_background(lighting);
+        }
+        let row_bytes = usize::from(self.scene.camera.width) * 2;
+        if self.background.len() == row_bytes {
+            for row in out.chunks_exact_mut(row_bytes) {
+                row.copy_from_slice(&self.background);
+            }
+        } else {
+            out.copy_from_slice(&self.background);
+        }
+
+        let occluded = self.settings.occlude.as_flags();
+        let hidden = core::array::from_fn(|k| occluded[k] || conditions.hidden[k]);
+        let mut shapes = core::mem::take(&mut self.shapes);
+        self.scene.shapes(tool_point, hidden, &mut shapes);
+        for shape in shapes.iter() {
+            self.fill(shape, lighting, out);
+        }
+        self.shapes = shapes;
+
+        if self.settings.noise > 0 {
+            add_noise(out, self.settings.noise, self.seed, frame);
+        }
+        Ok(())
+    }
+
+    /// Scanline fill of one convex shape: pixel (i, j) is covered when its centre is inside.
+    fn fill(&self, shape: &Shape, lighting: f64, out: &mut [u8]) {
+        let width = usize::from(self.scene.camera.width);
+        let height = usize::from(self.scene.camera.height);
+        let poly = &shape.outline;
+        if poly.len() < 3 {
+            return;
+        }
+        let (vmin, vmax) = poly
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p[1]), b.max(p[1]))
+            });
+        if !(vmin.is_finite() && vmax.is_finite()) {
+            return;
+        }
+        let j0 = vmin.ceil().max(0.0);
+        let j1 = vmax.ceil().min(height as f64);
+        if j0 >= j1 {
+            return;
+        }
+        let colour = yuv_f(shape.colour);
+        let n = poly.len();
+        for j in (j0 as usize)..(j1 as usize) {
+            let y = j as f64;
+            // Span of the convex polygon on this row: half-open edges [v0, v1).
+            let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+            for e in 0..n {
+                let [u0, v0] = poly[e];
+                let [u1, v1] = poly[(e + 1) % n];
+                if (v0 <= y && y < v1) || (v1 <= y && y < v0) {
+                    let x = u0 + (y - v0) * (u1 - u0) / (v1 - v0);
+                    xl = xl.min(x);
+                    xr = xr.max(x);
+                }
+            }
+            if xl.is_nan() || xr.is_nan() || xl > xr {
+                continue;
+            }
+            // Pixels i with xl <= i < xr.
+            let i0 = xl.ceil().max(0.0);
+            let i1 = xr.ceil().min(width as f64);
+            if i0.is_nan() || i1.is_nan() || i0 >= i1 {
+                continue;
+            }
+            let (i0, i1) = (i0 as usize, i1 as usize);
+            let (a, b) = self.gain_line(y, lighting);
+            let row = &mut out[j * width * 2..(j + 1) * width * 2];
+            for i in i0..i1 {
+                let c = scaled_yuv(colour, (a + b * i as f32).max(0.0));
+                row[2 * i] = c[0];
+            }
+            // Chroma per pixel pair.
+            for k in (i0 / 2)..=((i1 - 1) / 2) {
+                let covered = usize::from((i0..i1).contains(&(2 * k)))
+                    + usize::from((i0..i1).contains(&(2 * k + 1)));
+                let c = scaled_yuv(colour, (a + b * (2 * k) as f32 + b * 0.5).max(0.0));
+                let (pu, pv) = (4 * k + 1, 4 * k + 3);
+                if covered == 2 {
+                    row[pu] = c[1];
+                    row[pv] = c[2];
+                } else {
+                    row[pu] = (u16::from(row[pu]) + u16::from(c[1])).div_ceil(2) as u8;
+                    row[pv] = (u16::from(row[pv]) + u16::from(c[2])).div_ceil(2) as u8;
+                }
+            }
+        }
+    }
+}
+
+/// Adds uniform noise in −amplitude..=amplitude to every byte, from a hash of
+/// (seed, frame, 8-byte block index).
+fn add_noise(out: &mut [u8], amplitude: u8, seed: u64, frame: u32) {
+    let key = mix64(seed ^ mix64(u64::from(frame).wrapping_add(1).wrapping_mul(GOLDEN)));
+    let span = u32::from(amplitude) * 2 + 1;
+    let amp = i16::from(amplitude);
+    let mut blocks = out.chunks_exact_mut(8);
+    let mut index: u64 = 0;
+    for block in &mut blocks {
+        let h = mix64(key.wrapping_add(index.wrapping_mul(GOLDEN)));
+        index += 1;
+        for (k, byte) in block.iter_mut().enumerate() {
+            let r = ((h >> (8 * k)) & 0xFF) as u32;
+            let n = ((r * span) >> 8) as i16 - amp;
+            *byte = (i16::from(*byte) + n).clamp(0, 255) as u8;
+        }
+    }
+    let rest = blocks.into_remainder();
+    if !rest.is_empty() {
+        let h = mix64(key.wrapping_add(index.wrapping_mul(GOLDEN)));
+        for (k, byte) in rest.iter_mut().enumerate() {
+            let r = ((h >> (8 * k)) & 0xFF) as u32;
+            let n = ((r * span) >> 8) as i16 - amp;
+            *byte = (i16::from(*byte) + n).clamp(0, 255) as u8;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::camera::Camera;
+    use crate::sim::kinematics::START_POSE;
+    use crate::sim::scene::{SceneConfig, SCENE_MARKERS};
+
+    fn renderer(settings: RenderSettings, scene: SceneConfig) -> Renderer {
+        Renderer::new(Scene::new(Camera::thesis(), scene).unwrap(), settings, 7).unwrap()
+    }
+
+    /// Reference colours of the scene (every cube shade), labelled by marker (None = grey).
+    fn references(r: &Renderer) -> Vec<([f32; 3], Option<SceneMarker>)> {
+        let c = &r.scene().config;
+        let mut refs = vec![(yuv_f(c.background), None)];
+        for s in c.object.face_shade {
+            let col = c.object.colour.map(|x| (f64::from(x) * s).round() as u8);
+            refs.push((yuv_f(col), Some(SceneMarker::Object)));
+        }
+        refs.push((yuv_f(c.effector.colour), Some(SceneMarker::Effector)));
+        refs.push((yuv_f(c.fixed_mark.colour), Some(SceneMarker::Fixed)));
+        refs
+    }
+
+    /// The test's own segmentation: each pixel (its Y, its pair's U and V) goes to the nearest
+    /// reference colour; returns (area, mean u, mean v) per marker.
+    fn measure(r: &Renderer, frame: &[u8]) -> [(f64, f64, f64); 3] {
+        let refs = references(r);
+        let w = usize::from(r.scene().camera.width);
+        let mut acc = [(0.0, 0.0, 0.0); 3];
+        for (j, row) in frame.chunks_exact(w * 2).enumerate() {
+            for (k, quad) in row.chunks_exact(4).enumerate() {
+                for (half, y) in [quad[0], quad[2]].into_iter().enumerate() {
+                    let p = [f32::from(y), f32::from(quad[1]), f32::from(quad[3])];
+                    let d = |q: &[f32; 3]| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f32>();
+                    let best = refs
+                        .iter()
+                        .min_by(|a, b| d(&a.0).total_cmp(&d(&b.0)))
+                        .and_then(|x| x.1);
+                    if let Some(m) = best {
+                        let a = &mut acc[m as usize];
+                        a.0 += 1.0;
+                        a.1 += (2 * k + half) as f64;
+                        a.2 += j as f64;
+                    }
+                }
+            }
+        }
+        acc.map(|(n, su, sv)| (n, su / n, sv / n))
+    }
+
+    fn assert_blobs_match(r: &mut Renderer, joints: &Joints) {
+        let mut frame = vec![0u8; r.frame_len()];
+        r.render(joints, 3, &Conditions::default(), &mut frame)
+            .unwrap();
+        let got = measure(r, &frame);
+        for m in SCENE_MARKERS {
+            let want = r.expected_blob(m, joints).unwrap();
+            let (area, u, v) = got[m as usize];
+            assert!(
+                (area - want.area).abs() <= 0.03 * want.area,
+                "{m:?}: area {area} vs expected {}",
+                want.area
+            );
+            assert!(
+                (u - want.u).abs() <= 0.5,
+                "{m:?}: u {u} vs expected {}",
+                want.u
+            );
+            assert!(
+                (v - want.v).abs() <= 0.5,
+                "{m:?}: v {v} vs expected {}",
+                want.v
+            );
+        }
+    }
+
+    #[test]
+    fn rendered_blobs_match_the_projection_at_the_start_pose() {
+        let mut r = renderer(RenderSettings::default(), SceneConfig::default());
+        assert_blobs_match(&mut r, &START_POSE);
+    }
+
+    #[test]
+    fn rendered_blobs_match_the_projection_elsewhere_and_with_the_far_cube() {
+        let mut scene = SceneConfig::default();
+        scene.object.centre = [500.0, 0.0, -126.0];
+        let mut r = renderer(RenderSettings::default(), scene);
+        assert_blobs_match(&mut r, &[-8.0, 45.0, 90.0, 35.0, 0.0]);
+        assert_blobs_match(&mut r, &[10.0, 35.0, 95.0, 30.0, 0.0]);
+    }
+
+    #[test]
+    fn blobs_match_with_a_gradient_and_without_noise() {
+        let settings = RenderSettings {
+            noise: 0,
+            brightness: 1.0,
+            gradient: [0.2, 0.1],
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        assert_blobs_match(&mut r, &START_POSE);
+    }
+
+    #[test]
+    fn same_seed_and_frame_give_the_same_bytes_other_frames_differ() {
+        let mut a = renderer(RenderSettings::default(), SceneConfig::default());
+        let mut b = renderer(RenderSettings::default(), SceneConfig::default());
+        let (mut fa, mut fb) = (vec![0u8; a.frame_len()], vec![0u8; b.frame_len()]);
+        a.render(&START_POSE, 5, &Conditions::default(), &mut fa)
+            .unwrap();
+        b.render(&START_POSE, 5, &Conditions::default(), &mut fb)
+            .unwrap();
+        assert!(fa == fb);
+        b.render(&START_POSE, 6, &Conditions::default(), &mut fb)
+            .unwrap();
+        assert!(fa != fb);
+        let differing = fa.iter().zip(&fb).filter(|(x, y)| x != y).count();
+        assert!(
+            differing > fa.len() / 2,
+            "noise changes most bytes: {differing}"
+        );
+    }
+
+    #[test]
+    fn noise_stays_within_its_amplitude() {
+        let settings = RenderSettings {
+            noise: 5,
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        let mut frame = vec![0u8; r.frame_len()];
+        let hidden = Conditions {
+            lighting: 1.0,
+            hidden: [true; 3],
+        };
+        r.render(&START_POSE, 1, &hidden, &mut frame).unwrap();
+        let grey = rgb_to_yuv(GREY_FOR_TEST);
+        let mut seen = [false; 11];
+        for px in frame.chunks_exact(2) {
+            let d = i16::from(px[0]) - i16::from(grey[0]);
+            assert!(d.abs() <= 5, "Y {} vs {}", px[0], grey[0]);
+            seen[(d + 5) as usize] = true;
+        }
+        assert!(
+            seen.iter().all(|&s| s),
+            "every noise level occurs: {seen:?}"
+        );
+    }
+
+    const GREY_FOR_TEST: [u8; 3] = crate::sim::scene::GREY;
+
+    #[test]
+    fn brightness_gradient_and_lighting_change_luma() {
+        let settings = RenderSettings {
+            noise: 0,
+            gradient: [0.5, 0.0],
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        let mut frame = vec![0u8; r.frame_len()];
+        r.render(&START_POSE, 0, &Conditions::default(), &mut frame)
+            .unwrap();
+        let (left, right) = (frame[0], frame[2 * 639]);
+        assert!(right > left + 40, "gradient: {left} → {right}");
+        let dark = Conditions {
+            lighting: 0.5,
+            hidden: [false; 3],
+        };
+        let before = frame[2 * 320];
+        r.render(&START_POSE, 0, &dark, &mut frame).unwrap();
+        let after = frame[2 * 320];
+        assert!(
+            f32::from(after) < 16.0 + 0.55 * (f32::from(before) - 16.0),
+            "{before} → {after}"
+        );
+    }
+
+    #[test]
+    fn occluded_markers_are_not_drawn() {
+        let mut settings = RenderSettings {
+            noise: 0,
+            ..RenderSettings::default()
+        };
+        settings.occlude.object = true;
+        let mut r = renderer(settings, SceneConfig::default());
+        let mut frame = vec![0u8; r.frame_len()];
+        let cond = Conditions {
+            lighting: 1.0,
+            hidden: [false, false, true],
+        };
+        r.render(&START_POSE, 0, &cond, &mut frame).unwrap();
+        let got = measure(&r, &frame);
+        assert_eq!(got[SceneMarker::Object as usize].0, 0.0);
+        assert_eq!(got[SceneMarker::Fixed as usize].0, 0.0);
+        assert!(got[SceneMarker::Effector as usize].0 > 100.0);
+    }
+
+    #[test]
+    fn nearer_marker_is_painted_over_the_farther_one() {
+        let settings = RenderSettings {
+            noise: 0,
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        let mut frame = vec![0u8; r.frame_len()];
+        // Effector disc just in front of the cube's front face, on the line of sight.
+        r.render_at([390.0, 40.0, -126.0], 0, &Conditions::default(), &mut frame)
+            .unwrap();
+        let q = r.scene().camera.project([390.0, 40.0, -126.0]).unwrap();
+        let (i, j) = (q[0].round() as usize, q[1].round() as usize);
+        let row = &frame[j * 1280..(j + 1) * 1280];
+        let red = rgb_to_yuv(crate::sim::scene::RED);
+        assert!((i16::from(row[2 * i]) - i16::from(red[0])).abs() <= 1);
+    }
+
+    #[test]
+    fn wrong_buffer_size_is_an_error() {
+        let mut r = renderer(RenderSettings::default(), SceneConfig::default());
+        let mut small = vec![0u8; 100];
+        assert_eq!(
+            r.render(&START_POSE, 0, &Conditions::default(), &mut small),
+            Err(RenderError::BufferSize {
+                expected: 640 * 480 * 2,
+                got: 100
+            })
+        );
+    }
+
+    #[test]
+    fn settings_validation_names_the_field() {
+        let s = RenderSettings {
+            noise: 200,
+            ..RenderSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().field, "noise");
+        let s = RenderSettings {
+            brightness: f64::NAN,
+            ..RenderSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().field, "brightness");
+        let s = RenderSettings {
+            gradient: [0.0, 3.0],
+            ..RenderSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().field, "gradient");
+    }
+}
