@@ -1,1 +1,30 @@
-//! (being written)
+//! Control: from marker features to guarded command bytes, one step per camera frame.
+//!
+//! Owns: the network inference ([`mlp`]), the settings ([`settings`]), the decision seams and
+//! their learned implementations ([`policy`]), the safety guards and dead reckoning
+//! ([`guards`]), the state machine with its handshake and watchdogs ([`controller`]), the
+//! per-frame record ([`telemetry`]) and the transcript checker of the safety invariants
+//! ([`invariants`], shared with the HIL suite).
+//! Never: allocates, panics on outside input, reads a clock or touches I/O: the binary feeds
+//! it features and replies and writes the bytes it releases.
+
+pub mod controller;
+pub mod guards;
+pub mod invariants;
+pub mod mlp;
+pub mod policy;
+pub mod settings;
+pub mod telemetry;
+
+pub use controller::{Batch, Controller, StepOutput, BATCH_CAPACITY};
+pub use guards::{Guards, Refusal, Released};
+pub use invariants::{check_transcript, InvariantChecker, TranscriptEvent, Violation, ViolationKind};
+pub use mlp::{Mlp, MlpBuildError, MlpError};
+pub use policy::{
+    ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
+};
+pub use settings::{ControlSettings, PlaneNetVariant, Problem, ReplyTimeout, SettingsError};
+pub use telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+
+#[cfg(test)]
+mod scripted_tests;

@@ -1,0 +1,468 @@
+//! The look-and-move controller: one [`Controller::step`] per camera frame.
+//!
+//! Owns: the state machine of DESIGN.md §3 (Acquire, Plane, Approach, Done, Hold, Fault), the
+//! motion handshake (`MJ …` + `ER` in one batch, wait for the ER reply, skip the reply's frame
+//! and `settle_frames` more, decide on a later frame), and the watchdogs (frame timestamps,
+//! ER reply deadline, marker loss), all on frame time.
+//! Never: has more than one request outstanding, sends anything that did not pass the
+//! [`Guards`], sends anything at all after Fault (not even ER) or after Done, allocates, or
+//! reads a clock.
+//!
+//! # One step
+//! 1. Fault or Done: nothing happens (telemetry only).
+//! 2. Frame watchdog: sequence and timestamp must increase; a timestamp gap above
+//!    `frame_timeout_us` → Fault(`frame_timeout`); non-increasing → Fault(`frame_order`).
+//! 3. Reply: an ER reply while one is outstanding ends the wait (code 0), or → Fault
+//!    (`arm_error`); a reply while none is outstanding → Fault(`unexpected_reply`). No reply
+//!    and the deadline (`reply_timeout.base_us + per_degree_us × largest |increment|`, from the
+//!    frame the batch went out on) passed → Fault(`reply_timeout`). A reply on the same frame
+//!    as the deadline wins.
+//! 4. The reply's own frame and the next `settle_frames` frames are not decision frames.
+//! 5. After [`Controller::request_stop`] there are no decision frames either.
+//! 6. Decision, by state (transitions may chain on one frame, e.g. Acquire → Plane):
+//!    - Acquire: the first decision frame sends the start handshake `[SP n\r]ER\r` (a link and
+//!      arm-error check; its reply is waited for like any other). Then, when all three markers
+//!      are seen → Plane.
+//!    - Plane (needs object + fixed mark): θ1* = plane policy (ratio object/fixed, or the
+//!      image variant), clamped into joint 1's window. |θ1* − θ1| ≤ `plane_tolerance_deg` →
+//!      Approach; else `MJ d,0,0,0,0` with d = θ1* − θ1 clamped to ±`plane_step_bound_deg`.
+//!    - Approach (needs effector + object): e = c_obj − c_g; |e| ≤ `tolerance_px` on
+//!      `done_frames` consecutive decision frames → Done (no motion while counting). Else the
+//!      zone from the dead-reckoned θ1, (du, dv) = gain·e clamped to the policy's range, and
+//!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy.
+//!    - Hold (entered from Plane/Approach when a needed marker is missing): no motion; when the
+//!      marker is seen again, back to the interrupted state on that frame; lost for longer than
+//!      `marker_loss_timeout_us` (from the first frame it was missing) → Fault(`marker_lost`).
+//!    - Non-finite target/increments → Fault(`non_finite`); a line the guards refuse after
+//!      encoding → Fault(`guard`). A move clamped to all zeros sends nothing.
+//!
+//! A marker counts as seen only if its blob has a positive area and finite centroid.
+//! [`Controller::iteration`] counts look-and-move iterations = MJ batches released (plane
+//! moves + approach moves); the start handshake is not an iteration.
+
+use heapless::Vec;
+use servo_hal::command::{Command, CommandLine};
+use servo_hal::reply::ErReply;
+use servo_models::ServoModel;
+
+use super::guards::{Guards, Refusal, Released};
+use super::policy::{
+    ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
+};
+use super::settings::{ControlSettings, Problem, SettingsError};
+use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+use crate::perception::{Blob, Features, Marker};
+
+/// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
+pub const BATCH_CAPACITY: usize = 128;
+/// The bytes one step releases.
+pub type Batch = Vec<u8, BATCH_CAPACITY>;
+
+/// What one step produced: the bytes to write (already guarded) and the frame's record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepOutput {
+    pub batch: Batch,
+    pub telemetry: Telemetry,
+}
+
+/// The outstanding request (at most one, ever).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Outstanding {
+    /// Fault if no reply by a frame with `t_us > deadline_us`.
+    deadline_us: u64,
+}
+
+/// The look-and-move controller. `A`/`P` are the decision seams; the defaults run the
+/// compiled-in networks.
+pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
+    settings: ControlSettings,
+    guards: Guards,
+    approach: A,
+    plane: P,
+    state: State,
+    /// State to return to from Hold.
+    resume: State,
+    hold_since_us: u64,
+    handshake_sent: bool,
+    outstanding: Option<Outstanding>,
+    settle_left: u16,
+    last_frame: Option<(u32, u64)>,
+    done_count: u16,
+    iteration: u32,
+    fault: Option<FaultReason>,
+    stop_requested: bool,
+    last_sent_approach: Option<[f32; 3]>,
+    er_line: CommandLine,
+    start_batch: Batch,
+}
+
+impl Controller<LearnedApproach, LearnedPlane> {
+    /// The thesis controller with the networks of `model` (checked here; a bad net is a
+    /// `SettingsError` naming it, e.g. `model.approach[1][2]`). Any lifetime of `model` is
+    /// accepted (the nets are copied into fixed-size matrices once).
+    pub fn new(settings: &ControlSettings, model: &ServoModel) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let approach = LearnedApproach::new(model)?;
+        let plane = LearnedPlane::new(model, settings.plane_net)?;
+        Self::with_policies(settings, approach, plane)
+    }
+}
+
+fn usable(b: Option<&Blob>) -> Option<&Blob> {
+    b.filter(|b| b.area > 0 && b.cx.is_finite() && b.cy.is_finite())
+}
+
+fn clamp_range(v: f32, (lo, hi): (f32, f32)) -> f32 {
+    // Never panics (unlike f32::clamp with lo > hi or NaN bounds).
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
+    }
+}
+
+impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
+    /// A controller with any policies (alternative controllers, tests).
+    pub fn with_policies(
+        settings: &ControlSettings,
+        approach: A,
+        plane: P,
+    ) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let guards = Guards::new(settings);
+        let er_line = guards
+            .checked_line(&Command::ErrorRead)
+            .map_err(|_| SettingsError { field: "ER", problem: Problem::Unencodable })?;
+        let mut start_batch = Batch::new();
+        if let Some(n) = settings.speed {
+            let sp = guards
+                .checked_line(&Command::Speed(n))
+                .map_err(|_| SettingsError { field: "speed", problem: Problem::Unencodable })?;
+            start_batch
+                .extend_from_slice(&sp)
+                .map_err(|_| SettingsError { field: "speed", problem: Problem::Unencodable })?;
+        }
+        start_batch
+            .extend_from_slice(&er_line)
+            .map_err(|_| SettingsError { field: "ER", problem: Problem::Unencodable })?;
+        Ok(Self {
+            settings: *settings,
+            guards,
+            approach,
+            plane,
+            state: State::Acquire,
+            resume: State::Acquire,
+            hold_since_us: 0,
+            handshake_sent: false,
+            outstanding: None,
+            settle_left: 0,
+            last_frame: None,
+            done_count: 0,
+            iteration: 0,
+            fault: None,
+            stop_requested: false,
+            last_sent_approach: None,
+            er_line,
+            start_batch,
+        })
+    }
+
+    pub fn state(&self) -> State {
+        self.state
+    }
+    pub fn fault_reason(&self) -> Option<FaultReason> {
+        self.fault
+    }
+    /// Look-and-move iterations: MJ batches released (plane moves + approach moves).
+    pub fn iteration(&self) -> u32 {
+        self.iteration
+    }
+    /// Dead-reckoned joint vector (degrees).
+    pub fn theta_deg(&self) -> [f32; 5] {
+        self.guards.theta_deg()
+    }
+    pub fn settings(&self) -> &ControlSettings {
+        &self.settings
+    }
+    /// No reply is awaited (or the controller has faulted, so none will be waited for).
+    pub fn is_idle(&self) -> bool {
+        self.outstanding.is_none()
+    }
+    /// The deadline (frame time) of the outstanding reply, if any.
+    pub fn reply_deadline_us(&self) -> Option<u64> {
+        self.outstanding.map(|o| o.deadline_us)
+    }
+    pub fn stop_requested(&self) -> bool {
+        self.stop_requested
+    }
+    /// Stop (SIGTERM): no new command from now on. Keep stepping: [`is_idle`](Self::is_idle)
+    /// turns true when the outstanding ER reply has arrived, or its deadline passed (Fault
+    /// `reply_timeout`).
+    pub fn request_stop(&mut self) {
+        self.stop_requested = true;
+    }
+    pub fn approach_policy(&self) -> &A {
+        &self.approach
+    }
+    pub fn plane_policy(&self) -> &P {
+        &self.plane
+    }
+
+    /// Enter Fault from outside (link or camera failure seen by the binary). Nothing is ever
+    /// sent again. The first reason is kept.
+    pub fn fault(&mut self, reason: FaultReason) {
+        if self.fault.is_none() {
+            self.fault = Some(reason);
+        }
+        self.state = State::Fault;
+        self.outstanding = None;
+        self.settle_left = 0;
+    }
+
+    /// One frame: features of the frame, and the ER reply read from the link since the last
+    /// step (if any). Returns the bytes to write (possibly none) and the telemetry record.
+    pub fn step(&mut self, features: &Features, er: Option<ErReply>) -> StepOutput {
+        let mut tel = Telemetry::new(features.seq, features.t_us, self.state, self.theta_deg());
+        tel.reply_code = er.map(|r| r.code);
+        for (slot, b) in tel.markers.iter_mut().zip(features.markers.iter()) {
+            *slot = usable(b.as_ref()).map(|b| BlobSummary { cx: b.cx, cy: b.cy, area: b.area });
+        }
+        let mut batch = Batch::new();
+        self.run(features, er, &mut tel, &mut batch);
+        if self.state == State::Fault {
+            // Belt and braces: a step that ends in Fault releases nothing.
+            batch.clear();
+        }
+        tel.state = self.state;
+        tel.theta_deg = self.theta_deg();
+        tel.awaiting_reply = self.outstanding.is_some();
+        tel.settle_left = self.settle_left;
+        tel.done_count = self.done_count;
+        tel.iteration = self.iteration;
+        tel.fault = self.fault;
+        tel.stop_requested = self.stop_requested;
+        tel.batch_len = batch.len() as u8;
+        StepOutput { batch, telemetry: tel }
+    }
+
+    fn run(&mut self, f: &Features, er: Option<ErReply>, tel: &mut Telemetry, batch: &mut Batch) {
+        if matches!(self.state, State::Fault | State::Done) {
+            return;
+        }
+        // Frame watchdog.
+        if let Some((seq, t)) = self.last_frame {
+            if f.seq <= seq || f.t_us <= t {
+                return self.fault(FaultReason::FrameOrder);
+            }
+            if f.t_us - t > self.settings.frame_timeout_us {
+                return self.fault(FaultReason::FrameTimeout);
+            }
+        }
+        self.last_frame = Some((f.seq, f.t_us));
+
+        // Reply handling and reply watchdog.
+        let mut reply_frame = false;
+        if let Some(r) = er {
+            if self.outstanding.take().is_none() {
+                return self.fault(FaultReason::UnexpectedReply);
+            }
+            if !r.is_ok() {
+                return self.fault(FaultReason::ArmError);
+            }
+            reply_frame = true;
+            self.settle_left = self.settings.settle_frames;
+        }
+        if let Some(o) = self.outstanding {
+            if f.t_us > o.deadline_us {
+                self.fault(FaultReason::ReplyTimeout);
+            }
+            return;
+        }
+        if reply_frame {
+            return;
+        }
+        if self.settle_left > 0 {
+            self.settle_left -= 1;
+            return;
+        }
+        if self.stop_requested {
+            return;
+        }
+        self.decide(f, tel, batch);
+    }
+
+    fn decide(&mut self, f: &Features, tel: &mut Telemetry, batch: &mut Batch) {
+        let effector = usable(f.get(Marker::Effector));
+        let object = usable(f.get(Marker::Object));
+        let fixed = usable(f.get(Marker::Fixed));
+        if let (Some(g), Some(o)) = (effector, object) {
+            tel.error_px = Some([o.cx - g.cx, o.cy - g.cy]);
+        }
+        // At most Acquire → Plane → Approach → (Done) on one frame; Hold → resume → ...
+        for _ in 0..4 {
+            match self.state {
+                State::Acquire => {
+                    if !self.handshake_sent {
+                        self.handshake_sent = true;
+                        return self.send_start(f.t_us, batch);
+                    }
+                    if effector.is_some() && object.is_some() && fixed.is_some() {
+                        self.state = State::Plane;
+                        continue;
+                    }
+                    return;
+                }
+                State::Plane => {
+                    let (Some(o), Some(m)) = (object, fixed) else {
+                        return self.enter_hold(State::Plane, f.t_us);
+                    };
+                    let theta = self.guards.theta_deg();
+                    let ctx = PlaneContext {
+                        ratio: o.area as f32 / m.area as f32,
+                        object_px: [o.cx, o.cy],
+                        object_area: o.area,
+                        fixed_area: m.area,
+                        theta1_deg: theta[0],
+                    };
+                    let raw = self.plane.theta1_target(&ctx);
+                    tel.theta1_target_deg = Some(raw);
+                    if !raw.is_finite() {
+                        tel.guards.flags |= GuardReport::NON_FINITE;
+                        return self.fault(FaultReason::NonFinite);
+                    }
+                    let (lo, hi) = self.guards.window_centideg(0);
+                    let window = (lo as f32 / 100.0, hi as f32 / 100.0);
+                    let target = clamp_range(raw, window);
+                    if target != raw {
+                        tel.guards.flags |= GuardReport::JOINT_LIMIT;
+                        tel.guards.joint_limit_joints |= 1;
+                        tel.theta1_target_deg = Some(target);
+                    }
+                    let err = target - theta[0];
+                    if err.abs() <= self.settings.plane_tolerance_deg {
+                        self.state = State::Approach;
+                        continue;
+                    }
+                    let b = self.settings.plane_step_bound_deg;
+                    let d1 = clamp_range(err, (-b, b));
+                    return self.release([d1, 0.0, 0.0, 0.0, 0.0], false, f.t_us, tel, batch);
+                }
+                State::Approach => {
+                    let (Some(g), Some(o)) = (effector, object) else {
+                        return self.enter_hold(State::Approach, f.t_us);
+                    };
+                    let e = [o.cx - g.cx, o.cy - g.cy];
+                    if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px {
+                        self.done_count = self.done_count.saturating_add(1);
+                        if self.done_count >= self.settings.done_frames {
+                            self.state = State::Done;
+                        }
+                        return;
+                    }
+                    self.done_count = 0;
+                    let theta = self.guards.theta_deg();
+                    let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
+                    let zone = if theta[0] < z_lo {
+                        0
+                    } else if theta[0] > z_hi {
+                        2
+                    } else {
+                        1
+                    };
+                    tel.zone = Some(zone as u8);
+                    let range = self.approach.displacement_range(zone);
+                    let k = self.settings.gain;
+                    let d = [clamp_range(k * e[0], range[0]), clamp_range(k * e[1], range[1])];
+                    tel.displacement_px = Some(d);
+                    let ctx = ApproachContext {
+                        zone,
+                        theta_deg: theta,
+                        effector_px: [g.cx, g.cy],
+                        object_px: [o.cx, o.cy],
+                        error_px: e,
+                        displacement_px: d,
+                        last_sent_deg: self.last_sent_approach,
+                        iteration: self.iteration,
+                        seq: f.seq,
+                        t_us: f.t_us,
+                    };
+                    let inc = if d.iter().all(|v| v.is_finite()) {
+                        self.approach.increments(&ctx)
+                    } else {
+                        [f32::NAN; 3]
+                    };
+                    let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
+                    return self.release(requested, true, f.t_us, tel, batch);
+                }
+                State::Hold => {
+                    let seen = match self.resume {
+                        State::Plane => object.is_some() && fixed.is_some(),
+                        _ => effector.is_some() && object.is_some(),
+                    };
+                    if seen {
+                        self.state = self.resume;
+                        continue;
+                    }
+                    if f.t_us.saturating_sub(self.hold_since_us) > self.settings.marker_loss_timeout_us
+                    {
+                        self.fault(FaultReason::MarkerLost);
+                    }
+                    return;
+                }
+                State::Done | State::Fault => return,
+            }
+        }
+    }
+
+    fn enter_hold(&mut self, from: State, t_us: u64) {
+        self.state = State::Hold;
+        self.resume = from;
+        self.hold_since_us = t_us;
+        self.done_count = 0;
+    }
+
+    fn send_start(&mut self, t_us: u64, batch: &mut Batch) {
+        if batch.extend_from_slice(&self.start_batch).is_err() {
+            batch.clear();
+            return self.fault(FaultReason::Guard);
+        }
+        self.outstanding = Some(Outstanding {
+            deadline_us: t_us.saturating_add(self.settings.reply_timeout.span_us(0)),
+        });
+    }
+
+    fn release(
+        &mut self,
+        requested: [f32; 5],
+        approach: bool,
+        t_us: u64,
+        tel: &mut Telemetry,
+        batch: &mut Batch,
+    ) {
+        tel.requested_deg = Some(requested);
+        let released: Released = match self.guards.guard_move(&requested, &mut tel.guards) {
+            Ok(Some(r)) => r,
+            Ok(None) => return,
+            Err(Refusal::NonFinite { .. }) => return self.fault(FaultReason::NonFinite),
+            Err(_) => return self.fault(FaultReason::Guard),
+        };
+        if batch.extend_from_slice(&released.line).is_err()
+            || batch.extend_from_slice(&self.er_line).is_err()
+        {
+            batch.clear();
+            return self.fault(FaultReason::Guard);
+        }
+        let sent = released.sent_deg();
+        tel.sent_deg = Some(sent);
+        if approach {
+            self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
+        }
+        self.iteration += 1;
+        let span = self.settings.reply_timeout.span_us(released.max_centideg);
+        self.outstanding = Some(Outstanding {
+            deadline_us: t_us.saturating_add(span),
+        });
+    }
+}

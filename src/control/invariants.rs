@@ -1,0 +1,390 @@
+//! The transcript checker for the safety invariants 1–5 of DESIGN.md §4.
+//!
+//! Owns: [`InvariantChecker`], a streaming checker fed with what was written to the serial
+//! link ([`InvariantChecker::sent`]), when ER replies arrived ([`InvariantChecker::reply`]) and
+//! when the controller entered Fault ([`InvariantChecker::fault`]); and [`check_transcript`]
+//! over a slice of [`TranscriptEvent`]s. Used by the property tests and by the HIL suite.
+//! Never: shares arithmetic with the guards it checks (it re-derives the dead reckoning from
+//! the wire text on its own), allocates, or panics on any byte stream.
+//!
+//! What is checked, per command line (terminated by CR, LF or CR LF):
+//! 1. every MJ/DJ field: |value| ≤ `step_bound_deg` of its joint (tolerance 1e-6°);
+//! 2. the dead-reckoned joints (start pose + sum of MJ/DJ increments, in the wire's exact
+//!    centidegrees) stay in `[min + margin, max − margin]`; MO/NT/OG (absolute moves that dead
+//!    reckoning cannot follow) are violations; MJ must carry `mj_fields` fields, a 6th = 0;
+//! 3. every line parses with `Command::parse` (so numbers are finite and well formed);
+//! 4. (strict form) after a motion command the next line is ER, and after any ER nothing is
+//!    sent until an ER reply has arrived: one request outstanding, ever;
+//! 5. (strict form) after Fault nothing at all is sent.
+
+use servo_hal::command::{Command, ParseError};
+
+use super::settings::{ControlSettings, SettingsError};
+
+/// Longest command line the checker assembles (the wire's lines are ≤ 52 bytes).
+pub const MAX_LINE: usize = 64;
+
+/// What went wrong, and on which line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ViolationKind {
+    /// The line is not a command (invariant 3).
+    Unparsable(ParseError),
+    /// A line longer than [`MAX_LINE`] bytes.
+    LineTooLong,
+    /// Bytes after the last terminator at [`InvariantChecker::finish`].
+    UnterminatedLine,
+    /// |field| above the step bound of joint `joint` (0-based) (invariant 1).
+    StepBound { joint: u8, value: f32 },
+    /// The dead-reckoned joint `joint` (0-based) left the limits minus margin (invariant 2).
+    JointLimit { joint: u8, theta_deg: f32 },
+    /// A non-finite number got through parsing (invariant 3).
+    NonFinite,
+    /// MJ with a field count other than the configured one.
+    WrongFieldCount { found: u8 },
+    /// MJ's 6th field is not 0 (there is no 6th joint to dead-reckon).
+    SixthFieldNotZero,
+    /// MO/NT/OG (or DJ 6): a motion the dead reckoning cannot follow.
+    UntrackedMotion,
+    /// After a motion command the next line was not ER (invariant 4).
+    NotErAfterMotion,
+    /// A command while an ER reply was outstanding (invariant 4).
+    CommandWhileAwaitingReply,
+    /// A command after Fault (invariant 5).
+    CommandAfterFault,
+}
+
+/// A violation at command line `line` (0-based, counted over the whole transcript).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Violation {
+    pub line: u32,
+    pub kind: ViolationKind,
+}
+
+impl core::fmt::Display for Violation {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "command line {}: {:?}", self.line, self.kind)
+    }
+}
+
+/// One event of a transcript, in the order it happened.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TranscriptEvent<'a> {
+    /// Bytes written to the serial link (any chunking).
+    Sent(&'a [u8]),
+    /// An ER reply was read (any code).
+    Reply,
+    /// The controller entered Fault.
+    Fault,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Expect {
+    /// Anything may be sent.
+    Free,
+    /// A motion was sent: the next line must be ER.
+    ErOfMotion,
+    /// ER was sent: nothing until a reply.
+    Reply,
+}
+
+/// Streaming checker of invariants 1–5.
+#[derive(Clone, Debug)]
+pub struct InvariantChecker {
+    step_bound_deg: [f64; 5],
+    window_deg: [(f64, f64); 5],
+    mj_fields: u8,
+    theta_cd: [i64; 5],
+    expect: Expect,
+    faulted: bool,
+    buf: [u8; MAX_LINE],
+    len: usize,
+    too_long: bool,
+    after_cr: bool,
+    lines: u32,
+    motions: u32,
+}
+
+/// Tolerance of the bound/limit comparisons, degrees (the wire's resolution is 0.01°).
+const EPS_DEG: f64 = 1e-6;
+
+impl InvariantChecker {
+    /// A checker for the given settings (validated here).
+    pub fn new(settings: &ControlSettings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let m = f64::from(settings.joint_margin_deg);
+        let mut window_deg = [(0.0, 0.0); 5];
+        for (w, &(lo, hi)) in window_deg.iter_mut().zip(settings.joint_limits_deg.iter()) {
+            *w = (f64::from(lo) + m, f64::from(hi) - m);
+        }
+        Ok(Self {
+            step_bound_deg: settings.step_bound_deg.map(f64::from),
+            window_deg,
+            mj_fields: settings.mj_fields,
+            theta_cd: settings.start_pose_deg.map(|p| libm::round(f64::from(p) * 100.0) as i64),
+            expect: Expect::Free,
+            faulted: false,
+            buf: [0; MAX_LINE],
+            len: 0,
+            too_long: false,
+            after_cr: false,
+            lines: 0,
+            motions: 0,
+        })
+    }
+
+    /// Dead-reckoned joints from the transcript so far (degrees).
+    pub fn theta_deg(&self) -> [f64; 5] {
+        self.theta_cd.map(|c| c as f64 / 100.0)
+    }
+    /// Complete command lines seen.
+    pub fn lines(&self) -> u32 {
+        self.lines
+    }
+    /// Motion commands seen.
+    pub fn motions(&self) -> u32 {
+        self.motions
+    }
+    /// True while an ER (or the ER of a motion) is outstanding.
+    pub fn awaiting_reply(&self) -> bool {
+        self.expect != Expect::Free
+    }
+
+    /// Bytes written to the link. Returns the first violation in them.
+    pub fn sent(&mut self, bytes: &[u8]) -> Result<(), Violation> {
+        for &b in bytes {
+            let after_cr = core::mem::replace(&mut self.after_cr, b == b'\r');
+            match b {
+                b'\n' if after_cr => {}
+                b'\r' | b'\n' => self.end_line()?,
+                _ => {
+                    if self.len < MAX_LINE {
+                        self.buf[self.len] = b;
+                        self.len += 1;
+                    } else {
+                        self.too_long = true;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// An ER reply arrived (ends the wait; a reply nobody waits for changes nothing).
+    pub fn reply(&mut self) {
+        if self.expect == Expect::Reply {
+            self.expect = Expect::Free;
+        }
+    }
+
+    /// The controller entered Fault: nothing may be sent from now on.
+    pub fn fault(&mut self) {
+        self.faulted = true;
+    }
+
+    /// End of transcript: no half line may remain.
+    pub fn finish(&self) -> Result<(), Violation> {
+        if self.len > 0 || self.too_long {
+            return Err(self.violation(ViolationKind::UnterminatedLine));
+        }
+        Ok(())
+    }
+
+    fn violation(&self, kind: ViolationKind) -> Violation {
+        Violation { line: self.lines, kind }
+    }
+
+    fn end_line(&mut self) -> Result<(), Violation> {
+        let len = core::mem::replace(&mut self.len, 0);
+        let too_long = core::mem::replace(&mut self.too_long, false);
+        let result = if too_long {
+            Err(ViolationKind::LineTooLong)
+        } else {
+            let mut line = [0u8; MAX_LINE];
+            line[..len].copy_from_slice(&self.buf[..len]);
+            self.check_line(&line[..len])
+        };
+        let out = result.map_err(|kind| self.violation(kind));
+        self.lines += 1;
+        out
+    }
+
+    fn check_line(&mut self, line: &[u8]) -> Result<(), ViolationKind> {
+        if self.faulted {
+            return Err(ViolationKind::CommandAfterFault);
+        }
+        if self.expect == Expect::Reply {
+            return Err(ViolationKind::CommandWhileAwaitingReply);
+        }
+        let cmd = Command::parse(line).map_err(ViolationKind::Unparsable)?;
+        if self.expect == Expect::ErOfMotion && cmd != Command::ErrorRead {
+            return Err(ViolationKind::NotErAfterMotion);
+        }
+        match cmd {
+            Command::ErrorRead => self.expect = Expect::Reply,
+            Command::MoveJoints { deltas, fields } => {
+                if fields != self.mj_fields {
+                    return Err(ViolationKind::WrongFieldCount { found: fields });
+                }
+                if deltas.iter().any(|v| !v.is_finite()) {
+                    return Err(ViolationKind::NonFinite);
+                }
+                if fields == 6 && deltas[5] != 0.0 {
+                    return Err(ViolationKind::SixthFieldNotZero);
+                }
+                let mut inc = [0.0f32; 5];
+                inc.copy_from_slice(&deltas[..5]);
+                self.track(&inc)?;
+            }
+            Command::TurnJoint { joint, degrees } => {
+                if !degrees.is_finite() {
+                    return Err(ViolationKind::NonFinite);
+                }
+                let j = usize::from(joint);
+                if !(1..=5).contains(&j) {
+                    return Err(ViolationKind::UntrackedMotion);
+                }
+                let mut inc = [0.0f32; 5];
+                inc[j - 1] = degrees;
+                self.track(&inc)?;
+            }
+            Command::MovePosition(_) | Command::Nest | Command::Origin => {
+                return Err(ViolationKind::UntrackedMotion)
+            }
+            _ => {}
+        }
+        if cmd.is_motion() {
+            self.motions += 1;
+            self.expect = Expect::ErOfMotion;
+        }
+        Ok(())
+    }
+
+    fn track(&mut self, inc_deg: &[f32; 5]) -> Result<(), ViolationKind> {
+        for (j, &v) in inc_deg.iter().enumerate() {
+            if f64::from(v).abs() > self.step_bound_deg[j] + EPS_DEG {
+                return Err(ViolationKind::StepBound { joint: j as u8, value: v });
+            }
+            // The wire carries at most two fraction digits: this recovers its exact value.
+            self.theta_cd[j] += libm::round(f64::from(v) * 100.0) as i64;
+            let theta = self.theta_cd[j] as f64 / 100.0;
+            let (lo, hi) = self.window_deg[j];
+            if theta < lo - EPS_DEG || theta > hi + EPS_DEG {
+                return Err(ViolationKind::JointLimit { joint: j as u8, theta_deg: theta as f32 });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a clean transcript contained.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TranscriptSummary {
+    pub lines: u32,
+    pub motions: u32,
+    /// Dead-reckoned joints at the end (degrees).
+    pub theta_deg: [f64; 5],
+}
+
+/// Check a whole transcript; the first violation is returned.
+pub fn check_transcript(
+    settings: &ControlSettings,
+    events: &[TranscriptEvent<'_>],
+) -> Result<TranscriptSummary, CheckError> {
+    let mut c = InvariantChecker::new(settings).map_err(CheckError::Settings)?;
+    for ev in events {
+        match *ev {
+            TranscriptEvent::Sent(b) => c.sent(b).map_err(CheckError::Violation)?,
+            TranscriptEvent::Reply => c.reply(),
+            TranscriptEvent::Fault => c.fault(),
+        }
+    }
+    c.finish().map_err(CheckError::Violation)?;
+    Ok(TranscriptSummary { lines: c.lines(), motions: c.motions(), theta_deg: c.theta_deg() })
+}
+
+/// Why [`check_transcript`] failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CheckError {
+    Settings(SettingsError),
+    Violation(Violation),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use TranscriptEvent::{Fault, Reply, Sent};
+
+    fn check(events: &[TranscriptEvent<'_>]) -> Result<TranscriptSummary, CheckError> {
+        check_transcript(&ControlSettings::default(), events)
+    }
+
+    fn kind(r: Result<TranscriptSummary, CheckError>) -> ViolationKind {
+        match r {
+            Err(CheckError::Violation(v)) => v.kind,
+            other => panic!("expected a violation, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_clean_handshake_passes_and_dead_reckons() {
+        let s = check(&[
+            Sent(b"SP 4\rER\r"),
+            Reply,
+            Sent(b"MJ 5,0,0,0,0\rER\r"),
+            Reply,
+            Sent(b"MJ 0,-1.25,"),
+            Sent(b"2.5,0.01,0\rER\r"),
+            Reply,
+        ])
+        .unwrap();
+        assert_eq!(s.lines, 6);
+        assert_eq!(s.motions, 2);
+        assert_eq!(s.theta_deg, [5.0, 28.75, 92.5, 0.01, 0.0]);
+    }
+
+    #[test]
+    fn each_invariant_is_caught() {
+        assert_eq!(kind(check(&[Sent(b"MJ 0,5.01,0,0,0\r")])), ViolationKind::StepBound { joint: 1, value: 5.01 });
+        // Elbow window is [5, 130]: 90 + 8 × 5 = 130 is fine, one more 0.01 is not.
+        let mut ev: [TranscriptEvent<'_>; 17] = [Reply; 17];
+        for i in 0..8 {
+            ev[2 * i] = Sent(b"MJ 0,0,5,0,0\rER\r");
+        }
+        ev[16] = Sent(b"MJ 0,0,0.01,0,0\r");
+        assert!(matches!(kind(check(&ev)), ViolationKind::JointLimit { joint: 2, .. }));
+        assert!(check(&ev[..16]).is_ok());
+        assert!(matches!(kind(check(&[Sent(b"MJ 0,nan,0,0,0\r")])), ViolationKind::Unparsable(_)));
+        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0\rMJ 1,0,0,0,0\r")])), ViolationKind::NotErAfterMotion);
+        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0\rER\rER\r")])), ViolationKind::CommandWhileAwaitingReply);
+        assert_eq!(kind(check(&[Sent(b"ER\r"), Reply, Fault, Sent(b"ER\r")])), ViolationKind::CommandAfterFault);
+        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0,0\r")])), ViolationKind::WrongFieldCount { found: 6 });
+        assert_eq!(kind(check(&[Sent(b"NT\r")])), ViolationKind::UntrackedMotion);
+        assert_eq!(kind(check(&[Sent(b"MJ 1,0")])), ViolationKind::UnterminatedLine);
+        assert_eq!(kind(check(&[Sent(&[b'W'; 70]), Sent(b"\r")])), ViolationKind::LineTooLong);
+    }
+
+    #[test]
+    fn violation_names_the_line() {
+        match check(&[Sent(b"SP 4\rER\r"), Reply, Sent(b"MJ 9,0,0,0,0\r")]) {
+            Err(CheckError::Violation(v)) => assert_eq!(v.line, 2),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn lf_and_crlf_terminated_transcript_files_are_read() {
+        let s = check(&[Sent(b"MJ 1,0,0,0,0\nER\n"), Reply, Sent(b"MJ 1,0,0,0,0\r\nER\r\n"), Reply]).unwrap();
+        assert_eq!(s.lines, 4);
+        assert_eq!(s.theta_deg[0], 2.0);
+    }
+
+    #[test]
+    fn six_field_settings_need_six_fields_with_a_zero_sixth() {
+        let s = ControlSettings { mj_fields: 6, ..ControlSettings::default() };
+        assert!(check_transcript(&s, &[Sent(b"MJ 1,0,0,0,0,0\r")]).is_ok());
+        assert_eq!(
+            kind(check_transcript(&s, &[Sent(b"MJ 1,0,0,0,0,1\r")])),
+            ViolationKind::SixthFieldNotZero
+        );
+    }
+}

@@ -1,0 +1,396 @@
+//! The controller's settings: gains, tolerances, safety limits and watchdog timeouts.
+//!
+//! Owns: [`ControlSettings`] (a plain `Copy` struct whose `Default` is a safe configuration
+//! for the thesis rig), its validation, and [`SettingsError`], which names the offending
+//! field the way the binary's config file spells it.
+//! Never: reads files or parses text (the binary does), or lets an invalid configuration
+//! reach the controller: [`crate::control::Controller`] construction validates first.
+
+use servo_hal::command::Command;
+
+use super::mlp::MlpBuildError;
+
+/// Which joint-1 ("plane") network the controller uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PlaneNetVariant {
+    /// Thesis variant: blob-area ratio object / fixed mark → θ1.
+    #[default]
+    Ratio,
+    /// Image variant: (u_obj, v_obj, ratio) → θ1.
+    Image,
+}
+
+/// Deadline for the ER reply after a batch: `base_us + per_degree_us × (largest |increment|
+/// in degrees)`, counted in frame time from the frame on which the batch was emitted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReplyTimeout {
+    /// Serial round trip and command processing (also the whole deadline of a non-motion ER).
+    pub base_us: u64,
+    /// Motion time per degree of the largest joint increment at the configured speed.
+    pub per_degree_us: u64,
+}
+
+impl ReplyTimeout {
+    /// The deadline span for a batch whose largest increment is `max_centideg` (0.01°).
+    pub fn span_us(&self, max_centideg: u32) -> u64 {
+        self.base_us
+            .saturating_add(self.per_degree_us.saturating_mul(u64::from(max_centideg)) / 100)
+    }
+}
+
+/// Every tunable of the controller. Angles in degrees (controller convention W,S,E,P,R),
+/// image quantities in pixels, times in microseconds of frame time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlSettings {
+    /// K of the control law: the wanted image displacement is `gain · e` (before clamping to
+    /// the nets' trained range).
+    pub gain: f32,
+    /// Done when `|e|` (Euclidean, px) is at most this ...
+    pub tolerance_px: f32,
+    /// ... on this many consecutive decision frames (≥ 1).
+    pub done_frames: u16,
+    /// Frames skipped after an ER reply before the next decision (the reply's own frame is
+    /// never used either).
+    pub settle_frames: u16,
+    /// Zone thresholds on θ1 (low, high): zone 0 below low, 1 in [low, high], 2 above high.
+    pub zone_thresholds_deg: (f32, f32),
+    /// Largest |increment| per MJ field, per joint (invariant 1).
+    pub step_bound_deg: [f32; 5],
+    /// (min, max) of each joint; the dead-reckoned vector stays in [min+margin, max−margin].
+    pub joint_limits_deg: [(f32, f32); 5],
+    pub joint_margin_deg: f32,
+    /// Known pose at start (the origin of dead reckoning).
+    pub start_pose_deg: [f32; 5],
+    /// Plane is reached when |θ1 target − θ1| is at most this (≥ 0.01, the wire resolution).
+    pub plane_tolerance_deg: f32,
+    /// Largest joint-1 step in Plane (the joint-1 step bound applies too).
+    pub plane_step_bound_deg: f32,
+    pub plane_net: PlaneNetVariant,
+    /// Fields of an MJ command: 5 (W,S,E,P,R) or 6 (a 6th, always 0).
+    pub mj_fields: u8,
+    /// `SP n` sent once before anything else; `None` = leave the controller's speed alone.
+    pub speed: Option<u8>,
+    /// Largest gap between consecutive frame timestamps before Fault.
+    pub frame_timeout_us: u64,
+    pub reply_timeout: ReplyTimeout,
+    /// How long a needed marker may stay lost (Hold) before Fault.
+    pub marker_loss_timeout_us: u64,
+}
+
+impl Default for ControlSettings {
+    /// Safe values for the thesis rig: small steps, generous margins, watchdogs armed.
+    fn default() -> Self {
+        Self {
+            gain: 0.5,
+            tolerance_px: 5.0,
+            done_frames: 3,
+            settle_frames: 2,
+            zone_thresholds_deg: (-5.0, 5.0),
+            step_bound_deg: [5.0; 5],
+            joint_limits_deg: [
+                (-160.0, 160.0),
+                (-180.0, 180.0),
+                (0.0, 135.0),
+                (-120.0, 120.0),
+                (-200.0, 200.0),
+            ],
+            joint_margin_deg: 5.0,
+            start_pose_deg: [0.0, 30.0, 90.0, 0.0, 0.0],
+            plane_tolerance_deg: 0.5,
+            plane_step_bound_deg: 5.0,
+            plane_net: PlaneNetVariant::Ratio,
+            mj_fields: 5,
+            speed: Some(4),
+            frame_timeout_us: 250_000,
+            reply_timeout: ReplyTimeout {
+                base_us: 2_000_000,
+                per_degree_us: 200_000,
+            },
+            marker_loss_timeout_us: 3_000_000,
+        }
+    }
+}
+
+/// What is wrong with a setting (or a network of the model).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Problem {
+    NotFinite,
+    /// Must be > 0.
+    NotPositive,
+    /// Outside the range stated in the field's documentation.
+    OutOfRange,
+    /// A (min, max) pair with min ≥ max.
+    MinNotBelowMax,
+    /// The margin leaves no room between min+margin and max−margin.
+    NoRoomInsideMargin,
+    /// The start pose lies outside the joint limits minus margin.
+    OutsideLimits,
+    /// The command it implies cannot be encoded on the wire.
+    Unencodable,
+    /// A network's weights cannot be used.
+    Model(MlpBuildError),
+}
+
+impl core::fmt::Display for Problem {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::NotFinite => f.write_str("must be a finite number"),
+            Self::NotPositive => f.write_str("must be greater than zero"),
+            Self::OutOfRange => f.write_str("is out of its allowed range"),
+            Self::MinNotBelowMax => f.write_str("min must be below max"),
+            Self::NoRoomInsideMargin => f.write_str("leaves no room between min+margin and max-margin"),
+            Self::OutsideLimits => f.write_str("lies outside the joint limits minus margin"),
+            Self::Unencodable => f.write_str("cannot be encoded as a command"),
+            Self::Model(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// A rejected setting: the field (as spelled in the config, with an index for arrays) and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SettingsError {
+    pub field: &'static str,
+    pub problem: Problem,
+}
+
+impl core::fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field, self.problem)
+    }
+}
+
+/// Largest magnitude the wire format carries (hal::command: |value| ≤ 999.99).
+pub const WIRE_MAX_DEG: f32 = 999.99;
+/// Joint limits beyond this are refused (keeps all centidegree arithmetic far from overflow).
+pub const LIMIT_MAX_ABS_DEG: f32 = 3600.0;
+
+const STEP_BOUND: [&str; 5] = [
+    "step_bound_deg[0]",
+    "step_bound_deg[1]",
+    "step_bound_deg[2]",
+    "step_bound_deg[3]",
+    "step_bound_deg[4]",
+];
+const JOINT_LIMITS: [&str; 5] = [
+    "joint_limits_deg[0]",
+    "joint_limits_deg[1]",
+    "joint_limits_deg[2]",
+    "joint_limits_deg[3]",
+    "joint_limits_deg[4]",
+];
+const START_POSE: [&str; 5] = [
+    "start_pose_deg[0]",
+    "start_pose_deg[1]",
+    "start_pose_deg[2]",
+    "start_pose_deg[3]",
+    "start_pose_deg[4]",
+];
+
+fn err(field: &'static str, problem: Problem) -> SettingsError {
+    SettingsError { field, problem }
+}
+
+fn finite(field: &'static str, v: f32) -> Result<(), SettingsError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(err(field, Problem::NotFinite))
+    }
+}
+
+fn positive(field: &'static str, v: f32) -> Result<(), SettingsError> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(err(field, Problem::NotPositive))
+    }
+}
+
+fn positive_us(field: &'static str, v: u64) -> Result<(), SettingsError> {
+    if v > 0 {
+        Ok(())
+    } else {
+        Err(err(field, Problem::NotPositive))
+    }
+}
+
+impl ControlSettings {
+    /// Checks every field; the first problem found is returned, naming the field.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        positive("gain", self.gain)?;
+        positive("tolerance_px", self.tolerance_px)?;
+        if self.done_frames == 0 {
+            return Err(err("done_frames", Problem::NotPositive));
+        }
+        let (z_lo, z_hi) = self.zone_thresholds_deg;
+        finite("zone_thresholds_deg", z_lo)?;
+        finite("zone_thresholds_deg", z_hi)?;
+        if z_lo > z_hi {
+            return Err(err("zone_thresholds_deg", Problem::MinNotBelowMax));
+        }
+        for (j, &b) in self.step_bound_deg.iter().enumerate() {
+            positive(STEP_BOUND[j], b)?;
+            if b > WIRE_MAX_DEG {
+                return Err(err(STEP_BOUND[j], Problem::OutOfRange));
+            }
+        }
+        finite("joint_margin_deg", self.joint_margin_deg)?;
+        if self.joint_margin_deg < 0.0 {
+            return Err(err("joint_margin_deg", Problem::OutOfRange));
+        }
+        for (j, &(lo, hi)) in self.joint_limits_deg.iter().enumerate() {
+            finite(JOINT_LIMITS[j], lo)?;
+            finite(JOINT_LIMITS[j], hi)?;
+            if lo.abs() > LIMIT_MAX_ABS_DEG || hi.abs() > LIMIT_MAX_ABS_DEG {
+                return Err(err(JOINT_LIMITS[j], Problem::OutOfRange));
+            }
+            if lo >= hi {
+                return Err(err(JOINT_LIMITS[j], Problem::MinNotBelowMax));
+            }
+        }
+        let window = self.joint_window_centideg();
+        if window.iter().any(|&(lo, hi)| lo >= hi) {
+            return Err(err("joint_margin_deg", Problem::NoRoomInsideMargin));
+        }
+        for (j, &p) in self.start_pose_deg.iter().enumerate() {
+            finite(START_POSE[j], p)?;
+            let p_cd = deg_to_centideg_round(p);
+            let (lo, hi) = window[j];
+            if p.abs() > LIMIT_MAX_ABS_DEG || p_cd < lo || p_cd > hi {
+                return Err(err(START_POSE[j], Problem::OutsideLimits));
+            }
+        }
+        positive("plane_tolerance_deg", self.plane_tolerance_deg)?;
+        if self.plane_tolerance_deg < 0.01 {
+            return Err(err("plane_tolerance_deg", Problem::OutOfRange));
+        }
+        positive("plane_step_bound_deg", self.plane_step_bound_deg)?;
+        if self.plane_step_bound_deg > WIRE_MAX_DEG {
+            return Err(err("plane_step_bound_deg", Problem::OutOfRange));
+        }
+        if self.mj_fields != 5 && self.mj_fields != 6 {
+            return Err(err("mj_fields", Problem::OutOfRange));
+        }
+        if let Some(n) = self.speed {
+            if Command::Speed(n).encode().is_err() {
+                return Err(err("speed", Problem::Unencodable));
+            }
+        }
+        positive_us("frame_timeout_us", self.frame_timeout_us)?;
+        positive_us("reply_timeout.base_us", self.reply_timeout.base_us)?;
+        positive_us("marker_loss_timeout_us", self.marker_loss_timeout_us)?;
+        Ok(())
+    }
+
+    /// The allowed window of each joint, `[min+margin, max−margin]`, in whole centidegrees
+    /// (0.01°, the wire resolution), rounded inwards. Meaningful only for validated settings.
+    pub fn joint_window_centideg(&self) -> [(i32, i32); 5] {
+        let m = f64::from(self.joint_margin_deg);
+        let mut w = [(0i32, 0i32); 5];
+        for (out, &(lo, hi)) in w.iter_mut().zip(self.joint_limits_deg.iter()) {
+            let lo_cd = libm::ceil((f64::from(lo) + m) * 100.0 - 1e-6);
+            let hi_cd = libm::floor((f64::from(hi) - m) * 100.0 + 1e-6);
+            *out = (clamp_to_i32(lo_cd), clamp_to_i32(hi_cd));
+        }
+        w
+    }
+
+    /// The per-joint step bound in whole centidegrees, rounded down.
+    pub fn step_bound_centideg(&self) -> [i32; 5] {
+        let mut b = [0i32; 5];
+        for (out, &deg) in b.iter_mut().zip(self.step_bound_deg.iter()) {
+            *out = clamp_to_i32(libm::floor(f64::from(deg) * 100.0 + 1e-6));
+        }
+        b
+    }
+}
+
+/// Degrees → nearest whole centidegree (saturating; NaN → 0, callers check finiteness first).
+pub(crate) fn deg_to_centideg_round(deg: f32) -> i32 {
+    clamp_to_i32(libm::round(f64::from(deg) * 100.0))
+}
+
+fn clamp_to_i32(x: f64) -> i32 {
+    if x.is_nan() {
+        0
+    } else if x >= f64::from(i32::MAX) {
+        i32::MAX
+    } else if x <= f64::from(i32::MIN) {
+        i32::MIN
+    } else {
+        x as i32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_safe() {
+        let s = ControlSettings::default();
+        assert_eq!(s.validate(), Ok(()));
+        assert_eq!(s.start_pose_deg, [0.0, 30.0, 90.0, 0.0, 0.0]);
+        assert_eq!(s.zone_thresholds_deg, (-5.0, 5.0));
+        assert_eq!(s.mj_fields, 5);
+        assert!(s.step_bound_deg.iter().all(|&b| b > 0.0 && b <= 5.0));
+        assert_eq!(s.joint_window_centideg()[2], (500, 13000));
+    }
+
+    #[test]
+    fn min_not_below_max_limits_are_rejected_naming_the_joint() {
+        let mut s = ControlSettings::default();
+        s.joint_limits_deg[3] = (10.0, 10.0);
+        assert_eq!(
+            s.validate(),
+            Err(SettingsError { field: "joint_limits_deg[3]", problem: Problem::MinNotBelowMax })
+        );
+        s.joint_limits_deg[3] = (20.0, 10.0);
+        assert_eq!(s.validate().unwrap_err().field, "joint_limits_deg[3]");
+    }
+
+    #[test]
+    fn each_bad_field_is_named() {
+        let cases: [(fn(&mut ControlSettings), &str, Problem); 14] = [
+            (|s| s.gain = f32::NAN, "gain", Problem::NotFinite),
+            (|s| s.gain = 0.0, "gain", Problem::NotPositive),
+            (|s| s.tolerance_px = -1.0, "tolerance_px", Problem::NotPositive),
+            (|s| s.done_frames = 0, "done_frames", Problem::NotPositive),
+            (|s| s.zone_thresholds_deg = (5.0, -5.0), "zone_thresholds_deg", Problem::MinNotBelowMax),
+            (|s| s.step_bound_deg[2] = 0.0, "step_bound_deg[2]", Problem::NotPositive),
+            (|s| s.step_bound_deg[4] = 1000.0, "step_bound_deg[4]", Problem::OutOfRange),
+            (|s| s.joint_margin_deg = 70.0, "joint_margin_deg", Problem::NoRoomInsideMargin),
+            (|s| s.start_pose_deg[2] = 132.0, "start_pose_deg[2]", Problem::OutsideLimits),
+            (|s| s.plane_tolerance_deg = 0.001, "plane_tolerance_deg", Problem::OutOfRange),
+            (|s| s.mj_fields = 4, "mj_fields", Problem::OutOfRange),
+            (|s| s.frame_timeout_us = 0, "frame_timeout_us", Problem::NotPositive),
+            (|s| s.reply_timeout.base_us = 0, "reply_timeout.base_us", Problem::NotPositive),
+            (|s| s.marker_loss_timeout_us = 0, "marker_loss_timeout_us", Problem::NotPositive),
+        ];
+        for (mutate, field, problem) in cases {
+            let mut s = ControlSettings::default();
+            mutate(&mut s);
+            assert_eq!(s.validate(), Err(SettingsError { field, problem }), "{field}");
+        }
+    }
+
+    #[test]
+    fn windows_round_inwards() {
+        let mut s = ControlSettings::default();
+        s.joint_limits_deg[0] = (-10.004, 10.006);
+        s.joint_margin_deg = 0.0;
+        s.step_bound_deg[0] = 2.345;
+        assert_eq!(s.joint_window_centideg()[0], (-1000, 1000));
+        assert_eq!(s.step_bound_centideg()[0], 234);
+    }
+
+    #[test]
+    fn reply_deadline_grows_with_the_move() {
+        let t = ReplyTimeout { base_us: 1000, per_degree_us: 200 };
+        assert_eq!(t.span_us(0), 1000);
+        assert_eq!(t.span_us(250), 1500); // 2.5° → +500 µs
+        let huge = ReplyTimeout { base_us: u64::MAX, per_degree_us: u64::MAX };
+        assert_eq!(huge.span_us(u32::MAX), u64::MAX);
+    }
+}

@@ -1,0 +1,345 @@
+//! The per-frame telemetry record: every decision of the controller, visible.
+//!
+//! Owns: [`Telemetry`] (a small `Copy` record, one per [`step`](crate::control::Controller::step)),
+//! the controller [`State`] names, [`FaultReason`] with the WORD of the result line, the guard
+//! report bits, and an optional JSON-lines writer over `core::fmt::Write` for the std side.
+//! Never: formats on the hot path (the controller only fills fields; writing JSON is the
+//! logging thread's job), allocates, or holds references.
+
+use core::fmt::{self, Write};
+
+/// The controller's states (DESIGN.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum State {
+    /// Waiting for the start handshake and for all three markers.
+    Acquire,
+    /// Joint 1 steps towards the plane net's θ1.
+    Plane,
+    /// Joints 2..4 servo the image error to zero with the zone's nets.
+    Approach,
+    /// Converged: nothing is ever sent again.
+    Done,
+    /// A needed marker is lost: no motion; resume when it is seen again.
+    Hold,
+    /// Watchdog, arm error, link failure or refused command: nothing is ever sent again.
+    Fault,
+}
+
+impl State {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            State::Acquire => "acquire",
+            State::Plane => "plane",
+            State::Approach => "approach",
+            State::Done => "done",
+            State::Hold => "hold",
+            State::Fault => "fault",
+        }
+    }
+}
+
+/// Why the controller is in Fault. [`as_str`](FaultReason::as_str) is the WORD of
+/// `result: failed reason=WORD`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultReason {
+    /// Gap between consecutive frame timestamps above `frame_timeout_us` (or the binary's
+    /// camera watchdog).
+    FrameTimeout,
+    /// A frame whose sequence number or timestamp did not increase.
+    FrameOrder,
+    /// No ER reply within the deadline of the outstanding batch.
+    ReplyTimeout,
+    /// A needed marker stayed lost longer than `marker_loss_timeout_us`.
+    MarkerLost,
+    /// The ER reply carried a non-zero code.
+    ArmError,
+    /// An ER reply arrived while none was outstanding (the link is out of step).
+    UnexpectedReply,
+    /// A policy/network produced a NaN or infinite increment or target.
+    NonFinite,
+    /// The guard refused a command (encode failed or the re-parsed line disagreed).
+    Guard,
+    /// Serial link failure (reported by the binary).
+    Link,
+    /// Camera failure other than a timeout (reported by the binary).
+    Camera,
+    /// Invalid settings or model (reported by the binary).
+    Settings,
+}
+
+impl FaultReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FaultReason::FrameTimeout => "frame_timeout",
+            FaultReason::FrameOrder => "frame_order",
+            FaultReason::ReplyTimeout => "reply_timeout",
+            FaultReason::MarkerLost => "marker_lost",
+            FaultReason::ArmError => "arm_error",
+            FaultReason::UnexpectedReply => "unexpected_reply",
+            FaultReason::NonFinite => "non_finite",
+            FaultReason::Guard => "guard",
+            FaultReason::Link => "link",
+            FaultReason::Camera => "camera",
+            FaultReason::Settings => "settings",
+        }
+    }
+}
+
+/// Which guards fired on this frame's command (bit flags), and on which joints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GuardReport {
+    /// [`GuardReport::STEP_BOUND`] | [`GuardReport::JOINT_LIMIT`] | ...
+    pub flags: u8,
+    /// Bit j set: joint j+1's increment was clamped to the step bound.
+    pub step_bound_joints: u8,
+    /// Bit j set: joint j+1's increment was clamped at the joint limit minus margin.
+    pub joint_limit_joints: u8,
+}
+
+impl GuardReport {
+    /// An increment exceeded the per-step bound and was clamped.
+    pub const STEP_BOUND: u8 = 1 << 0;
+    /// The dead-reckoned vector would have left the limits minus margin: clamped.
+    pub const JOINT_LIMIT: u8 = 1 << 1;
+    /// A non-finite increment or target: refused, nothing sent.
+    pub const NON_FINITE: u8 = 1 << 2;
+    /// Encoding failed or the re-parsed line failed the checks: refused, nothing sent.
+    pub const REPARSE: u8 = 1 << 3;
+
+    pub fn fired(&self, flag: u8) -> bool {
+        self.flags & flag != 0
+    }
+    pub fn is_empty(&self) -> bool {
+        self.flags == 0
+    }
+}
+
+/// What the controller saw of one marker.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BlobSummary {
+    pub cx: f32,
+    pub cy: f32,
+    pub area: u32,
+}
+
+/// One frame's record. Angles in degrees, image quantities in pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Telemetry {
+    pub seq: u32,
+    pub t_us: u64,
+    /// State after this step.
+    pub state: State,
+    /// Indexed by `Marker as usize` (effector, object, fixed); `None` = not seen (or unusable).
+    pub markers: [Option<BlobSummary>; 3],
+    /// e = c_obj − c_g when both are seen.
+    pub error_px: Option<[f32; 2]>,
+    /// Dead-reckoned joint vector after this step (start pose + sum of released increments).
+    pub theta_deg: [f32; 5],
+    /// Zone index (0, 1, 2) used by Approach on this frame.
+    pub zone: Option<u8>,
+    /// θ1 target of the plane net on this frame.
+    pub theta1_target_deg: Option<f32>,
+    /// The wanted (du, dv) after gain and clamping, fed to the approach policy.
+    pub displacement_px: Option<[f32; 2]>,
+    /// Increments asked for by the policy, before the guards.
+    pub requested_deg: Option<[f32; 5]>,
+    /// Increments released on the wire, as re-parsed from the encoded line.
+    pub sent_deg: Option<[f32; 5]>,
+    pub guards: GuardReport,
+    /// ER reply code handed to this step.
+    pub reply_code: Option<i32>,
+    /// An ER reply is outstanding after this step.
+    pub awaiting_reply: bool,
+    /// Frames still to skip before the next decision.
+    pub settle_left: u16,
+    /// Consecutive decision frames within tolerance (towards `done_frames`).
+    pub done_count: u16,
+    /// Look-and-move iterations so far (MJ batches released: plane moves + approach moves).
+    pub iteration: u32,
+    pub fault: Option<FaultReason>,
+    pub stop_requested: bool,
+    /// Number of bytes released on this step.
+    pub batch_len: u8,
+}
+
+impl Telemetry {
+    /// An empty record for a frame (no markers, no command).
+    pub fn new(seq: u32, t_us: u64, state: State, theta_deg: [f32; 5]) -> Self {
+        Self {
+            seq,
+            t_us,
+            state,
+            markers: [None; 3],
+            error_px: None,
+            theta_deg,
+            zone: None,
+            theta1_target_deg: None,
+            displacement_px: None,
+            requested_deg: None,
+            sent_deg: None,
+            guards: GuardReport::default(),
+            reply_code: None,
+            awaiting_reply: false,
+            settle_left: 0,
+            done_count: 0,
+            iteration: 0,
+            fault: None,
+            stop_requested: false,
+            batch_len: 0,
+        }
+    }
+
+    /// One JSON object (no trailing newline). Non-finite numbers are written as `null`.
+    pub fn write_json<W: Write>(&self, w: &mut W) -> fmt::Result {
+        write!(w, "{{\"seq\":{},\"t_us\":{},\"state\":\"{}\"", self.seq, self.t_us, self.state.as_str())?;
+        w.write_str(",\"markers\":[")?;
+        for (i, m) in self.markers.iter().enumerate() {
+            if i > 0 {
+                w.write_char(',')?;
+            }
+            match m {
+                Some(b) => {
+                    w.write_str("{\"cx\":")?;
+                    num(w, b.cx)?;
+                    w.write_str(",\"cy\":")?;
+                    num(w, b.cy)?;
+                    write!(w, ",\"area\":{}}}", b.area)?;
+                }
+                None => w.write_str("null")?,
+            }
+        }
+        w.write_char(']')?;
+        opt_arr(w, "error_px", self.error_px.as_ref().map(|a| &a[..]))?;
+        opt_arr(w, "theta_deg", Some(&self.theta_deg[..]))?;
+        match self.zone {
+            Some(z) => write!(w, ",\"zone\":{z}")?,
+            None => w.write_str(",\"zone\":null")?,
+        }
+        w.write_str(",\"theta1_target_deg\":")?;
+        match self.theta1_target_deg {
+            Some(t) => num(w, t)?,
+            None => w.write_str("null")?,
+        }
+        opt_arr(w, "displacement_px", self.displacement_px.as_ref().map(|a| &a[..]))?;
+        opt_arr(w, "requested_deg", self.requested_deg.as_ref().map(|a| &a[..]))?;
+        opt_arr(w, "sent_deg", self.sent_deg.as_ref().map(|a| &a[..]))?;
+        w.write_str(",\"guards\":[")?;
+        let mut first = true;
+        for (bit, name) in [
+            (GuardReport::STEP_BOUND, "step_bound"),
+            (GuardReport::JOINT_LIMIT, "joint_limit"),
+            (GuardReport::NON_FINITE, "non_finite"),
+            (GuardReport::REPARSE, "reparse"),
+        ] {
+            if self.guards.fired(bit) {
+                if !first {
+                    w.write_char(',')?;
+                }
+                first = false;
+                write!(w, "\"{name}\"")?;
+            }
+        }
+        write!(
+            w,
+            "],\"step_bound_joints\":{},\"joint_limit_joints\":{}",
+            self.guards.step_bound_joints, self.guards.joint_limit_joints
+        )?;
+        match self.reply_code {
+            Some(c) => write!(w, ",\"reply_code\":{c}")?,
+            None => w.write_str(",\"reply_code\":null")?,
+        }
+        write!(
+            w,
+            ",\"awaiting_reply\":{},\"settle_left\":{},\"done_count\":{},\"iteration\":{}",
+            self.awaiting_reply, self.settle_left, self.done_count, self.iteration
+        )?;
+        match self.fault {
+            Some(f) => write!(w, ",\"fault\":\"{}\"", f.as_str())?,
+            None => w.write_str(",\"fault\":null")?,
+        }
+        write!(w, ",\"stop_requested\":{},\"batch_len\":{}}}", self.stop_requested, self.batch_len)
+    }
+}
+
+fn num<W: Write>(w: &mut W, v: f32) -> fmt::Result {
+    if v.is_finite() {
+        write!(w, "{v}")
+    } else {
+        w.write_str("null")
+    }
+}
+
+fn opt_arr<W: Write>(w: &mut W, key: &str, v: Option<&[f32]>) -> fmt::Result {
+    write!(w, ",\"{key}\":")?;
+    match v {
+        Some(a) => {
+            w.write_char('[')?;
+            for (i, &x) in a.iter().enumerate() {
+                if i > 0 {
+                    w.write_char(',')?;
+                }
+                num(w, x)?;
+            }
+            w.write_char(']')
+        }
+        None => w.write_str("null"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Buf {
+        b: [u8; 2048],
+        n: usize,
+    }
+    impl Write for Buf {
+        fn write_str(&mut self, s: &str) -> fmt::Result {
+            let end = self.n + s.len();
+            if end > self.b.len() {
+                return Err(fmt::Error);
+            }
+            self.b[self.n..end].copy_from_slice(s.as_bytes());
+            self.n = end;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn fault_words_are_the_result_line_words() {
+        assert_eq!(FaultReason::FrameTimeout.as_str(), "frame_timeout");
+        assert_eq!(FaultReason::ReplyTimeout.as_str(), "reply_timeout");
+        assert_eq!(FaultReason::MarkerLost.as_str(), "marker_lost");
+        assert_eq!(FaultReason::ArmError.as_str(), "arm_error");
+        assert_eq!(FaultReason::Link.as_str(), "link");
+        assert_eq!(FaultReason::Settings.as_str(), "settings");
+    }
+
+    #[test]
+    fn telemetry_is_small_and_copy() {
+        fn is_copy<T: Copy>() {}
+        is_copy::<Telemetry>();
+        assert!(core::mem::size_of::<Telemetry>() <= 256, "{}", core::mem::size_of::<Telemetry>());
+    }
+
+    #[test]
+    fn json_line_has_the_fields_and_nulls_for_non_finite() {
+        let mut t = Telemetry::new(7, 1234, State::Approach, [0.0, 30.0, 90.0, 0.0, 0.0]);
+        t.markers[0] = Some(BlobSummary { cx: 1.5, cy: 2.0, area: 30 });
+        t.error_px = Some([3.0, -4.0]);
+        t.requested_deg = Some([0.0, f32::NAN, 1.0, 0.0, 0.0]);
+        t.guards.flags = GuardReport::STEP_BOUND | GuardReport::JOINT_LIMIT;
+        t.fault = Some(FaultReason::ArmError);
+        let mut b = Buf { b: [0; 2048], n: 0 };
+        t.write_json(&mut b).unwrap();
+        let s = core::str::from_utf8(&b.b[..b.n]).unwrap();
+        assert!(s.starts_with("{\"seq\":7,\"t_us\":1234,\"state\":\"approach\""), "{s}");
+        assert!(s.contains("\"markers\":[{\"cx\":1.5,\"cy\":2,\"area\":30},null,null]"), "{s}");
+        assert!(s.contains("\"error_px\":[3,-4]"), "{s}");
+        assert!(s.contains("\"requested_deg\":[0,null,1,0,0]"), "{s}");
+        assert!(s.contains("\"guards\":[\"step_bound\",\"joint_limit\"]"), "{s}");
+        assert!(s.contains("\"fault\":\"arm_error\""), "{s}");
+        assert!(s.ends_with('}'), "{s}");
+    }
+}
