@@ -1,1 +1,451 @@
-//! (being written)
+//! The real serial link to the Movemaster controller (feature `std`): [`SerialLink`] implements
+//! [`ByteLink`] over a `serialport::TTYPort`, and counts every byte written in a [`TxCounter`].
+//!
+//! Owns: opening and configuring the port from [`SerialSettings`], non-blocking and
+//! poll-with-timeout reads, full writes, and the shared count of bytes written (the sim camera
+//! link sends it with every frame request so the rig can sync on it).
+//! Never: parses the command language, retries silently, or blocks in `read_available`.
+//! Errors always name the device path.
+
+use crate::link::ByteLink;
+use serialport::{SerialPort, TTYPort};
+use std::io::{self, Read, Write};
+use std::string::{String, ToString};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use std::{fmt, format};
+
+/// Total bytes written to a serial link so far, shared between threads.
+#[derive(Clone, Debug, Default)]
+pub struct TxCounter(Arc<AtomicU64>);
+
+impl TxCounter {
+    /// A counter at zero.
+    pub fn new() -> TxCounter {
+        TxCounter::default()
+    }
+    /// Bytes written so far.
+    pub fn total(&self) -> u64 {
+        self.0.load(Ordering::SeqCst)
+    }
+    /// Count `n` more bytes written.
+    pub fn add(&self, n: u64) {
+        self.0.fetch_add(n, Ordering::SeqCst);
+    }
+}
+
+/// Parity setting.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Parity {
+    /// No parity bit.
+    None,
+    /// Even parity.
+    Even,
+    /// Odd parity.
+    Odd,
+}
+
+/// Flow control setting.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowControl {
+    /// None.
+    None,
+    /// XON/XOFF.
+    Software,
+    /// RTS/CTS.
+    Hardware,
+}
+
+/// How to open the serial port. Defaults: 9600 baud, 8 data bits, even parity, 2 stop bits,
+/// no flow control (the CR-E116 controller's usual setting). Note that a Linux PTY (the sim
+/// rig) keeps baud and stop bits but forces 8 data bits and no parity; opening still succeeds.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SerialSettings {
+    /// Device path, e.g. `/dev/ttyUSB0` or the rig's PTY slave.
+    pub path: String,
+    /// Baud rate.
+    pub baud: u32,
+    /// Data bits: 5..=8.
+    pub data_bits: u8,
+    /// Parity.
+    pub parity: Parity,
+    /// Stop bits: 1 or 2.
+    pub stop_bits: u8,
+    /// Flow control.
+    pub flow_control: FlowControl,
+    /// Longest time one `write_all` may wait for the port to accept bytes, ms.
+    pub write_timeout_ms: u32,
+}
+
+impl Default for SerialSettings {
+    fn default() -> Self {
+        SerialSettings {
+            path: String::new(),
+            baud: 9600,
+            data_bits: 8,
+            parity: Parity::Even,
+            stop_bits: 2,
+            flow_control: FlowControl::None,
+            write_timeout_ms: 2000,
+        }
+    }
+}
+
+impl SerialSettings {
+    /// The defaults with `path`.
+    pub fn with_path(path: impl Into<String>) -> SerialSettings {
+        SerialSettings {
+            path: path.into(),
+            ..SerialSettings::default()
+        }
+    }
+
+    /// Check the values; the error names the key (`serial.<key>`) and the path.
+    pub fn validate(&self) -> Result<(), SerialError> {
+        let bad = |key: &'static str, reason: String| {
+            Err(SerialError::Settings {
+                path: self.path.clone(),
+                key,
+                reason,
+            })
+        };
+        if self.path.is_empty() {
+            return bad("serial.path", "is empty".into());
+        }
+        if self.baud == 0 {
+            return bad("serial.baud", "must be > 0".into());
+        }
+        if !(5..=8).contains(&self.data_bits) {
+            return bad(
+                "serial.data_bits",
+                format!("must be 5..=8, not {}", self.data_bits),
+            );
+        }
+        if self.stop_bits != 1 && self.stop_bits != 2 {
+            return bad(
+                "serial.stop_bits",
+                format!("must be 1 or 2, not {}", self.stop_bits),
+            );
+        }
+        if self.write_timeout_ms == 0 {
+            return bad("serial.write_timeout_ms", "must be > 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// What went wrong on the serial link; every variant names the device path.
+#[derive(Debug)]
+pub enum SerialError {
+    /// A settings value is unusable.
+    Settings {
+        path: String,
+        key: &'static str,
+        reason: String,
+    },
+    /// The port could not be opened or configured.
+    Open {
+        path: String,
+        source: serialport::Error,
+    },
+    /// A read or write failed.
+    Io {
+        path: String,
+        op: &'static str,
+        source: io::Error,
+    },
+    /// The other end went away (hang-up, cable unplugged, PTY master closed).
+    Disconnected { path: String },
+    /// `write_all` could not hand every byte to the port in time.
+    WriteTimeout {
+        path: String,
+        written: usize,
+        total: usize,
+    },
+}
+
+impl fmt::Display for SerialError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SerialError::Settings { path, key, reason } => {
+                write!(f, "serial port {path}: {key} {reason}")
+            }
+            SerialError::Open { path, source } => {
+                write!(f, "serial port {path}: cannot open: {source}")
+            }
+            SerialError::Io { path, op, source } => write!(f, "serial port {path}: {op}: {source}"),
+            SerialError::Disconnected { path } => write!(f, "serial port {path}: disconnected"),
+            SerialError::WriteTimeout {
+                path,
+                written,
+                total,
+            } => {
+                write!(
+                    f,
+                    "serial port {path}: write timed out after {written} of {total} bytes"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for SerialError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SerialError::Open { source, .. } => Some(source),
+            SerialError::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// A serial port opened for the Movemaster link.
+#[derive(Debug)]
+pub struct SerialLink {
+    port: TTYPort,
+    path: String,
+    write_timeout: Duration,
+    tx: TxCounter,
+}
+
+impl SerialLink {
+    /// Open and configure the port described by `settings`.
+    pub fn open(settings: &SerialSettings) -> Result<SerialLink, SerialError> {
+        settings.validate()?;
+        let data_bits = match settings.data_bits {
+            5 => serialport::DataBits::Five,
+            6 => serialport::DataBits::Six,
+            7 => serialport::DataBits::Seven,
+            _ => serialport::DataBits::Eight,
+        };
+        let parity = match settings.parity {
+            Parity::None => serialport::Parity::None,
+            Parity::Even => serialport::Parity::Even,
+            Parity::Odd => serialport::Parity::Odd,
+        };
+        let stop_bits = match settings.stop_bits {
+            1 => serialport::StopBits::One,
+            _ => serialport::StopBits::Two,
+        };
+        let flow_control = match settings.flow_control {
+            FlowControl::None => serialport::FlowControl::None,
+            FlowControl::Software => serialport::FlowControl::Software,
+            FlowControl::Hardware => serialport::FlowControl::Hardware,
+        };
+        let write_timeout = Duration::from_millis(u64::from(settings.write_timeout_ms));
+        let port = serialport::new(settings.path.as_str(), settings.baud)
+            .data_bits(data_bits)
+            .parity(parity)
+            .stop_bits(stop_bits)
+            .flow_control(flow_control)
+            .timeout(write_timeout)
+            .open_native()
+            .map_err(|source| SerialError::Open {
+                path: settings.path.clone(),
+                source,
+            })?;
+        Ok(SerialLink {
+            port,
+            path: settings.path.clone(),
+            write_timeout,
+            tx: TxCounter::new(),
+        })
+    }
+
+    /// The device path.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// A handle on the count of bytes written (shared, cheap to clone).
+    pub fn tx_counter(&self) -> TxCounter {
+        self.tx.clone()
+    }
+
+    /// The underlying port (for settings queries).
+    pub fn port(&self) -> &TTYPort {
+        &self.port
+    }
+
+    fn io_error(&self, op: &'static str, source: io::Error) -> SerialError {
+        match source.kind() {
+            io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof => SerialError::Disconnected {
+                path: self.path.clone(),
+            },
+            _ if source.raw_os_error() == Some(nix::libc::EIO) => SerialError::Disconnected {
+                path: self.path.clone(),
+            },
+            _ => SerialError::Io {
+                path: self.path.clone(),
+                op,
+                source,
+            },
+        }
+    }
+
+    fn read_now(&mut self, buf: &mut [u8]) -> Result<usize, SerialError> {
+        match self.port.read(buf) {
+            Ok(0) => Err(SerialError::Disconnected {
+                path: self.path.clone(),
+            }),
+            Ok(n) => Ok(n),
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => Ok(0),
+            Err(e) => Err(self.io_error("read", e)),
+        }
+    }
+}
+
+impl ByteLink for SerialLink {
+    type Error = SerialError;
+
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), SerialError> {
+        self.port
+            .set_timeout(self.write_timeout)
+            .map_err(|source| SerialError::Open {
+                path: self.path.clone(),
+                source,
+            })?;
+        let mut written = 0;
+        while written < bytes.len() {
+            match self.port.write(&bytes[written..]) {
+                Ok(0) => {
+                    return Err(SerialError::Disconnected {
+                        path: self.path.clone(),
+                    })
+                }
+                Ok(n) => {
+                    written += n;
+                    self.tx.add(n as u64);
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) if e.kind() == io::ErrorKind::TimedOut => {
+                    return Err(SerialError::WriteTimeout {
+                        path: self.path.clone(),
+                        written,
+                        total: bytes.len(),
+                    })
+                }
+                Err(e) => return Err(self.io_error("write", e)),
+            }
+        }
+        Ok(())
+    }
+
+    fn read_available(&mut self, buf: &mut [u8]) -> Result<usize, SerialError> {
+        if buf.is_empty() {
+            return Ok(0);
+        }
+        let available = self.port.bytes_to_read().map_err(|e| SerialError::Io {
+            path: self.path.clone(),
+            op: "FIONREAD",
+            source: io::Error::other(e.to_string()),
+        })?;
+        if available == 0 {
+            // A hang-up shows as "readable with EOF": check without waiting.
+            return self.read_timeout(buf, 0);
+        }
+        let n = buf.len().min(available as usize);
+        self.port
+            .set_timeout(Duration::ZERO)
+            .map_err(|source| SerialError::Open {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.read_now(&mut buf[..n])
+    }
+
+    fn read_timeout(&mut self, buf: &mut [u8], timeout_us: u32) -> Result<usize, SerialError> {
+        if buf.is_empty() {
+            return Ok(0);
+        }
+        self.port
+            .set_timeout(Duration::from_micros(u64::from(timeout_us)))
+            .map_err(|source| SerialError::Open {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.read_now(buf)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_errors_name_key_and_path() {
+        let mut s = SerialSettings::with_path("/dev/ttyX9");
+        assert!(s.validate().is_ok());
+        s.stop_bits = 3;
+        let e = s.validate().map(|_| ()).map_err(|e| e.to_string());
+        assert_eq!(
+            e,
+            Err("serial port /dev/ttyX9: serial.stop_bits must be 1 or 2, not 3".into())
+        );
+        assert!(SerialSettings::default().validate().is_err());
+    }
+
+    #[test]
+    fn open_error_names_the_path() {
+        let r = SerialLink::open(&SerialSettings::with_path("/nonexistent/tty-servo-test"));
+        match r {
+            Err(e) => assert!(e.to_string().contains("/nonexistent/tty-servo-test"), "{e}"),
+            Ok(_) => panic!("opened a nonexistent port"),
+        }
+    }
+
+    #[test]
+    fn tx_counter_is_shared() {
+        let a = TxCounter::new();
+        let b = a.clone();
+        a.add(3);
+        b.add(4);
+        assert_eq!(a.total(), 7);
+    }
+
+    #[test]
+    fn link_over_a_pty_pair_counts_and_reads() {
+        let (mut master, slave) = match TTYPort::pair() {
+            Ok(p) => p,
+            Err(e) => panic!("pty pair: {e}"),
+        };
+        let path = slave.name().unwrap_or_default();
+        drop(slave);
+        let mut link = match SerialLink::open(&SerialSettings::with_path(path.clone())) {
+            Ok(l) => l,
+            Err(e) => panic!("{e}"),
+        };
+        let tx = link.tx_counter();
+        let mut buf = [0u8; 16];
+        assert_eq!(
+            link.read_available(&mut buf).map_err(|e| e.to_string()),
+            Ok(0)
+        );
+        assert!(link.write_all(b"ER\r").is_ok());
+        assert_eq!(tx.total(), 3);
+        let mut got = [0u8; 3];
+        master.set_timeout(Duration::from_secs(2)).ok();
+        assert!(master.read_exact(&mut got).is_ok());
+        assert_eq!(&got, b"ER\r");
+        assert!(master.write_all(b"0\r").is_ok());
+        let mut n = 0;
+        while n < 2 {
+            match link.read_timeout(&mut buf[n..], 2_000_000) {
+                Ok(0) => panic!("timed out"),
+                Ok(k) => n += k,
+                Err(e) => panic!("{e}"),
+            }
+        }
+        assert_eq!(&buf[..2], b"0\r");
+        assert_eq!(
+            link.read_timeout(&mut buf, 1_000)
+                .map_err(|e| e.to_string()),
+            Ok(0)
+        );
+    }
+}

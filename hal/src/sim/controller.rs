@@ -1,1 +1,1081 @@
-//! (being written)
+//! The fake Movemaster controller: a pure byte-stream state machine (no I/O, time given).
+//!
+//! Owns: the simulated controller's state — joint vector and the motion in progress, error
+//! state, speed, stored positions, gripper — its reaction to every received line, the replies
+//! it writes, and the transcript of every received command.
+//! Never: does I/O, reads a clock, sleeps, or panics on received bytes (garbage gets the
+//! controller's error state, like the real one).
+//!
+//! # Behaviour (our model of the RV-E3J in Movemaster command mode)
+//! - Bytes are assembled into lines (CR, CR LF or LF; see [`crate::reply::LineAssembler`]).
+//!   Empty lines are ignored (not commands, not in the transcript). Every other line is a
+//!   command: it gets a transcript entry with the simulated time and frame at which it was
+//!   received; its index in the transcript is its *command index* (used by the faults).
+//! - Commands execute strictly one after the other: a command received while a motion is in
+//!   progress waits until the motion is finished (in simulated time), like the real controller
+//!   that does not read its next command while moving. So `ER` sent after `MJ` is answered
+//!   only when the move is done: this is the motion handshake of DESIGN.md §3.
+//! - Motion time (joint interpolation, all joints arrive together):
+//!   `motion_overhead_us + max_i |Δθ_i| / speed_deg_per_s(SP)`, with
+//!   `speed_deg_per_s(SP) = deg_per_s_at_sp0 + (deg_per_s_at_sp_max − deg_per_s_at_sp0)·SP/30`
+//!   (defaults 5 → 180 deg/s, SP 10 at power-on ≈ 63.3 deg/s, overhead 1 ms so that even a
+//!   zero move's `ER` is answered at the next time step, never "immediately").
+//!   `joints_at(t)` interpolates linearly between the start and the target.
+//!   `GO`/`GC` take `gripper_time_us` (default 300 ms); the gripper state is exposed.
+//! - Error state (answered by `ER`, latched until `RS`): [`ER_CODE_COMMAND`] (2) for a line that
+//!   is not a valid command, a wrong MJ field count, a joint number the arm does not have, an
+//!   undefined position; [`ER_CODE_RANGE`] (3) for a move whose target leaves the joint ranges
+//!   (the move is refused, the arm stays). The first error is kept until `RS`. While an error
+//!   is latched every motion command is refused (no motion); `ER`, `WH`, `HE`, `SP`, `RS` work.
+//! - `ER` answers the code as a decimal line: `0\r`.
+//! - `WH` answers `X,Y,Z,A,B,f1,f2,f3\r` from the kinematics: X, Y, Z the tool point (mm), A the
+//!   tool pitch = elevation of the approach axis above the horizontal (90 − (S+E+P), degrees),
+//!   B the roll R (degrees), each as `{:+.2}`; flags R/L (wrist in front of / behind the
+//!   base axis), A/B (elbow above / below the shoulder–wrist line), O/C (gripper open/closed).
+//!   Start pose: `+657.01,+0.00,+340.20,-30.00,+0.00,R,A,O`.
+//! - `NT` moves to `nest_pose`, `OG` to `origin_pose`; `HE n` stores the current joints as
+//!   position n, `MO n` moves there (undefined n is a command error).
+//! - MJ must carry `mj_fields` fields (5 or 6); a 6th field (no 6th axis on the E3J) is ignored.
+//!   `DJ n` accepts joints 1..=5.
+
+use crate::command::{Command, ParseError};
+use crate::reply::{LineAssembler, LineTooLong};
+use crate::sim::kinematics::{tool_point, JointLimits, Joints, START_POSE};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::string::String;
+use std::vec::Vec;
+use std::{format, vec};
+
+/// `ER` code: the last line was not a valid command (or named something that does not exist).
+pub const ER_CODE_COMMAND: i32 = 2;
+/// `ER` code: a move would have left the joint ranges; it was refused.
+pub const ER_CODE_RANGE: i32 = 3;
+/// Bytes answered instead of a reply when `garbage_reply_at_command` fires.
+pub const GARBAGE_REPLY: &[u8] = b"#?\xfe*E\r";
+/// Longest line the controller assembles; longer lines are a command error.
+pub const MAX_LINE: usize = 128;
+
+/// Joint speed as a function of `SP` (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointSpeedModel {
+    /// Joint speed at SP 0, deg/s.
+    pub deg_per_s_at_sp0: f64,
+    /// Joint speed at SP 30, deg/s.
+    pub deg_per_s_at_sp_max: f64,
+    /// Fixed time added to every motion (command decode, acceleration), µs.
+    pub motion_overhead_us: u64,
+    /// Time of a gripper open/close, µs.
+    pub gripper_time_us: u64,
+}
+
+impl Default for JointSpeedModel {
+    fn default() -> Self {
+        JointSpeedModel {
+            deg_per_s_at_sp0: 5.0,
+            deg_per_s_at_sp_max: 180.0,
+            motion_overhead_us: 1_000,
+            gripper_time_us: 300_000,
+        }
+    }
+}
+
+impl JointSpeedModel {
+    /// Joint speed in deg/s at speed setting `sp` (clamped to 0..=30).
+    pub fn deg_per_s(&self, sp: u8) -> f64 {
+        let sp = f64::from(sp.min(crate::command::SP_MAX));
+        self.deg_per_s_at_sp0
+            + (self.deg_per_s_at_sp_max - self.deg_per_s_at_sp0) * sp
+                / f64::from(crate::command::SP_MAX)
+    }
+
+    /// Duration of a joint move of largest travel `max_travel_deg` at speed `sp`, µs.
+    pub fn motion_time_us(&self, max_travel_deg: f64, sp: u8) -> u64 {
+        let travel_us = (max_travel_deg.abs() / self.deg_per_s(sp) * 1e6).ceil();
+        // Finite and bounded by the joint ranges (≤ 400° / 5 deg/s = 80 s), so the cast is exact.
+        self.motion_overhead_us.saturating_add(travel_us as u64)
+    }
+}
+
+/// Fault injection for the hardware-in-the-loop tests. All off by default. Command indices
+/// are transcript indices (0-based, every non-empty received line counts).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerFaults {
+    /// Never answer an `ER` whose command index is ≥ this.
+    pub ignore_er_after_command: Option<u32>,
+    /// `(n, code)`: just before executing the first command with index ≥ n, latch error
+    /// `code` (as if a hardware fault happened; motion is refused from then on until `RS`).
+    pub er_error_code_at_command: Option<(u32, i32)>,
+    /// Answer [`GARBAGE_REPLY`] instead of the reply of the first `ER` or `WH` whose command
+    /// index is ≥ this.
+    pub garbage_reply_at_command: Option<u32>,
+}
+
+/// Configuration of the fake controller (TOML-friendly: every field has a default).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Fields an `MJ` must carry: 5 or 6.
+    pub mj_fields: u8,
+    /// `SP` at power-on, 0..=30.
+    pub speed: u8,
+    /// Joint ranges; a move whose target leaves them is refused.
+    pub joint_limits: JointLimits,
+    /// Joints at power-on (W, S, E, P, R degrees).
+    pub start_pose: Joints,
+    /// Target of `NT`.
+    pub nest_pose: Joints,
+    /// Target of `OG`.
+    pub origin_pose: Joints,
+    /// Gripper closed at power-on.
+    pub gripper_closed: bool,
+    /// Joint speed model.
+    pub speed_model: JointSpeedModel,
+    /// Fault injection (off by default).
+    pub faults: ControllerFaults,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            mj_fields: 5,
+            speed: 10,
+            joint_limits: JointLimits::THESIS,
+            start_pose: START_POSE,
+            nest_pose: [0.0, 0.0, 0.0, 0.0, 0.0],
+            origin_pose: START_POSE,
+            gripper_closed: false,
+            speed_model: JointSpeedModel::default(),
+            faults: ControllerFaults::default(),
+        }
+    }
+}
+
+/// A configuration value that cannot be used; names the key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerConfigError {
+    /// The offending key, e.g. `controller.mj_fields`.
+    pub key: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl fmt::Display for ControllerConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.key, self.reason)
+    }
+}
+
+impl std::error::Error for ControllerConfigError {}
+
+impl ControllerConfig {
+    /// Check every value; the error names the key (prefixed `controller.`).
+    pub fn validate(&self) -> Result<(), ControllerConfigError> {
+        let err = |key, reason: String| Err(ControllerConfigError { key, reason });
+        if self.mj_fields != 5 && self.mj_fields != 6 {
+            return err(
+                "controller.mj_fields",
+                format!("must be 5 or 6, not {}", self.mj_fields),
+            );
+        }
+        if self.speed > crate::command::SP_MAX {
+            return err(
+                "controller.speed",
+                format!("must be 0..=30, not {}", self.speed),
+            );
+        }
+        let l = &self.joint_limits;
+        for i in 0..5 {
+            if !(l.min[i].is_finite() && l.max[i].is_finite() && l.min[i] <= l.max[i]) {
+                return err(
+                    "controller.joint_limits",
+                    format!(
+                        "joint {} range {}..{} is not a finite interval",
+                        i + 1,
+                        l.min[i],
+                        l.max[i]
+                    ),
+                );
+            }
+        }
+        for (key, pose) in [
+            ("controller.start_pose", &self.start_pose),
+            ("controller.nest_pose", &self.nest_pose),
+            ("controller.origin_pose", &self.origin_pose),
+        ] {
+            if let Some(i) = l.first_violation(pose) {
+                return err(
+                    key,
+                    format!("joint {} = {} is outside the joint limits", i + 1, pose[i]),
+                );
+            }
+        }
+        let s = &self.speed_model;
+        if !(s.deg_per_s_at_sp0.is_finite() && s.deg_per_s_at_sp0 > 0.0) {
+            return err(
+                "controller.speed_model.deg_per_s_at_sp0",
+                "must be finite and > 0".into(),
+            );
+        }
+        if !(s.deg_per_s_at_sp_max.is_finite() && s.deg_per_s_at_sp_max >= s.deg_per_s_at_sp0) {
+            return err(
+                "controller.speed_model.deg_per_s_at_sp_max",
+                "must be finite and ≥ deg_per_s_at_sp0".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What happened to one received command.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Outcome {
+    /// Received while a motion was in progress; not executed yet.
+    Queued,
+    /// A motion was started; it ends at `end_us`.
+    Moved { end_us: u64 },
+    /// Accepted; changed state without motion (HE, RS, SP).
+    Applied,
+    /// Answered with this reply line (without CR).
+    Replied { reply: String },
+    /// Refused; the error state is now `code`.
+    Refused { code: i32, reason: String },
+    /// Fault injection: an `ER` that is never answered.
+    NotAnswered,
+    /// Fault injection: garbage bytes answered instead of the reply.
+    GarbageReplied,
+}
+
+/// One received command.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct TranscriptEntry {
+    /// Command index (0-based).
+    pub index: u32,
+    /// Simulated time at reception, µs.
+    pub t_us: u64,
+    /// Frame counter at reception.
+    pub frame: u32,
+    /// The line as received, without its terminator (non-UTF-8 bytes replaced).
+    pub line: String,
+    /// Simulated time of execution, µs (`None` while queued).
+    pub executed_us: Option<u64>,
+    /// What happened.
+    pub outcome: Outcome,
+}
+
+impl fmt::Display for TranscriptEntry {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} t_us={} frame={} {:?} ",
+            self.index, self.t_us, self.frame, self.line
+        )?;
+        match &self.outcome {
+            Outcome::Queued => write!(f, "queued"),
+            Outcome::Moved { end_us } => write!(f, "moved end_us={end_us}"),
+            Outcome::Applied => write!(f, "applied"),
+            Outcome::Replied { reply } => write!(f, "replied {reply:?}"),
+            Outcome::Refused { code, reason } => write!(f, "refused code={code} ({reason})"),
+            Outcome::NotAnswered => write!(f, "not answered (fault)"),
+            Outcome::GarbageReplied => write!(f, "garbage replied (fault)"),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Motion {
+    from: Joints,
+    to: Joints,
+    start_us: u64,
+    end_us: u64,
+}
+
+/// What a received line turned into, before execution.
+#[derive(Clone, Copy, Debug)]
+enum Received {
+    Command(Command),
+    Bad(BadLine),
+}
+
+#[derive(Clone, Copy, Debug)]
+enum BadLine {
+    Parse(ParseError),
+    TooLong(LineTooLong),
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    entry: usize,
+    received: Received,
+    t_us: u64,
+}
+
+/// The fake controller. See the module doc for its behaviour.
+#[derive(Clone, Debug)]
+pub struct FakeController {
+    cfg: ControllerConfig,
+    assembler: LineAssembler<MAX_LINE>,
+    /// Target of the last accepted motion (= current joints once it is finished).
+    joints: Joints,
+    motion: Option<Motion>,
+    /// No command executes before this time (end of the current motion).
+    busy_until_us: u64,
+    error_code: i32,
+    speed: u8,
+    gripper_closed: bool,
+    /// Gripper state before the last gripper motion, reported until it ends.
+    gripper_before: Option<(bool, u64)>,
+    positions: BTreeMap<u16, Joints>,
+    queue: std::collections::VecDeque<Pending>,
+    transcript: Vec<TranscriptEntry>,
+    garbage_fault_used: bool,
+    error_fault_used: bool,
+    rx_bytes: u64,
+}
+
+impl FakeController {
+    /// A controller at power-on with `cfg` (validated).
+    pub fn new(cfg: ControllerConfig) -> Result<FakeController, ControllerConfigError> {
+        cfg.validate()?;
+        Ok(FakeController {
+            cfg,
+            assembler: LineAssembler::new(),
+            joints: cfg.start_pose,
+            motion: None,
+            busy_until_us: 0,
+            error_code: 0,
+            speed: cfg.speed,
+            gripper_closed: cfg.gripper_closed,
+            gripper_before: None,
+            positions: BTreeMap::new(),
+            queue: std::collections::VecDeque::new(),
+            transcript: Vec::new(),
+            garbage_fault_used: false,
+            error_fault_used: false,
+            rx_bytes: 0,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.cfg
+    }
+
+    /// Feed received bytes at simulated time `t_us`, frame `frame`; replies that are ready
+    /// at `t_us` are appended to `out`.
+    pub fn receive(&mut self, bytes: &[u8], t_us: u64, frame: u32, out: &mut Vec<u8>) {
+        self.rx_bytes = self.rx_bytes.saturating_add(bytes.len() as u64);
+        let mut lines: Vec<(Vec<u8>, Received)> = Vec::new();
+        self.assembler.feed(bytes, |r| match r {
+            Ok([]) => {}
+            Ok(line) => {
+                let received = match Command::parse(line) {
+                    Ok(c) => Received::Command(c),
+                    Err(e) => Received::Bad(BadLine::Parse(e)),
+                };
+                lines.push((line.to_vec(), received));
+            }
+            Err(e) => lines.push((Vec::new(), Received::Bad(BadLine::TooLong(e)))),
+        });
+        for (line, received) in lines {
+            let index = u32::try_from(self.transcript.len()).unwrap_or(u32::MAX);
+            self.transcript.push(TranscriptEntry {
+                index,
+                t_us,
+                frame,
+                line: String::from_utf8_lossy(&line).into_owned(),
+                executed_us: None,
+                outcome: Outcome::Queued,
+            });
+            self.queue.push_back(Pending {
+                entry: self.transcript.len() - 1,
+                received,
+                t_us,
+            });
+        }
+        self.advance(t_us, out);
+    }
+
+    /// Let simulated time reach `t_us`: execute queued commands whose turn has come and append
+    /// the replies that became ready to `out`.
+    pub fn advance(&mut self, t_us: u64, out: &mut Vec<u8>) {
+        while let Some(p) = self.queue.front().copied() {
+            if self.busy_until_us > t_us {
+                break;
+            }
+            self.queue.pop_front();
+            let at = p.t_us.max(self.busy_until_us);
+            self.execute(p, at, out);
+        }
+        if let Some(m) = self.motion {
+            if m.end_us <= t_us {
+                self.motion = None;
+            }
+        }
+        if let Some((_, end)) = self.gripper_before {
+            if end <= t_us {
+                self.gripper_before = None;
+            }
+        }
+    }
+
+    /// When the next queued command will execute (its reply, if any, becomes ready then).
+    pub fn next_event_us(&self) -> Option<u64> {
+        self.queue.front().map(|p| p.t_us.max(self.busy_until_us))
+    }
+
+    /// Joint angles at simulated time `t_us` (interpolated during a motion).
+    pub fn joints_at(&self, t_us: u64) -> Joints {
+        match self.motion {
+            Some(m) if t_us < m.end_us => {
+                let span = (m.end_us - m.start_us) as f64;
+                let s = if span > 0.0 {
+                    t_us.saturating_sub(m.start_us) as f64 / span
+                } else {
+                    1.0
+                };
+                let mut j = m.from;
+                for (ji, to) in j.iter_mut().zip(m.to.iter()) {
+                    *ji += (to - *ji) * s;
+                }
+                j
+            }
+            _ => self.joints,
+        }
+    }
+
+    /// Joint angles once the accepted motions are finished.
+    pub fn target_joints(&self) -> Joints {
+        self.joints
+    }
+
+    /// True while a motion is in progress at `t_us`.
+    pub fn is_moving(&self, t_us: u64) -> bool {
+        self.motion.is_some_and(|m| t_us < m.end_us)
+    }
+
+    /// The latched error code (0 = none).
+    pub fn error_code(&self) -> i32 {
+        self.error_code
+    }
+
+    /// The current `SP` setting.
+    pub fn speed(&self) -> u8 {
+        self.speed
+    }
+
+    /// Gripper state as last commanded (true = closed: an object is held at the tool point).
+    pub fn gripper_closed(&self) -> bool {
+        self.gripper_closed
+    }
+
+    /// Gripper state at `t_us` (changes when the gripper motion ends).
+    pub fn gripper_closed_at(&self, t_us: u64) -> bool {
+        match self.gripper_before {
+            Some((before, end)) if t_us < end => before,
+            _ => self.gripper_closed,
+        }
+    }
+
+    /// Position `n` stored by `HE n`.
+    pub fn stored_position(&self, n: u16) -> Option<Joints> {
+        self.positions.get(&n).copied()
+    }
+
+    /// Every received command so far, in order.
+    pub fn transcript(&self) -> &[TranscriptEntry] {
+        &self.transcript
+    }
+
+    /// Total bytes received.
+    pub fn rx_bytes(&self) -> u64 {
+        self.rx_bytes
+    }
+
+    /// Bytes of a line received but not yet terminated.
+    pub fn pending_line(&self) -> &[u8] {
+        self.assembler.pending()
+    }
+
+    fn latch(&mut self, code: i32) -> i32 {
+        if self.error_code == 0 {
+            self.error_code = code;
+        }
+        self.error_code
+    }
+
+    fn refuse(&mut self, code: i32, reason: String) -> Outcome {
+        let code = self.latch(code);
+        Outcome::Refused { code, reason }
+    }
+
+    fn reply(&mut self, index: u32, line: String, out: &mut Vec<u8>) -> Outcome {
+        let garbage = self.cfg.faults.garbage_reply_at_command;
+        if !self.garbage_fault_used && garbage.is_some_and(|n| index >= n) {
+            self.garbage_fault_used = true;
+            out.extend_from_slice(GARBAGE_REPLY);
+            return Outcome::GarbageReplied;
+        }
+        out.extend_from_slice(line.as_bytes());
+        out.push(b'\r');
+        Outcome::Replied { reply: line }
+    }
+
+    fn start_motion(&mut self, to: Joints, at: u64, duration_us: u64) -> Outcome {
+        let end_us = at.saturating_add(duration_us);
+        self.motion = Some(Motion {
+            from: self.joints,
+            to,
+            start_us: at,
+            end_us,
+        });
+        self.joints = to;
+        self.busy_until_us = end_us;
+        Outcome::Moved { end_us }
+    }
+
+    fn move_to(&mut self, to: Joints, at: u64) -> Outcome {
+        if let Some(i) = self.cfg.joint_limits.first_violation(&to) {
+            return self.refuse(
+                ER_CODE_RANGE,
+                format!(
+                    "joint {} would reach {:.2}, outside {}..{}",
+                    i + 1,
+                    to[i],
+                    self.cfg.joint_limits.min[i],
+                    self.cfg.joint_limits.max[i]
+                ),
+            );
+        }
+        let travel = (0..5)
+            .map(|i| (to[i] - self.joints[i]).abs())
+            .fold(0.0, f64::max);
+        let duration = self.cfg.speed_model.motion_time_us(travel, self.speed);
+        self.start_motion(to, at, duration)
+    }
+
+    fn execute(&mut self, p: Pending, at: u64, out: &mut Vec<u8>) {
+        let index = u32::try_from(p.entry).unwrap_or(u32::MAX);
+        if let Some((n, code)) = self.cfg.faults.er_error_code_at_command {
+            if !self.error_fault_used && index >= n {
+                self.error_fault_used = true;
+                self.latch(code);
+            }
+        }
+        let outcome = match p.received {
+            Received::Bad(BadLine::Parse(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
+            Received::Bad(BadLine::TooLong(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
+            Received::Command(c) => self.execute_command(c, index, at, out),
+        };
+        if let Some(e) = self.transcript.get_mut(p.entry) {
+            e.executed_us = Some(at);
+            e.outcome = outcome;
+        }
+    }
+
+    fn execute_command(&mut self, c: Command, index: u32, at: u64, out: &mut Vec<u8>) -> Outcome {
+        if c.is_motion() && self.error_code != 0 {
+            let code = self.error_code;
+            return Outcome::Refused {
+                code,
+                reason: "error state latched; RS first".into(),
+            };
+        }
+        match c {
+            Command::MoveJoints { deltas, fields } => {
+                if fields != self.cfg.mj_fields {
+                    return self.refuse(
+                        ER_CODE_COMMAND,
+                        format!(
+                            "MJ with {fields} fields, this controller takes {}",
+                            self.cfg.mj_fields
+                        ),
+                    );
+                }
+                let mut to = self.joints;
+                for i in 0..5 {
+                    to[i] += f64::from(deltas[i]);
+                }
+                self.move_to(to, at)
+            }
+            Command::TurnJoint { joint, degrees } => {
+                if !(1..=5).contains(&joint) {
+                    return self
+                        .refuse(ER_CODE_COMMAND, format!("no joint {joint} on a 5-axis arm"));
+                }
+                let mut to = self.joints;
+                to[usize::from(joint - 1)] += f64::from(degrees);
+                self.move_to(to, at)
+            }
+            Command::MovePosition(n) => match self.positions.get(&n).copied() {
+                Some(to) => self.move_to(to, at),
+                None => self.refuse(ER_CODE_COMMAND, format!("position {n} is not defined")),
+            },
+            Command::Nest => self.move_to(self.cfg.nest_pose, at),
+            Command::Origin => self.move_to(self.cfg.origin_pose, at),
+            Command::GripOpen | Command::GripClose => {
+                let closed = c == Command::GripClose;
+                let duration = self.cfg.speed_model.gripper_time_us;
+                self.gripper_before = Some((self.gripper_closed, at.saturating_add(duration)));
+                self.gripper_closed = closed;
+                let to = self.joints;
+                self.start_motion(to, at, duration)
+            }
+            Command::Here(n) => {
+                self.positions.insert(n, self.joints);
+                Outcome::Applied
+            }
+            Command::Speed(s) => {
+                self.speed = s;
+                Outcome::Applied
+            }
+            Command::Reset => {
+                self.error_code = 0;
+                Outcome::Applied
+            }
+            Command::ErrorRead => {
+                if self
+                    .cfg
+                    .faults
+                    .ignore_er_after_command
+                    .is_some_and(|n| index >= n)
+                {
+                    return Outcome::NotAnswered;
+                }
+                let line = format!("{}", self.error_code);
+                self.reply(index, line, out)
+            }
+            Command::WhereRead => {
+                let line = wh_line(&self.joints, self.gripper_closed);
+                self.reply(index, line, out)
+            }
+        }
+    }
+}
+
+/// `{:+.2}` without a negative zero.
+fn signed2(v: f64) -> String {
+    let r = (v * 100.0).round() / 100.0;
+    let r = if r == 0.0 { 0.0 } else { r };
+    format!("{r:+.2}")
+}
+
+/// The `WH` reply line (without CR) for joints `j` (format in the module doc).
+pub fn wh_line(j: &Joints, gripper_closed: bool) -> String {
+    let p = tool_point(j);
+    let mut pitch = 90.0 - (j[1] + j[2] + j[3]);
+    while pitch > 180.0 {
+        pitch -= 360.0;
+    }
+    while pitch <= -180.0 {
+        pitch += 360.0;
+    }
+    // Arm-plane coordinates (radial r, height z) of shoulder, elbow and wrist (DH frames 1–3).
+    let t2 = (j[1] - 90.0).to_radians();
+    let t23 = t2 + (j[2] - 4.1).to_radians();
+    let (sr, sz) = (100.0, 350.0);
+    let (er, ez) = (sr + 250.0 * t2.cos(), sz - 250.0 * t2.sin());
+    let (wr, wz) = (er + 280.0 * t23.cos(), ez - 280.0 * t23.sin());
+    let right = wr >= 0.0;
+    let cross = (wr - sr) * (ez - sz) - (wz - sz) * (er - sr);
+    let above = cross >= 0.0;
+    let mut s = String::new();
+    for v in [p[0], p[1], p[2], pitch, j[4]] {
+        s.push_str(&signed2(v));
+        s.push(',');
+    }
+    s.push(if right { 'R' } else { 'L' });
+    s.push(',');
+    s.push(if above { 'A' } else { 'B' });
+    s.push(',');
+    s.push(if gripper_closed { 'C' } else { 'O' });
+    s
+}
+
+/// Convenience for tests and tools: all bytes of `out` as reply lines.
+pub fn split_replies(out: &[u8]) -> Vec<Vec<u8>> {
+    let mut a = LineAssembler::<MAX_LINE>::new();
+    let mut v = vec![];
+    a.feed(out, |r| {
+        if let Ok(l) = r {
+            v.push(l.to_vec());
+        }
+    });
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reply::{parse_er, parse_wh};
+
+    const FRAME_US: u64 = 33_333;
+
+    fn ctl(cfg: ControllerConfig) -> FakeController {
+        match FakeController::new(cfg) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// Send `bytes` at `t`, return the replies written at once.
+    fn send(c: &mut FakeController, bytes: &[u8], t: u64) -> Vec<Vec<u8>> {
+        let mut out = Vec::new();
+        c.receive(bytes, t, (t / FRAME_US) as u32, &mut out);
+        split_replies(&out)
+    }
+
+    fn adv(c: &mut FakeController, t: u64) -> Vec<Vec<u8>> {
+        let mut out = Vec::new();
+        c.advance(t, &mut out);
+        split_replies(&out)
+    }
+
+    fn er_code(line: &[u8]) -> i32 {
+        match parse_er(line) {
+            Ok(r) => r.code,
+            Err(e) => panic!("bad ER reply {line:?}: {e}"),
+        }
+    }
+
+    #[test]
+    fn default_config_is_valid_and_documented_speed_model() {
+        let cfg = ControllerConfig::default();
+        assert_eq!(cfg.validate(), Ok(()));
+        let m = cfg.speed_model;
+        assert!((m.deg_per_s(0) - 5.0).abs() < 1e-12);
+        assert!((m.deg_per_s(30) - 180.0).abs() < 1e-12);
+        assert!((m.deg_per_s(10) - (5.0 + 175.0 / 3.0)).abs() < 1e-12);
+        // 90° at SP 30: 0.5 s + 1 ms overhead.
+        assert_eq!(m.motion_time_us(90.0, 30), 501_000);
+    }
+
+    #[test]
+    fn config_errors_name_the_key() {
+        let bad = |f: fn(&mut ControllerConfig)| {
+            let mut c = ControllerConfig::default();
+            f(&mut c);
+            c.validate().map_err(|e| e.key)
+        };
+        assert_eq!(bad(|c| c.mj_fields = 4), Err("controller.mj_fields"));
+        assert_eq!(bad(|c| c.speed = 31), Err("controller.speed"));
+        assert_eq!(
+            bad(|c| c.start_pose[2] = 140.0),
+            Err("controller.start_pose")
+        );
+        assert_eq!(
+            bad(|c| c.joint_limits.min[0] = f64::NAN),
+            Err("controller.joint_limits")
+        );
+        assert_eq!(
+            bad(|c| c.speed_model.deg_per_s_at_sp0 = 0.0),
+            Err("controller.speed_model.deg_per_s_at_sp0")
+        );
+        assert!(FakeController::new(ControllerConfig {
+            mj_fields: 7,
+            ..Default::default()
+        })
+        .is_err());
+    }
+
+    #[test]
+    fn er_is_answered_only_when_the_move_is_finished() {
+        let mut c = ctl(ControllerConfig::default());
+        assert!(send(&mut c, b"MJ 10,0,0,0,0\rER\r", 0).is_empty());
+        // 10° at SP 10 (63.33 deg/s): 157.9 ms + 1 ms.
+        let end = c.config().speed_model.motion_time_us(10.0, 10);
+        assert_eq!(end, 158_895);
+        assert!(c.is_moving(end - 1));
+        let mid = c.joints_at(end / 2);
+        assert!(mid[0] > 4.0 && mid[0] < 6.0, "{mid:?}");
+        assert!(adv(&mut c, end - 1).is_empty());
+        assert_eq!(adv(&mut c, end), vec![b"0".to_vec()]);
+        assert_eq!(c.joints_at(end + 1), [10.0, 30.0, 90.0, 0.0, 0.0]);
+        assert!(!c.is_moving(end));
+        let t = c.transcript();
+        assert_eq!(t.len(), 2);
+        assert_eq!(t[0].line, "MJ 10,0,0,0,0");
+        assert_eq!(t[0].outcome, Outcome::Moved { end_us: end });
+        assert_eq!(t[1].executed_us, Some(end));
+        assert_eq!(t[1].outcome, Outcome::Replied { reply: "0".into() });
+    }
+
+    #[test]
+    fn er_when_idle_is_answered_at_once() {
+        let mut c = ctl(ControllerConfig::default());
+        assert_eq!(send(&mut c, b"ER\r", 5), vec![b"0".to_vec()]);
+        assert_eq!(c.next_event_us(), None);
+    }
+
+    #[test]
+    fn zero_move_still_defers_er() {
+        let mut c = ctl(ControllerConfig::default());
+        assert!(send(&mut c, b"MJ 0,0,0,0,0\rER\r", 100).is_empty());
+        assert_eq!(c.next_event_us(), Some(1_100));
+        assert_eq!(adv(&mut c, 1_100), vec![b"0".to_vec()]);
+    }
+
+    #[test]
+    fn out_of_range_move_is_refused_until_reset() {
+        let mut c = ctl(ControllerConfig::default());
+        // E would reach 140 > 135.
+        assert_eq!(
+            send(&mut c, b"MJ 0,0,50,0,0\rER\r", 0)
+                .iter()
+                .map(|l| er_code(l))
+                .collect::<Vec<_>>(),
+            vec![ER_CODE_RANGE]
+        );
+        assert_eq!(c.target_joints(), START_POSE);
+        // Motion refused while latched; ER keeps answering the code.
+        assert_eq!(
+            send(&mut c, b"MJ 1,0,0,0,0\rER\r", 10)
+                .iter()
+                .map(|l| er_code(l))
+                .collect::<Vec<_>>(),
+            vec![ER_CODE_RANGE]
+        );
+        assert_eq!(c.target_joints(), START_POSE);
+        assert!(matches!(
+            c.transcript()[2].outcome,
+            Outcome::Refused {
+                code: ER_CODE_RANGE,
+                ..
+            }
+        ));
+        assert_eq!(send(&mut c, b"RS\rER\r", 20), vec![b"0".to_vec()]);
+        assert!(send(&mut c, b"MJ 1,0,0,0,0\r", 30).is_empty());
+        assert_eq!(c.target_joints()[0], 1.0);
+    }
+
+    #[test]
+    fn garbage_lines_set_the_command_error() {
+        let mut c = ctl(ControllerConfig::default());
+        let replies = send(&mut c, b"hello\r\xff\xfe\rMJ 1,2\rER\r", 0);
+        assert_eq!(replies.len(), 1);
+        assert_eq!(er_code(&replies[0]), ER_CODE_COMMAND);
+        let t = c.transcript();
+        assert_eq!(t.len(), 4);
+        for e in &t[..3] {
+            assert!(
+                matches!(
+                    e.outcome,
+                    Outcome::Refused {
+                        code: ER_CODE_COMMAND,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+        }
+        assert_eq!(t[1].line, "\u{fffd}\u{fffd}");
+        // A line longer than MAX_LINE is one command error, and the stream resyncs.
+        let mut c = ctl(ControllerConfig::default());
+        let mut long = vec![b'A'; MAX_LINE + 10];
+        long.extend_from_slice(b"\rER\r");
+        assert_eq!(
+            send(&mut c, &long, 0)
+                .iter()
+                .map(|l| er_code(l))
+                .collect::<Vec<_>>(),
+            vec![ER_CODE_COMMAND]
+        );
+        assert_eq!(c.transcript().len(), 2);
+    }
+
+    #[test]
+    fn bytes_split_anywhere_give_the_same_result() {
+        let stream = b"SP 30\r\nMJ 5,-5,5,0,0\rER\rWH\r";
+        let mut whole = ctl(ControllerConfig::default());
+        let mut out_whole = Vec::new();
+        whole.receive(stream, 0, 0, &mut out_whole);
+        whole.advance(10_000_000, &mut out_whole);
+        for split in 0..stream.len() {
+            let mut c = ctl(ControllerConfig::default());
+            let mut out = Vec::new();
+            c.receive(&stream[..split], 0, 0, &mut out);
+            c.receive(&stream[split..], 0, 0, &mut out);
+            c.advance(10_000_000, &mut out);
+            assert_eq!(out, out_whole, "split at {split}");
+            assert_eq!(c.transcript(), whole.transcript());
+        }
+    }
+
+    #[test]
+    fn wh_answers_the_kinematics() {
+        let mut c = ctl(ControllerConfig::default());
+        let r = send(&mut c, b"WH\r", 0);
+        assert_eq!(
+            r,
+            vec![b"+657.01,+0.00,+340.20,-30.00,+0.00,R,A,O".to_vec()]
+        );
+        let wh = match parse_wh(&r[0]) {
+            Ok(w) => w,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(wh.values.len(), 5);
+        assert_eq!(&wh.flags[..], b"RAO");
+        let rest = wh_line(&[0.0; 5], true);
+        assert_eq!(rest, "+79.98,+0.00,+1087.28,+90.00,+0.00,R,B,C");
+    }
+
+    #[test]
+    fn sequential_moves_and_speed() {
+        let mut c = ctl(ControllerConfig::default());
+        assert!(send(&mut c, b"SP 30\rDJ 2,-9\rDJ 2,9\rER\r", 0).is_empty());
+        let leg = c.config().speed_model.motion_time_us(9.0, 30);
+        // The second DJ starts when the first ends.
+        assert_eq!(c.transcript()[2].outcome, Outcome::Queued);
+        assert!(adv(&mut c, leg).is_empty());
+        assert_eq!(
+            c.transcript()[2].outcome,
+            Outcome::Moved { end_us: 2 * leg }
+        );
+        assert!((c.joints_at(leg)[1] - 21.0).abs() < 1e-9);
+        assert_eq!(adv(&mut c, 2 * leg), vec![b"0".to_vec()]);
+        assert_eq!(c.speed(), 30);
+        assert!((c.joints_at(2 * leg)[1] - 30.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn positions_nest_origin_and_gripper() {
+        let mut c = ctl(ControllerConfig::default());
+        send(&mut c, b"HE 5\rMJ 10,0,0,0,0\rNT\r", 0);
+        adv(&mut c, 100_000_000);
+        assert_eq!(c.target_joints(), [0.0; 5]);
+        send(&mut c, b"MO 5\r", 100_000_000);
+        assert_eq!(c.target_joints(), START_POSE);
+        assert_eq!(c.stored_position(5), Some(START_POSE));
+        send(&mut c, b"MO 6\rER\r", 200_000_000);
+        assert_eq!(c.error_code(), ER_CODE_COMMAND);
+        send(&mut c, b"RS\rGC\rER\r", 300_000_000);
+        assert!(c.gripper_closed());
+        assert!(!c.gripper_closed_at(300_000_001));
+        let r = adv(&mut c, 300_300_000);
+        assert_eq!(r, vec![b"0".to_vec()]);
+        assert!(c.gripper_closed_at(300_300_000));
+        send(&mut c, b"OG\rDJ 6,1\rER\r", 400_000_000);
+        let r = adv(&mut c, 500_000_000);
+        assert_eq!(
+            r.iter().map(|l| er_code(l)).collect::<Vec<_>>(),
+            vec![ER_CODE_COMMAND]
+        );
+    }
+
+    #[test]
+    fn six_field_mj_is_a_setting() {
+        let mut c = ctl(ControllerConfig::default());
+        send(&mut c, b"MJ 1,0,0,0,0,0\r", 0);
+        assert_eq!(c.error_code(), ER_CODE_COMMAND);
+        let mut c = ctl(ControllerConfig {
+            mj_fields: 6,
+            ..Default::default()
+        });
+        send(&mut c, b"MJ 1,0,0,0,0,9\r", 0);
+        assert_eq!(c.error_code(), 0);
+        assert_eq!(c.target_joints()[0], 1.0);
+        send(&mut c, b"MJ 1,0,0,0,0\r", 10_000_000);
+        assert_eq!(c.error_code(), ER_CODE_COMMAND);
+    }
+
+    #[test]
+    fn fault_ignore_er() {
+        let faults = ControllerFaults {
+            ignore_er_after_command: Some(2),
+            ..Default::default()
+        };
+        let mut c = ctl(ControllerConfig {
+            faults,
+            ..Default::default()
+        });
+        assert_eq!(send(&mut c, b"ER\rER\r", 0).len(), 2);
+        assert!(send(&mut c, b"ER\rER\r", 10).is_empty());
+        assert_eq!(c.transcript()[3].outcome, Outcome::NotAnswered);
+    }
+
+    #[test]
+    fn fault_error_code() {
+        let faults = ControllerFaults {
+            er_error_code_at_command: Some((1, 7)),
+            ..Default::default()
+        };
+        let mut c = ctl(ControllerConfig {
+            faults,
+            ..Default::default()
+        });
+        let r = send(&mut c, b"ER\rMJ 1,0,0,0,0\rER\rRS\rER\r", 0);
+        assert_eq!(
+            r.iter().map(|l| er_code(l)).collect::<Vec<_>>(),
+            vec![0, 7, 0]
+        );
+        assert_eq!(c.target_joints(), START_POSE);
+    }
+
+    #[test]
+    fn fault_garbage_reply() {
+        let faults = ControllerFaults {
+            garbage_reply_at_command: Some(1),
+            ..Default::default()
+        };
+        let mut c = ctl(ControllerConfig {
+            faults,
+            ..Default::default()
+        });
+        let mut out = Vec::new();
+        c.receive(b"RS\rER\rER\r", 0, 0, &mut out);
+        let mut want = GARBAGE_REPLY.to_vec();
+        want.extend_from_slice(b"0\r");
+        assert_eq!(out, want);
+        assert!(parse_er(&split_replies(GARBAGE_REPLY)[0]).is_err());
+        assert_eq!(c.transcript()[1].outcome, Outcome::GarbageReplied);
+    }
+
+    #[test]
+    fn config_from_toml_rejects_unknown_keys() {
+        let cfg: Result<ControllerConfig, _> =
+            toml::from_str("mj_fields = 6\nspeed = 3\n[faults]\nignore_er_after_command = 4\n");
+        let cfg = match cfg {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(cfg.mj_fields, 6);
+        assert_eq!(cfg.faults.ignore_er_after_command, Some(4));
+        assert_eq!(cfg.start_pose, START_POSE);
+        let bad: Result<ControllerConfig, _> = toml::from_str("mj_feilds = 6\n");
+        assert!(bad.is_err());
+    }
+
+    mod props {
+        use super::super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            #[test]
+            fn never_panics_and_joints_stay_in_range(
+                chunks in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..40), 0..10),
+                cmds in proptest::collection::vec("(MJ [-0-9.,]{1,30}|DJ [0-9],-?[0-9]{1,3}|SP [0-9]{1,2}|ER|WH|RS|GC|GO|NT|OG|HE 1|MO 1)\r", 0..20),
+            ) {
+                let mut c = match FakeController::new(ControllerConfig::default()) {
+                    Ok(c) => c,
+                    Err(e) => return Err(TestCaseError::fail(format!("{e}"))),
+                };
+                let mut out = Vec::new();
+                let mut t = 0u64;
+                for (i, ch) in chunks.iter().enumerate() {
+                    c.receive(ch, t, i as u32, &mut out);
+                    t += 33_333;
+                }
+                for cmd in &cmds {
+                    c.receive(cmd.as_bytes(), t, 0, &mut out);
+                    t += 50_000;
+                    c.advance(t, &mut out);
+                    let j = c.joints_at(t);
+                    prop_assert!(JointLimits::THESIS.contains(&j), "{:?}", j);
+                }
+            }
+        }
+    }
+}
