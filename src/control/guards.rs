@@ -10,7 +10,8 @@
 //! Pipeline of [`Guards::guard_move`], per joint j:
 //! 1. any non-finite increment → refused (nothing sent);
 //! 2. clamp to ±`step_bound_deg[j]` (reported: `STEP_BOUND`);
-//! 3. truncate towards zero to whole centidegrees (so the wire value never exceeds the bound);
+//! 3. round to the nearest whole centidegree (the bound is itself rounded down to whole
+//!    centidegrees and applied first, so the wire value never exceeds it);
 //! 4. clamp so that θ_j + increment stays in `[min+margin, max−margin]` (reported:
 //!    `JOINT_LIMIT` and the joint);
 //! 5. all zero → nothing to send; else encode `MJ`, re-parse it, and check field count, finite,
@@ -56,6 +57,7 @@ impl Released {
 /// The guards and the dead-reckoned joint vector they protect.
 #[derive(Clone, Copy, Debug)]
 pub struct Guards {
+    step_bound_deg: [f32; 5],
     step_bound_cd: [i32; 5],
     window_cd: [(i32, i32); 5],
     mj_fields: u8,
@@ -77,6 +79,7 @@ impl Guards {
     /// Guards for validated settings; dead reckoning starts at `start_pose_deg`.
     pub fn new(settings: &ControlSettings) -> Self {
         Self {
+            step_bound_deg: settings.step_bound_deg,
             step_bound_cd: settings.step_bound_centideg(),
             window_cd: settings.joint_window_centideg(),
             mj_fields: settings.mj_fields,
@@ -116,8 +119,8 @@ impl Guards {
         let mut inc_cd = [0i32; 5];
         for j in 0..5 {
             let bound = self.step_bound_cd[j];
-            let mut cd = truncate_to_centideg(requested_deg[j], bound);
-            if f64::from(requested_deg[j]).abs() * 100.0 > f64::from(bound) + 1e-6 {
+            let mut cd = round_to_centideg(requested_deg[j], bound);
+            if requested_deg[j].abs() > self.step_bound_deg[j] {
                 report.flags |= GuardReport::STEP_BOUND;
                 report.step_bound_joints |= 1 << j;
             }
@@ -213,8 +216,9 @@ impl Guards {
     }
 }
 
-/// Clamp `deg` to ±`bound_cd` centidegrees and truncate towards zero to whole centidegrees.
-fn truncate_to_centideg(deg: f32, bound_cd: i32) -> i32 {
+/// Clamp `deg` to ±`bound_cd` centidegrees, then round half away from zero to whole
+/// centidegrees. `bound_cd` is whole, so rounding a clamped value never passes it.
+fn round_to_centideg(deg: f32, bound_cd: i32) -> i32 {
     let x = f64::from(deg) * 100.0;
     let b = f64::from(bound_cd);
     let clamped = if x > b {
@@ -224,13 +228,7 @@ fn truncate_to_centideg(deg: f32, bound_cd: i32) -> i32 {
     } else {
         x
     };
-    // A tiny epsilon so that 0.29 (= 28.999999 cd in f32) is still 29 cd; never beyond ±b.
-    let t = if clamped >= 0.0 {
-        libm::floor(clamped + 1e-4).min(b)
-    } else {
-        libm::ceil(clamped - 1e-4).max(-b)
-    };
-    t as i32
+    libm::round(clamped) as i32
 }
 
 #[cfg(test)]
@@ -268,15 +266,22 @@ mod tests {
     }
 
     #[test]
-    fn truncation_never_rounds_past_the_bound() {
+    fn rounding_never_passes_the_bound() {
         let mut s = ControlSettings::default();
-        s.step_bound_deg[1] = 2.345;
+        s.step_bound_deg[1] = 2.345; // 234 whole centidegrees
         let mut g = Guards::new(&s);
         let mut rep = GuardReport::default();
         let r = g.guard_move(&[0.0, 2.3449, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
         assert_eq!(line_str(&r), "MJ 0,2.34,0,0,0\r");
+        assert!(rep.is_empty(), "within the configured bound: only quantised");
+        let r = g.guard_move(&[0.0, -2.346, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        assert_eq!(line_str(&r), "MJ 0,-2.34,0,0,0\r");
+        assert!(rep.fired(GuardReport::STEP_BOUND));
         let r = g.guard_move(&[0.0, 0.29, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
         assert_eq!(line_str(&r), "MJ 0,0.29,0,0,0\r");
+        // A net output a hair below a hundredth is not truncated away.
+        let r = g.guard_move(&[0.0, 1.999_999_3, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        assert_eq!(line_str(&r), "MJ 0,2,0,0,0\r");
     }
 
     #[test]

@@ -199,7 +199,7 @@ mod tests {
     fn overflowing_output_is_an_error_not_infinity() {
         let mut w = net();
         w.b_out = [3.0e38];
-        w.output_range = [(-3.0e38, 3.0e38)];
+        w.output_range = [(-1.0e38, 1.0e38)];
         let mlp = Mlp::new(&w).unwrap();
         assert_eq!(mlp.infer(&[0.0, 0.0]), Err(MlpError::NonFiniteOutput(0)));
     }

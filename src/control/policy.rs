@@ -210,10 +210,10 @@ mod tests {
         MlpWeights {
             w_hidden: w,
             b_hidden: [0.0; 3],
-            w_out: [[1000.0, 0.0, 0.0]],
+            w_out: [[1000.0 * k.signum(), 0.0, 0.0]],
             b_out: [0.0],
             input_range: [(0.0, 640.0), (0.0, 480.0), (-40.0, 40.0), (-30.0, 30.0)],
-            output_range: [(-40.0 * k, 40.0 * k)],
+            output_range: [(-40.0 * k.abs(), 40.0 * k.abs())],
         }
     }
 
