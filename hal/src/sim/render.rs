@@ -409,32 +409,48 @@ impl Renderer {
     }
 }
 
-/// Adds uniform noise in −amplitude..=amplitude to every byte, from a hash of
-/// (seed, frame, 8-byte block index).
+/// Bytes of noise made per block (16 hashes of 32 bits).
+const NOISE_BLOCK: usize = 64;
+
+/// A 32-bit integer hash (murmur3's finaliser) of `x`: cheap and vectorisable.
+#[inline(always)]
+fn hash32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x85EB_CA6B);
+    x ^= x >> 13;
+    x = x.wrapping_mul(0xC2B2_AE35);
+    x ^ (x >> 16)
+}
+
+/// Adds uniform noise in −amplitude..=amplitude to every byte. Byte `i` of frame `frame`
+/// takes byte `i % 4` of `hash32(key ^ (i / 4))` with `key` derived from (seed, frame): the
+/// same bytes on every run.
 fn add_noise(out: &mut [u8], amplitude: u8, seed: u64, frame: u32) {
-    let key = mix64(seed ^ mix64(u64::from(frame).wrapping_add(1).wrapping_mul(GOLDEN)));
-    let span = u32::from(amplitude) * 2 + 1;
+    let key = mix64(seed ^ mix64(u64::from(frame).wrapping_add(1).wrapping_mul(GOLDEN))) as u32;
+    let span = u16::from(amplitude) * 2 + 1;
     let amp = i16::from(amplitude);
-    let mut blocks = out.chunks_exact_mut(8);
-    let mut index: u64 = 0;
-    for block in &mut blocks {
-        let h = mix64(key.wrapping_add(index.wrapping_mul(GOLDEN)));
-        index += 1;
-        for (k, byte) in block.iter_mut().enumerate() {
-            let r = ((h >> (8 * k)) & 0xFF) as u32;
-            let n = ((r * span) >> 8) as i16 - amp;
-            *byte = (i16::from(*byte) + n).clamp(0, 255) as u8;
+    let apply = |bytes: &mut [u8], random: &[u8]| {
+        for (b, &r) in bytes.iter_mut().zip(random) {
+            let n = ((u16::from(r) * span) >> 8) as i16 - amp;
+            *b = (i16::from(*b) + n).clamp(0, 255) as u8;
         }
+    };
+    let mut word: u32 = 0;
+    let mut blocks = out.chunks_exact_mut(NOISE_BLOCK);
+    for block in &mut blocks {
+        let mut random = [0u8; NOISE_BLOCK];
+        for (k, r) in random.chunks_exact_mut(4).enumerate() {
+            r.copy_from_slice(&hash32(key ^ word.wrapping_add(k as u32)).to_le_bytes());
+        }
+        word = word.wrapping_add((NOISE_BLOCK / 4) as u32);
+        apply(block, &random);
     }
     let rest = blocks.into_remainder();
-    if !rest.is_empty() {
-        let h = mix64(key.wrapping_add(index.wrapping_mul(GOLDEN)));
-        for (k, byte) in rest.iter_mut().enumerate() {
-            let r = ((h >> (8 * k)) & 0xFF) as u32;
-            let n = ((r * span) >> 8) as i16 - amp;
-            *byte = (i16::from(*byte) + n).clamp(0, 255) as u8;
-        }
+    let mut random = [0u8; NOISE_BLOCK];
+    for (k, r) in random.chunks_exact_mut(4).enumerate() {
+        r.copy_from_slice(&hash32(key ^ word.wrapping_add(k as u32)).to_le_bytes());
     }
+    apply(rest, &random);
 }
 
 #[cfg(test)]
