@@ -134,19 +134,31 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let guards = Guards::new(settings);
         let er_line = guards
             .checked_line(&Command::ErrorRead)
-            .map_err(|_| SettingsError { field: "ER", problem: Problem::Unencodable })?;
+            .map_err(|_| SettingsError {
+                field: "ER",
+                problem: Problem::Unencodable,
+            })?;
         let mut start_batch = Batch::new();
         if let Some(n) = settings.speed {
             let sp = guards
                 .checked_line(&Command::Speed(n))
-                .map_err(|_| SettingsError { field: "speed", problem: Problem::Unencodable })?;
+                .map_err(|_| SettingsError {
+                    field: "speed",
+                    problem: Problem::Unencodable,
+                })?;
             start_batch
                 .extend_from_slice(&sp)
-                .map_err(|_| SettingsError { field: "speed", problem: Problem::Unencodable })?;
+                .map_err(|_| SettingsError {
+                    field: "speed",
+                    problem: Problem::Unencodable,
+                })?;
         }
         start_batch
             .extend_from_slice(&er_line)
-            .map_err(|_| SettingsError { field: "ER", problem: Problem::Unencodable })?;
+            .map_err(|_| SettingsError {
+                field: "ER",
+                problem: Problem::Unencodable,
+            })?;
         Ok(Self {
             settings: *settings,
             guards,
@@ -227,7 +239,11 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let mut tel = Telemetry::new(features.seq, features.t_us, self.state, self.theta_deg());
         tel.reply_code = er.map(|r| r.code);
         for (slot, b) in tel.markers.iter_mut().zip(features.markers.iter()) {
-            *slot = usable(b.as_ref()).map(|b| BlobSummary { cx: b.cx, cy: b.cy, area: b.area });
+            *slot = usable(b.as_ref()).map(|b| BlobSummary {
+                cx: b.cx,
+                cy: b.cy,
+                area: b.area,
+            });
         }
         let mut batch = Batch::new();
         self.run(features, er, &mut tel, &mut batch);
@@ -244,7 +260,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         tel.fault = self.fault;
         tel.stop_requested = self.stop_requested;
         tel.batch_len = batch.len() as u8;
-        StepOutput { batch, telemetry: tel }
+        StepOutput {
+            batch,
+            telemetry: tel,
+        }
     }
 
     fn run(&mut self, f: &Features, er: Option<ErReply>, tel: &mut Telemetry, batch: &mut Batch) {
@@ -374,7 +393,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     tel.zone = Some(zone as u8);
                     let range = self.approach.displacement_range(zone);
                     let k = self.settings.gain;
-                    let d = [clamp_range(k * e[0], range[0]), clamp_range(k * e[1], range[1])];
+                    let d = [
+                        clamp_range(k * e[0], range[0]),
+                        clamp_range(k * e[1], range[1]),
+                    ];
                     tel.displacement_px = Some(d);
                     let ctx = ApproachContext {
                         zone,
@@ -405,7 +427,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         self.state = self.resume;
                         continue;
                     }
-                    if f.t_us.saturating_sub(self.hold_since_us) > self.settings.marker_loss_timeout_us
+                    if f.t_us.saturating_sub(self.hold_since_us)
+                        > self.settings.marker_loss_timeout_us
                     {
                         self.fault(FaultReason::MarkerLost);
                     }

@@ -183,8 +183,7 @@ impl Guards {
             let cd = wire_to_centideg(deltas[j]);
             let (lo, hi) = self.window_cd[j];
             let target = self.theta_cd[j] + cd;
-            if cd != meant_cd[j] || cd.abs() > self.step_bound_cd[j] || target < lo || target > hi
-            {
+            if cd != meant_cd[j] || cd.abs() > self.step_bound_cd[j] || target < lo || target > hi {
                 return Err(Refusal::Mismatch);
             }
             sent[j] = cd;
@@ -247,7 +246,10 @@ mod tests {
     fn small_move_passes_unchanged_and_dead_reckons() {
         let mut g = guards();
         let mut rep = GuardReport::default();
-        let r = g.guard_move(&[0.0, 1.5, -0.25, 2.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[0.0, 1.5, -0.25, 2.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,1.5,-0.25,2,0\r");
         assert!(rep.is_empty());
         assert_eq!(g.theta_centideg(), [0, 3150, 8975, 200, 0]);
@@ -258,7 +260,10 @@ mod tests {
     fn step_bound_clamps_and_reports_the_joint() {
         let mut g = guards();
         let mut rep = GuardReport::default();
-        let r = g.guard_move(&[0.0, 9.0, -1e30, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[0.0, 9.0, -1e30, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,5,-5,0,0\r");
         assert!(rep.fired(GuardReport::STEP_BOUND));
         assert_eq!(rep.step_bound_joints, 0b0110);
@@ -271,16 +276,31 @@ mod tests {
         s.step_bound_deg[1] = 2.345; // 234 whole centidegrees
         let mut g = Guards::new(&s);
         let mut rep = GuardReport::default();
-        let r = g.guard_move(&[0.0, 2.3449, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[0.0, 2.3449, 0.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,2.34,0,0,0\r");
-        assert!(rep.is_empty(), "within the configured bound: only quantised");
-        let r = g.guard_move(&[0.0, -2.346, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        assert!(
+            rep.is_empty(),
+            "within the configured bound: only quantised"
+        );
+        let r = g
+            .guard_move(&[0.0, -2.346, 0.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,-2.34,0,0,0\r");
         assert!(rep.fired(GuardReport::STEP_BOUND));
-        let r = g.guard_move(&[0.0, 0.29, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[0.0, 0.29, 0.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,0.29,0,0,0\r");
         // A net output a hair below a hundredth is not truncated away.
-        let r = g.guard_move(&[0.0, 1.999_999_3, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[0.0, 1.999_999_3, 0.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 0,2,0,0,0\r");
     }
 
@@ -290,7 +310,9 @@ mod tests {
         let mut g = guards();
         for _ in 0..8 {
             let mut rep = GuardReport::default();
-            g.guard_move(&[0.0, 0.0, 5.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+            g.guard_move(&[0.0, 0.0, 5.0, 0.0, 0.0], &mut rep)
+                .unwrap()
+                .unwrap();
             assert!(rep.is_empty());
         }
         assert_eq!(g.theta_centideg()[2], 13000);
@@ -306,7 +328,10 @@ mod tests {
         }
         g.guard_move(&[0.0, 0.0, 2.5, 0.0, 0.0], &mut rep).unwrap();
         let mut rep = GuardReport::default();
-        let r = g.guard_move(&[1.0, 0.0, 5.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[1.0, 0.0, 5.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ 1,0,2.5,0,0\r");
         assert_eq!(rep.joint_limit_joints, 0b100);
         assert_eq!(g.theta_centideg()[2], 13000);
@@ -329,19 +354,34 @@ mod tests {
 
     #[test]
     fn six_field_mj_carries_a_zero_sixth_field() {
-        let s = ControlSettings { mj_fields: 6, ..ControlSettings::default() };
+        let s = ControlSettings {
+            mj_fields: 6,
+            ..ControlSettings::default()
+        };
         let mut g = Guards::new(&s);
         let mut rep = GuardReport::default();
-        let r = g.guard_move(&[-1.0, 0.0, 0.0, 0.0, 0.0], &mut rep).unwrap().unwrap();
+        let r = g
+            .guard_move(&[-1.0, 0.0, 0.0, 0.0, 0.0], &mut rep)
+            .unwrap()
+            .unwrap();
         assert_eq!(line_str(&r), "MJ -1,0,0,0,0,0\r");
     }
 
     #[test]
     fn checked_line_allows_non_motion_only() {
         let g = guards();
-        assert_eq!(g.checked_line(&Command::ErrorRead).unwrap().as_slice(), b"ER\r");
-        assert_eq!(g.checked_line(&Command::Speed(4)).unwrap().as_slice(), b"SP 4\r");
+        assert_eq!(
+            g.checked_line(&Command::ErrorRead).unwrap().as_slice(),
+            b"ER\r"
+        );
+        assert_eq!(
+            g.checked_line(&Command::Speed(4)).unwrap().as_slice(),
+            b"SP 4\r"
+        );
         assert_eq!(g.checked_line(&Command::Nest), Err(Refusal::NotAllowed));
-        assert!(matches!(g.checked_line(&Command::Speed(200)), Err(Refusal::Encode(_))));
+        assert!(matches!(
+            g.checked_line(&Command::Speed(200)),
+            Err(Refusal::Encode(_))
+        ));
     }
 }

@@ -120,7 +120,9 @@ impl InvariantChecker {
             step_bound_deg: settings.step_bound_deg.map(f64::from),
             window_deg,
             mj_fields: settings.mj_fields,
-            theta_cd: settings.start_pose_deg.map(|p| libm::round(f64::from(p) * 100.0) as i64),
+            theta_cd: settings
+                .start_pose_deg
+                .map(|p| libm::round(f64::from(p) * 100.0) as i64),
             expect: Expect::Free,
             faulted: false,
             buf: [0; MAX_LINE],
@@ -190,7 +192,10 @@ impl InvariantChecker {
     }
 
     fn violation(&self, kind: ViolationKind) -> Violation {
-        Violation { line: self.lines, kind }
+        Violation {
+            line: self.lines,
+            kind,
+        }
     }
 
     fn end_line(&mut self) -> Result<(), Violation> {
@@ -262,14 +267,20 @@ impl InvariantChecker {
     fn track(&mut self, inc_deg: &[f32; 5]) -> Result<(), ViolationKind> {
         for (j, &v) in inc_deg.iter().enumerate() {
             if f64::from(v).abs() > self.step_bound_deg[j] + EPS_DEG {
-                return Err(ViolationKind::StepBound { joint: j as u8, value: v });
+                return Err(ViolationKind::StepBound {
+                    joint: j as u8,
+                    value: v,
+                });
             }
             // The wire carries at most two fraction digits: this recovers its exact value.
             self.theta_cd[j] += libm::round(f64::from(v) * 100.0) as i64;
             let theta = self.theta_cd[j] as f64 / 100.0;
             let (lo, hi) = self.window_deg[j];
             if theta < lo - EPS_DEG || theta > hi + EPS_DEG {
-                return Err(ViolationKind::JointLimit { joint: j as u8, theta_deg: theta as f32 });
+                return Err(ViolationKind::JointLimit {
+                    joint: j as u8,
+                    theta_deg: theta as f32,
+                });
             }
         }
         Ok(())
@@ -299,7 +310,11 @@ pub fn check_transcript(
         }
     }
     c.finish().map_err(CheckError::Violation)?;
-    Ok(TranscriptSummary { lines: c.lines(), motions: c.motions(), theta_deg: c.theta_deg() })
+    Ok(TranscriptSummary {
+        lines: c.lines(),
+        motions: c.motions(),
+        theta_deg: c.theta_deg(),
+    })
 }
 
 /// Why [`check_transcript`] failed.
@@ -344,23 +359,56 @@ mod tests {
 
     #[test]
     fn each_invariant_is_caught() {
-        assert_eq!(kind(check(&[Sent(b"MJ 0,5.01,0,0,0\r")])), ViolationKind::StepBound { joint: 1, value: 5.01 });
+        assert_eq!(
+            kind(check(&[Sent(b"MJ 0,5.01,0,0,0\r")])),
+            ViolationKind::StepBound {
+                joint: 1,
+                value: 5.01
+            }
+        );
         // Elbow window is [5, 130]: 90 + 8 × 5 = 130 is fine, one more 0.01 is not.
         let mut ev: [TranscriptEvent<'_>; 17] = [Reply; 17];
         for i in 0..8 {
             ev[2 * i] = Sent(b"MJ 0,0,5,0,0\rER\r");
         }
         ev[16] = Sent(b"MJ 0,0,0.01,0,0\r");
-        assert!(matches!(kind(check(&ev)), ViolationKind::JointLimit { joint: 2, .. }));
+        assert!(matches!(
+            kind(check(&ev)),
+            ViolationKind::JointLimit { joint: 2, .. }
+        ));
         assert!(check(&ev[..16]).is_ok());
-        assert!(matches!(kind(check(&[Sent(b"MJ 0,nan,0,0,0\r")])), ViolationKind::Unparsable(_)));
-        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0\rMJ 1,0,0,0,0\r")])), ViolationKind::NotErAfterMotion);
-        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0\rER\rER\r")])), ViolationKind::CommandWhileAwaitingReply);
-        assert_eq!(kind(check(&[Sent(b"ER\r"), Reply, Fault, Sent(b"ER\r")])), ViolationKind::CommandAfterFault);
-        assert_eq!(kind(check(&[Sent(b"MJ 1,0,0,0,0,0\r")])), ViolationKind::WrongFieldCount { found: 6 });
-        assert_eq!(kind(check(&[Sent(b"NT\r")])), ViolationKind::UntrackedMotion);
-        assert_eq!(kind(check(&[Sent(b"MJ 1,0")])), ViolationKind::UnterminatedLine);
-        assert_eq!(kind(check(&[Sent(&[b'W'; 70]), Sent(b"\r")])), ViolationKind::LineTooLong);
+        assert!(matches!(
+            kind(check(&[Sent(b"MJ 0,nan,0,0,0\r")])),
+            ViolationKind::Unparsable(_)
+        ));
+        assert_eq!(
+            kind(check(&[Sent(b"MJ 1,0,0,0,0\rMJ 1,0,0,0,0\r")])),
+            ViolationKind::NotErAfterMotion
+        );
+        assert_eq!(
+            kind(check(&[Sent(b"MJ 1,0,0,0,0\rER\rER\r")])),
+            ViolationKind::CommandWhileAwaitingReply
+        );
+        assert_eq!(
+            kind(check(&[Sent(b"ER\r"), Reply, Fault, Sent(b"ER\r")])),
+            ViolationKind::CommandAfterFault
+        );
+        assert_eq!(
+            kind(check(&[Sent(b"MJ 1,0,0,0,0,0\r")])),
+            ViolationKind::WrongFieldCount { found: 6 }
+        );
+        assert_eq!(
+            kind(check(&[Sent(b"NT\r")])),
+            ViolationKind::UntrackedMotion
+        );
+        assert_eq!(
+            kind(check(&[Sent(b"MJ 1,0")])),
+            ViolationKind::UnterminatedLine
+        );
+        assert_eq!(
+            kind(check(&[Sent(&[b'W'; 70]), Sent(b"\r")])),
+            ViolationKind::LineTooLong
+        );
     }
 
     #[test]
@@ -373,14 +421,23 @@ mod tests {
 
     #[test]
     fn lf_and_crlf_terminated_transcript_files_are_read() {
-        let s = check(&[Sent(b"MJ 1,0,0,0,0\nER\n"), Reply, Sent(b"MJ 1,0,0,0,0\r\nER\r\n"), Reply]).unwrap();
+        let s = check(&[
+            Sent(b"MJ 1,0,0,0,0\nER\n"),
+            Reply,
+            Sent(b"MJ 1,0,0,0,0\r\nER\r\n"),
+            Reply,
+        ])
+        .unwrap();
         assert_eq!(s.lines, 4);
         assert_eq!(s.theta_deg[0], 2.0);
     }
 
     #[test]
     fn six_field_settings_need_six_fields_with_a_zero_sixth() {
-        let s = ControlSettings { mj_fields: 6, ..ControlSettings::default() };
+        let s = ControlSettings {
+            mj_fields: 6,
+            ..ControlSettings::default()
+        };
         assert!(check_transcript(&s, &[Sent(b"MJ 1,0,0,0,0,0\r")]).is_ok());
         assert_eq!(
             kind(check_transcript(&s, &[Sent(b"MJ 1,0,0,0,0,1\r")])),

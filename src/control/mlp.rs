@@ -191,8 +191,14 @@ mod tests {
     #[test]
     fn non_finite_inputs_are_errors_naming_the_index() {
         let mlp = Mlp::new(&net()).unwrap();
-        assert_eq!(mlp.infer(&[1.0, f32::NAN]), Err(MlpError::NonFiniteInput(1)));
-        assert_eq!(mlp.infer(&[f32::INFINITY, 0.0]), Err(MlpError::NonFiniteInput(0)));
+        assert_eq!(
+            mlp.infer(&[1.0, f32::NAN]),
+            Err(MlpError::NonFiniteInput(1))
+        );
+        assert_eq!(
+            mlp.infer(&[f32::INFINITY, 0.0]),
+            Err(MlpError::NonFiniteInput(0))
+        );
     }
 
     #[test]

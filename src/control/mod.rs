@@ -18,7 +18,9 @@ pub mod telemetry;
 
 pub use controller::{Batch, Controller, StepOutput, BATCH_CAPACITY};
 pub use guards::{Guards, Refusal, Released};
-pub use invariants::{check_transcript, InvariantChecker, TranscriptEvent, Violation, ViolationKind};
+pub use invariants::{
+    check_transcript, InvariantChecker, TranscriptEvent, Violation, ViolationKind,
+};
 pub use mlp::{Mlp, MlpBuildError, MlpError};
 pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,

@@ -65,9 +65,21 @@ pub trait ApproachPolicy {
 }
 
 const APPROACH_FIELDS: [[&str; 3]; ZONES] = [
-    ["model.approach[0][0]", "model.approach[0][1]", "model.approach[0][2]"],
-    ["model.approach[1][0]", "model.approach[1][1]", "model.approach[1][2]"],
-    ["model.approach[2][0]", "model.approach[2][1]", "model.approach[2][2]"],
+    [
+        "model.approach[0][0]",
+        "model.approach[0][1]",
+        "model.approach[0][2]",
+    ],
+    [
+        "model.approach[1][0]",
+        "model.approach[1][1]",
+        "model.approach[1][2]",
+    ],
+    [
+        "model.approach[2][0]",
+        "model.approach[2][1]",
+        "model.approach[2][2]",
+    ],
 ];
 
 type ApproachMlp = Mlp<4, { servo_models::APPROACH_HIDDEN }, 1>;
@@ -92,16 +104,16 @@ impl LearnedApproach {
         let seed = build(0, 0)?;
         let mut nets = [[seed; 3]; ZONES];
         let mut ranges = [[(f32::MIN, f32::MAX); 2]; ZONES];
-        for z in 0..ZONES {
-            for j in 0..3 {
+        for (z, (row, zone_ranges)) in nets.iter_mut().zip(ranges.iter_mut()).enumerate() {
+            for (j, slot) in row.iter_mut().enumerate() {
                 let mlp = build(z, j)?;
-                for (k, r) in ranges[z].iter_mut().enumerate() {
+                for (k, r) in zone_ranges.iter_mut().enumerate() {
                     let (lo, hi) = mlp.input_range()[2 + k];
                     *r = (r.0.max(lo), r.1.min(hi));
                 }
-                nets[z][j] = mlp;
+                *slot = mlp;
             }
-            if ranges[z].iter().any(|&(lo, hi)| lo > hi) {
+            if zone_ranges.iter().any(|&(lo, hi)| lo > hi) {
                 // The three nets of this zone share no (du, dv): nothing can be fed to all.
                 return Err(SettingsError {
                     field: APPROACH_FIELDS[z][0],
@@ -248,7 +260,10 @@ mod tests {
         assert!((d[0] - 2.0).abs() < 1e-2, "{d:?}");
         assert!((d[1] - 1.333).abs() < 1e-2, "{d:?}");
         assert!((d[2] - 1.0).abs() < 1e-2, "{d:?}");
-        let bad = ApproachContext { effector_px: [f32::NAN, 0.0], ..ctx };
+        let bad = ApproachContext {
+            effector_px: [f32::NAN, 0.0],
+            ..ctx
+        };
         assert!(p.increments(&bad).iter().all(|v| v.is_nan()));
     }
 
@@ -261,7 +276,9 @@ mod tests {
         let mut m = model();
         m.plane.input_range[0] = (1.0, 1.0);
         assert_eq!(
-            LearnedPlane::new(&m, PlaneNetVariant::Ratio).unwrap_err().field,
+            LearnedPlane::new(&m, PlaneNetVariant::Ratio)
+                .unwrap_err()
+                .field,
             "model.plane"
         );
         // The image variant does not need the ratio net.

@@ -187,7 +187,10 @@ fn acquire_plane_approach_done_with_exact_bytes() {
     assert_eq!(k.frame(Some((330.0, 185.0)), OBJ, FIX, Some(0)), "");
     assert_eq!(k.frame(Some((330.0, 185.0)), OBJ, FIX, None), "");
     // e = (10, −5) → (5, −2.5) → 0.5, 0.25, 0.25. The fixed mark may be hidden in Approach.
-    assert_eq!(k.frame(Some((330.0, 185.0)), OBJ, NONE, None), "MJ 0,0.5,0.25,0.25,0\rER\r");
+    assert_eq!(
+        k.frame(Some((330.0, 185.0)), OBJ, NONE, None),
+        "MJ 0,0.5,0.25,0.25,0\rER\r"
+    );
     assert_eq!(k.frame(Some((339.0, 181.0)), OBJ, FIX, Some(0)), "");
     assert_eq!(k.frame(Some((339.0, 181.0)), OBJ, FIX, None), "");
     // |e| = √2 ≤ 3: counting, no motion; the second such frame → Done.
@@ -216,7 +219,10 @@ fn counting_towards_done_restarts_when_the_error_grows() {
     assert_eq!(k.frame(near, OBJ, FIX, None), "");
     assert_eq!(k.tel().done_count, 1);
     // The error grows again: a move, and the count restarts.
-    assert_eq!(k.frame(Some((336.0, 180.0)), OBJ, FIX, None), "MJ 0,0.2,0,0.1,0\rER\r");
+    assert_eq!(
+        k.frame(Some((336.0, 180.0)), OBJ, FIX, None),
+        "MJ 0,0.2,0,0.1,0\rER\r"
+    );
     assert_eq!(k.tel().done_count, 0);
 }
 
@@ -293,7 +299,10 @@ fn marker_lost_too_long_faults_and_nothing_follows() {
         }
     }
     let t = faulted_at.expect("marker-loss watchdog fired");
-    assert!(t - lost_at > limit && t - lost_at <= limit + PERIOD_US, "{t} {lost_at}");
+    assert!(
+        t - lost_at > limit && t - lost_at <= limit + PERIOD_US,
+        "{t} {lost_at}"
+    );
     assert_eq!(k.tel().fault, Some(FaultReason::MarkerLost));
     assert_eq!(k.frame(G0, OBJ, FIX, None), "");
     assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
@@ -333,7 +342,10 @@ fn reply_watchdog_uses_the_deadline_of_the_move() {
     k.frame_at(0, 1_000, G0, OBJ, FIX, None);
     k.frame_at(1, 2_000, G0, OBJ, FIX, Some(0));
     k.frame_at(2, 3_000, G0, OBJ, FIX, None);
-    assert_eq!(k.frame_at(3, 4_000, G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    assert_eq!(
+        k.frame_at(3, 4_000, G0, OBJ, FIX, None),
+        "MJ 5,0,0,0,0\rER\r"
+    );
     // Deadline: base + 5° × per_degree from t = 4 000.
     let deadline = 4_000 + s.reply_timeout.base_us + 5 * s.reply_timeout.per_degree_us;
     assert_eq!(k.ctl.reply_deadline_us(), Some(deadline));
@@ -344,7 +356,11 @@ fn reply_watchdog_uses_the_deadline_of_the_move() {
         assert_eq!(k.frame_at(seq, t, G0, OBJ, FIX, None), "");
         seq += 1;
     }
-    assert_eq!(k.ctl.state(), State::Plane, "at {t} the deadline {deadline} has not passed");
+    assert_eq!(
+        k.ctl.state(),
+        State::Plane,
+        "at {t} the deadline {deadline} has not passed"
+    );
     k.frame_at(seq, deadline + 1, G0, OBJ, FIX, None);
     assert_eq!(k.ctl.fault_reason(), Some(FaultReason::ReplyTimeout));
     // A late reply changes nothing.
@@ -377,7 +393,11 @@ fn frame_watchdog_gap_and_order() {
     let mut k = Fake::new();
     k.frame_at(0, 1_000, G0, OBJ, FIX, None);
     k.frame_at(1, 1_000 + s.frame_timeout_us, G0, OBJ, FIX, None);
-    assert_eq!(k.ctl.state(), State::Acquire, "a gap of exactly the timeout is fine");
+    assert_eq!(
+        k.ctl.state(),
+        State::Acquire,
+        "a gap of exactly the timeout is fine"
+    );
     k.frame_at(2, 2_001 + 2 * s.frame_timeout_us, G0, OBJ, FIX, None);
     assert_eq!(k.ctl.fault_reason(), Some(FaultReason::FrameTimeout));
     // Non-increasing sequence number, then non-increasing timestamp.
@@ -420,7 +440,10 @@ impl PlanePolicy for Target {
 
 fn with_policies(a: [f32; 3], p: f32) -> Fake<Fixed, Target> {
     let s = settings();
-    let mut k = Fake::with(Controller::with_policies(&s, Fixed(a), Target(p)).unwrap(), &s);
+    let mut k = Fake::with(
+        Controller::with_policies(&s, Fixed(a), Target(p)).unwrap(),
+        &s,
+    );
     k.frame(NONE, NONE, NONE, None);
     k.frame(G0, OBJ, FIX, Some(0));
     k.frame(G0, OBJ, FIX, None);
@@ -505,7 +528,10 @@ fn unusable_blobs_count_as_missing() {
 
 #[test]
 fn no_speed_setting_means_a_bare_er_handshake() {
-    let s = ControlSettings { speed: None, ..settings() };
+    let s = ControlSettings {
+        speed: None,
+        ..settings()
+    };
     let mut k = Fake::with(Controller::new(&s, &model()).unwrap(), &s);
     assert_eq!(k.frame(NONE, NONE, NONE, None), "ER\r");
 }
@@ -514,11 +540,29 @@ fn no_speed_setting_means_a_bare_er_handshake() {
 fn invalid_settings_and_models_are_refused_by_new() {
     let mut s = settings();
     s.joint_limits_deg[1] = (30.0, -30.0);
-    assert_eq!(Controller::new(&s, &model()).err().map(|e| e.field), Some("joint_limits_deg[1]"));
+    assert_eq!(
+        Controller::new(&s, &model()).err().map(|e| e.field),
+        Some("joint_limits_deg[1]")
+    );
     let mut m = model();
     m.approach[0][2].input_range[3] = (f32::NAN, 1.0);
     assert_eq!(
         Controller::new(&settings(), &m).err().map(|e| e.field),
         Some("model.approach[0][2]")
     );
+}
+
+#[test]
+fn the_compiled_in_model_is_accepted() {
+    // Only that it builds and steps: its values are a placeholder until the trainer lands.
+    let mut ctl = Controller::new(&ControlSettings::default(), &servo_models::DEFAULT).unwrap();
+    let out = ctl.step(
+        &Features {
+            seq: 1,
+            t_us: 1,
+            ..Features::default()
+        },
+        None,
+    );
+    assert_eq!(out.batch.as_slice(), b"SP 4\rER\r");
 }

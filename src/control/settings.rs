@@ -138,7 +138,9 @@ impl core::fmt::Display for Problem {
             Self::NotPositive => f.write_str("must be greater than zero"),
             Self::OutOfRange => f.write_str("is out of its allowed range"),
             Self::MinNotBelowMax => f.write_str("min must be below max"),
-            Self::NoRoomInsideMargin => f.write_str("leaves no room between min+margin and max-margin"),
+            Self::NoRoomInsideMargin => {
+                f.write_str("leaves no room between min+margin and max-margin")
+            }
             Self::OutsideLimits => f.write_str("lies outside the joint limits minus margin"),
             Self::Unencodable => f.write_str("cannot be encoded as a command"),
             Self::Model(e) => write!(f, "{e}"),
@@ -344,34 +346,83 @@ mod tests {
         s.joint_limits_deg[3] = (10.0, 10.0);
         assert_eq!(
             s.validate(),
-            Err(SettingsError { field: "joint_limits_deg[3]", problem: Problem::MinNotBelowMax })
+            Err(SettingsError {
+                field: "joint_limits_deg[3]",
+                problem: Problem::MinNotBelowMax
+            })
         );
         s.joint_limits_deg[3] = (20.0, 10.0);
         assert_eq!(s.validate().unwrap_err().field, "joint_limits_deg[3]");
     }
 
+    type Case = (fn(&mut ControlSettings), &'static str, Problem);
+
     #[test]
     fn each_bad_field_is_named() {
-        let cases: [(fn(&mut ControlSettings), &str, Problem); 14] = [
+        let cases: [Case; 14] = [
             (|s| s.gain = f32::NAN, "gain", Problem::NotFinite),
             (|s| s.gain = 0.0, "gain", Problem::NotPositive),
-            (|s| s.tolerance_px = -1.0, "tolerance_px", Problem::NotPositive),
+            (
+                |s| s.tolerance_px = -1.0,
+                "tolerance_px",
+                Problem::NotPositive,
+            ),
             (|s| s.done_frames = 0, "done_frames", Problem::NotPositive),
-            (|s| s.zone_thresholds_deg = (5.0, -5.0), "zone_thresholds_deg", Problem::MinNotBelowMax),
-            (|s| s.step_bound_deg[2] = 0.0, "step_bound_deg[2]", Problem::NotPositive),
-            (|s| s.step_bound_deg[4] = 1000.0, "step_bound_deg[4]", Problem::OutOfRange),
-            (|s| s.joint_margin_deg = 70.0, "joint_margin_deg", Problem::NoRoomInsideMargin),
-            (|s| s.start_pose_deg[2] = 132.0, "start_pose_deg[2]", Problem::OutsideLimits),
-            (|s| s.plane_tolerance_deg = 0.001, "plane_tolerance_deg", Problem::OutOfRange),
+            (
+                |s| s.zone_thresholds_deg = (5.0, -5.0),
+                "zone_thresholds_deg",
+                Problem::MinNotBelowMax,
+            ),
+            (
+                |s| s.step_bound_deg[2] = 0.0,
+                "step_bound_deg[2]",
+                Problem::NotPositive,
+            ),
+            (
+                |s| s.step_bound_deg[4] = 1000.0,
+                "step_bound_deg[4]",
+                Problem::OutOfRange,
+            ),
+            (
+                |s| s.joint_margin_deg = 70.0,
+                "joint_margin_deg",
+                Problem::NoRoomInsideMargin,
+            ),
+            (
+                |s| s.start_pose_deg[2] = 132.0,
+                "start_pose_deg[2]",
+                Problem::OutsideLimits,
+            ),
+            (
+                |s| s.plane_tolerance_deg = 0.001,
+                "plane_tolerance_deg",
+                Problem::OutOfRange,
+            ),
             (|s| s.mj_fields = 4, "mj_fields", Problem::OutOfRange),
-            (|s| s.frame_timeout_us = 0, "frame_timeout_us", Problem::NotPositive),
-            (|s| s.reply_timeout.base_us = 0, "reply_timeout.base_us", Problem::NotPositive),
-            (|s| s.marker_loss_timeout_us = 0, "marker_loss_timeout_us", Problem::NotPositive),
+            (
+                |s| s.frame_timeout_us = 0,
+                "frame_timeout_us",
+                Problem::NotPositive,
+            ),
+            (
+                |s| s.reply_timeout.base_us = 0,
+                "reply_timeout.base_us",
+                Problem::NotPositive,
+            ),
+            (
+                |s| s.marker_loss_timeout_us = 0,
+                "marker_loss_timeout_us",
+                Problem::NotPositive,
+            ),
         ];
         for (mutate, field, problem) in cases {
             let mut s = ControlSettings::default();
             mutate(&mut s);
-            assert_eq!(s.validate(), Err(SettingsError { field, problem }), "{field}");
+            assert_eq!(
+                s.validate(),
+                Err(SettingsError { field, problem }),
+                "{field}"
+            );
         }
     }
 
@@ -387,10 +438,16 @@ mod tests {
 
     #[test]
     fn reply_deadline_grows_with_the_move() {
-        let t = ReplyTimeout { base_us: 1000, per_degree_us: 200 };
+        let t = ReplyTimeout {
+            base_us: 1000,
+            per_degree_us: 200,
+        };
         assert_eq!(t.span_us(0), 1000);
         assert_eq!(t.span_us(250), 1500); // 2.5° → +500 µs
-        let huge = ReplyTimeout { base_us: u64::MAX, per_degree_us: u64::MAX };
+        let huge = ReplyTimeout {
+            base_us: u64::MAX,
+            per_degree_us: u64::MAX,
+        };
         assert_eq!(huge.span_us(u32::MAX), u64::MAX);
     }
 }

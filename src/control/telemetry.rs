@@ -191,7 +191,13 @@ impl Telemetry {
 
     /// One JSON object (no trailing newline). Non-finite numbers are written as `null`.
     pub fn write_json<W: Write>(&self, w: &mut W) -> fmt::Result {
-        write!(w, "{{\"seq\":{},\"t_us\":{},\"state\":\"{}\"", self.seq, self.t_us, self.state.as_str())?;
+        write!(
+            w,
+            "{{\"seq\":{},\"t_us\":{},\"state\":\"{}\"",
+            self.seq,
+            self.t_us,
+            self.state.as_str()
+        )?;
         w.write_str(",\"markers\":[")?;
         for (i, m) in self.markers.iter().enumerate() {
             if i > 0 {
@@ -220,8 +226,16 @@ impl Telemetry {
             Some(t) => num(w, t)?,
             None => w.write_str("null")?,
         }
-        opt_arr(w, "displacement_px", self.displacement_px.as_ref().map(|a| &a[..]))?;
-        opt_arr(w, "requested_deg", self.requested_deg.as_ref().map(|a| &a[..]))?;
+        opt_arr(
+            w,
+            "displacement_px",
+            self.displacement_px.as_ref().map(|a| &a[..]),
+        )?;
+        opt_arr(
+            w,
+            "requested_deg",
+            self.requested_deg.as_ref().map(|a| &a[..]),
+        )?;
         opt_arr(w, "sent_deg", self.sent_deg.as_ref().map(|a| &a[..]))?;
         w.write_str(",\"guards\":[")?;
         let mut first = true;
@@ -257,7 +271,11 @@ impl Telemetry {
             Some(f) => write!(w, ",\"fault\":\"{}\"", f.as_str())?,
             None => w.write_str(",\"fault\":null")?,
         }
-        write!(w, ",\"stop_requested\":{},\"batch_len\":{}}}", self.stop_requested, self.batch_len)
+        write!(
+            w,
+            ",\"stop_requested\":{},\"batch_len\":{}}}",
+            self.stop_requested, self.batch_len
+        )
     }
 }
 
@@ -320,13 +338,21 @@ mod tests {
     fn telemetry_is_small_and_copy() {
         fn is_copy<T: Copy>() {}
         is_copy::<Telemetry>();
-        assert!(core::mem::size_of::<Telemetry>() <= 256, "{}", core::mem::size_of::<Telemetry>());
+        assert!(
+            core::mem::size_of::<Telemetry>() <= 256,
+            "{}",
+            core::mem::size_of::<Telemetry>()
+        );
     }
 
     #[test]
     fn json_line_has_the_fields_and_nulls_for_non_finite() {
         let mut t = Telemetry::new(7, 1234, State::Approach, [0.0, 30.0, 90.0, 0.0, 0.0]);
-        t.markers[0] = Some(BlobSummary { cx: 1.5, cy: 2.0, area: 30 });
+        t.markers[0] = Some(BlobSummary {
+            cx: 1.5,
+            cy: 2.0,
+            area: 30,
+        });
         t.error_px = Some([3.0, -4.0]);
         t.requested_deg = Some([0.0, f32::NAN, 1.0, 0.0, 0.0]);
         t.guards.flags = GuardReport::STEP_BOUND | GuardReport::JOINT_LIMIT;
@@ -334,11 +360,20 @@ mod tests {
         let mut b = Buf { b: [0; 2048], n: 0 };
         t.write_json(&mut b).unwrap();
         let s = core::str::from_utf8(&b.b[..b.n]).unwrap();
-        assert!(s.starts_with("{\"seq\":7,\"t_us\":1234,\"state\":\"approach\""), "{s}");
-        assert!(s.contains("\"markers\":[{\"cx\":1.5,\"cy\":2,\"area\":30},null,null]"), "{s}");
+        assert!(
+            s.starts_with("{\"seq\":7,\"t_us\":1234,\"state\":\"approach\""),
+            "{s}"
+        );
+        assert!(
+            s.contains("\"markers\":[{\"cx\":1.5,\"cy\":2,\"area\":30},null,null]"),
+            "{s}"
+        );
         assert!(s.contains("\"error_px\":[3,-4]"), "{s}");
         assert!(s.contains("\"requested_deg\":[0,null,1,0,0]"), "{s}");
-        assert!(s.contains("\"guards\":[\"step_bound\",\"joint_limit\"]"), "{s}");
+        assert!(
+            s.contains("\"guards\":[\"step_bound\",\"joint_limit\"]"),
+            "{s}"
+        );
         assert!(s.contains("\"fault\":\"arm_error\""), "{s}");
         assert!(s.ends_with('}'), "{s}");
     }
