@@ -11,7 +11,10 @@
 //! OpenCV: the centre of pixel (i, j) is the point (u, v) = (i, j), so `u = fx·X/Z + cx`,
 //! `v = fy·Y/Z + cy` address pixel centres directly. With the thesis pose v grows with Z_B.
 
-use std::prelude::rust_2021::*;
+use std::{
+    format,
+    string::{String, ToString},
+};
 
 use crate::sim::config::InvalidField;
 use serde::{Deserialize, Serialize};
@@ -21,7 +24,7 @@ pub const NEAR_PLANE_MM: f64 = 1.0;
 
 /// A pinhole camera placed in the arm base frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Camera {
     /// Rows: the camera axes x_c, y_c, z_c in base coordinates (an orthonormal, right-handed
     /// matrix mapping base directions to camera directions).

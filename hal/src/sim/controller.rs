@@ -57,7 +57,7 @@ pub const GARBAGE_REPLY: &[u8] = b"#?\xfe*E\r";
 pub const MAX_LINE: usize = 128;
 
 /// Joint speed as a function of `SP` (see the module doc).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct JointSpeedModel {
     /// Joint speed at SP 0, deg/s.
@@ -100,7 +100,7 @@ impl JointSpeedModel {
 
 /// Fault injection for the hardware-in-the-loop tests. All off by default. Command indices
 /// are transcript indices (0-based, every non-empty received line counts).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerFaults {
     /// Never answer an `ER` whose command index is ≥ this.
@@ -114,7 +114,7 @@ pub struct ControllerFaults {
 }
 
 /// Configuration of the fake controller (TOML-friendly: every field has a default).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// Fields an `MJ` must carry: 5 or 6.

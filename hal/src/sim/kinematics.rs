@@ -64,7 +64,7 @@ pub const DH_TABLE: [DhLink; 5] = [
 ];
 
 /// Per-joint ranges in degrees (inclusive).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLimits {
     /// Lower bound per joint (W, S, E, P, R), degrees.
