@@ -23,7 +23,7 @@
 //!   has no vertical part, else the whole frame — and copied per frame; shapes are rasterised
 //!   over their own rows only.
 
-use std::prelude::rust_2021::*;
+use std::{format, vec::Vec};
 
 use crate::sim::config::InvalidField;
 use crate::sim::kinematics::{tool_point, Joints};
@@ -459,6 +459,7 @@ mod tests {
     use crate::sim::camera::Camera;
     use crate::sim::kinematics::START_POSE;
     use crate::sim::scene::{SceneConfig, SCENE_MARKERS};
+    use std::vec;
 
     fn renderer(settings: RenderSettings, scene: SceneConfig) -> Renderer {
         Renderer::new(Scene::new(Camera::thesis(), scene).unwrap(), settings, 7).unwrap()

@@ -22,7 +22,7 @@
 //!   centres at integer (u, v), see `camera`). Expected blobs are clipped to the image and
 //!   ignore occlusion between objects.
 
-use std::prelude::rust_2021::*;
+use std::format;
 
 use crate::sim::camera::Camera;
 use crate::sim::config::InvalidField;
@@ -505,6 +505,7 @@ pub fn clip_to_rect(poly: &[[f64; 2]], lo: [f64; 2], hi: [f64; 2]) -> Polygon {
 mod tests {
     use super::*;
     use crate::sim::kinematics::{tool_point, START_POSE};
+    use std::{vec, vec::Vec};
 
     fn thesis() -> Scene {
         Scene::new(Camera::thesis(), SceneConfig::default()).unwrap()
