@@ -482,7 +482,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         if approach {
             self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
         }
-        self.iteration += 1;
+        self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
         self.outstanding = Some(Outstanding {
             deadline_us: t_us.saturating_add(span),

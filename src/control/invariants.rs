@@ -209,7 +209,7 @@ impl InvariantChecker {
             self.check_line(&line[..len])
         };
         let out = result.map_err(|kind| self.violation(kind));
-        self.lines += 1;
+        self.lines = self.lines.saturating_add(1);
         out
     }
 
@@ -258,7 +258,7 @@ impl InvariantChecker {
             _ => {}
         }
         if cmd.is_motion() {
-            self.motions += 1;
+            self.motions = self.motions.saturating_add(1);
             self.expect = Expect::ErOfMotion;
         }
         Ok(())
