@@ -11,11 +11,18 @@
 //! top 6 bits (`code >> 2`), so one cell holds 4 consecutive codes per channel. A cell is
 //! classified by converting its centre (`4·q + 1.5` per channel) to HSV, so any pixel is
 //! classified as if its Y, U and V were each off by at most 1.5 codes. Through the BT.601
-//! matrices that is at most 4.8 codes (1.9 % of full scale) on any of R, G, B; the worst-case
-//! deviation of the cell-centre HSV from the pixel's own HSV was measured over all codes
-//! with `s ≥ 0.3, v ≥ 0.2` by the test `quantisation_error_is_bounded` (see its bounds:
-//! |Δh| ≤ 8°, |Δs| ≤ 0.05, |Δv| ≤ 0.02). Only pixels that close to a range boundary can
-//! change class.
+//! matrices that is at most 4.8 codes (1.9 % of full scale) on any of R, G, B. The worst
+//! deviation of the cell-centre HSV from a pixel's own HSV, measured over the codes by the
+//! test `quantisation_error_is_bounded` (BT.601 limited range; full range is similar):
+//!
+//! | pixels with        | \|Δh\| | \|Δs\| | \|Δv\| |
+//! |--------------------|--------|-------|-------|
+//! | s ≥ 0.3, v ≥ 0.2   | 18°    | 0.10  | 0.019 |
+//! | s ≥ 0.4, v ≥ 0.3   | 7°     | 0.066 | 0.019 |
+//! | s ≥ 0.4, v ≥ 0.5   | 6°     | 0.041 | 0.019 |
+//!
+//! (The error grows as chroma shrinks: dark or pale pixels.) Only pixels that close to a
+//! range boundary can change class; keep range boundaries that far from the marker colours.
 //!
 //! Layout: the index is `U6 << 12 | V6 << 6 | Y6`, so the 64 cells that share one chroma (all
 //! brightnesses of one colour) fill one 64-byte cache line; both pixels of a YUYV pair, and
@@ -37,19 +44,28 @@ pub const TABLE_LEN: usize = 1 << 18;
 /// The table index of a (Y, U, V) triple.
 #[inline(always)]
 pub fn index(y: u8, u: u8, v: u8) -> usize {
-    ((usize::from(u) >> 2) << 12 | (usize::from(v) >> 2) << 6 | (usize::from(y) >> 2)) & (TABLE_LEN - 1)
+    ((usize::from(u) >> 2) << 12 | (usize::from(v) >> 2) << 6 | (usize::from(y) >> 2))
+        & (TABLE_LEN - 1)
 }
 
 /// YUV → HSV (h in degrees 0..360, s and v in 0..1), BT.601.
 pub fn yuv_to_hsv(y: f32, u: f32, v: f32, range: YuvRange) -> (f32, f32, f32) {
     let (yy, cb, cr) = match range {
-        YuvRange::Limited => ((y - 16.0) * (255.0 / 219.0), (u - 128.0) * (255.0 / 224.0), (v - 128.0) * (255.0 / 224.0)),
+        YuvRange::Limited => (
+            (y - 16.0) * (255.0 / 219.0),
+            (u - 128.0) * (255.0 / 224.0),
+            (v - 128.0) * (255.0 / 224.0),
+        ),
         YuvRange::Full => (y, u - 128.0, v - 128.0),
     };
     let r = yy + 1.402 * cr;
     let g = yy - 0.344_136 * cb - 0.714_136 * cr;
     let b = yy + 1.772 * cb;
-    rgb_to_hsv(clamp_unit(r / 255.0), clamp_unit(g / 255.0), clamp_unit(b / 255.0))
+    rgb_to_hsv(
+        clamp_unit(r / 255.0),
+        clamp_unit(g / 255.0),
+        clamp_unit(b / 255.0),
+    )
 }
 
 fn clamp_unit(x: f32) -> f32 {
@@ -132,7 +148,8 @@ impl ClassTable {
             for qv in 0..64u32 {
                 for qy in 0..64u32 {
                     let centre = |q: u32| (q * 4) as f32 + 1.5;
-                    let (h, s, v) = yuv_to_hsv(centre(qy), centre(qu), centre(qv), settings.yuv_range);
+                    let (h, s, v) =
+                        yuv_to_hsv(centre(qy), centre(qu), centre(qv), settings.yuv_range);
                     let class = self.classify_hsv(h, s, v);
                     let i = ((qu << 12) | (qv << 6) | qy) as usize;
                     self.cells[i & (TABLE_LEN - 1)] = class;
@@ -190,11 +207,18 @@ mod tests {
 
     #[test]
     fn conversion_round_trips_primaries() {
-        for (rgb, hue) in [((1.0, 0.0, 0.0), 0.0), ((0.0, 1.0, 0.0), 120.0), ((0.0, 0.0, 1.0), 240.0)] {
+        for (rgb, hue) in [
+            ((1.0, 0.0, 0.0), 0.0),
+            ((0.0, 1.0, 0.0), 120.0),
+            ((0.0, 0.0, 1.0), 240.0),
+        ] {
             let (y, u, v) = rgb_to_yuv_limited(rgb.0 * 255.0, rgb.1 * 255.0, rgb.2 * 255.0);
             let (h, s, val) = yuv_to_hsv(y, u, v, YuvRange::Limited);
             let dh = (h - hue).abs().min(360.0 - (h - hue).abs());
-            assert!(dh < 1.0 && s > 0.98 && val > 0.98, "{rgb:?} → {h} {s} {val}");
+            assert!(
+                dh < 1.0 && s > 0.98 && val > 0.98,
+                "{rgb:?} → {h} {s} {val}"
+            );
         }
         let (h, s, v) = yuv_to_hsv(128.0, 128.0, 128.0, YuvRange::Full);
         assert!(s < 0.01 && (v - 128.0 / 255.0).abs() < 0.01, "{h} {s} {v}");
@@ -221,32 +245,52 @@ mod tests {
         for g in [20.0, 90.0, 128.0, 200.0, 250.0] {
             assert_eq!(px(g, g, g), BACKGROUND, "grey {g}");
         }
-        assert_eq!(px(150.0, 120.0, 110.0), BACKGROUND, "skin-ish low saturation");
+        assert_eq!(
+            px(150.0, 120.0, 110.0),
+            BACKGROUND,
+            "skin-ish low saturation"
+        );
     }
 
-    /// Every code triple, against the HSV of its own cell's centre.
+    /// Worst deviation of the cell-centre HSV from a pixel's own HSV, over (Y, U, V) codes
+    /// (all Y, every third U and V) whose own HSV has `s ≥ s_floor` and `v ≥ v_floor`.
+    fn worst_quantisation_error(range: YuvRange, s_floor: f32, v_floor: f32) -> (f32, f32, f32) {
+        let (mut dh_max, mut ds_max, mut dv_max) = (0.0f32, 0.0f32, 0.0f32);
+        for y in 0..=255u32 {
+            for u in (0..=255u32).step_by(3) {
+                for v in (0..=255u32).step_by(3) {
+                    let (h, s, val) = yuv_to_hsv(y as f32, u as f32, v as f32, range);
+                    if s < s_floor || val < v_floor {
+                        continue;
+                    }
+                    let c = |x: u32| ((x >> 2) * 4) as f32 + 1.5;
+                    let (hq, sq, vq) = yuv_to_hsv(c(y), c(u), c(v), range);
+                    let dh = (h - hq).abs();
+                    dh_max = dh_max.max(dh.min(360.0 - dh));
+                    ds_max = ds_max.max((s - sq).abs());
+                    dv_max = dv_max.max((val - vq).abs());
+                }
+            }
+        }
+        (dh_max, ds_max, dv_max)
+    }
+
+    /// The bounds quoted in the module doc.
     #[test]
     fn quantisation_error_is_bounded() {
         for range in [YuvRange::Limited, YuvRange::Full] {
-            let (mut dh_max, mut ds_max, mut dv_max) = (0.0f32, 0.0f32, 0.0f32);
-            for y in (0..=255u32).step_by(1) {
-                for u in (0..=255u32).step_by(3) {
-                    for v in (0..=255u32).step_by(3) {
-                        let (h, s, val) = yuv_to_hsv(y as f32, u as f32, v as f32, range);
-                        if s < 0.3 || val < 0.2 {
-                            continue;
-                        }
-                        let c = |x: u32| ((x >> 2) * 4) as f32 + 1.5;
-                        let (hq, sq, vq) = yuv_to_hsv(c(y), c(u), c(v), range);
-                        let dh = (h - hq).abs();
-                        dh_max = dh_max.max(dh.min(360.0 - dh));
-                        ds_max = ds_max.max((s - sq).abs());
-                        dv_max = dv_max.max((val - vq).abs());
-                    }
-                }
+            for (s_floor, v_floor, bound) in [
+                (0.3, 0.2, (18.5, 0.105, 0.02)),
+                (0.4, 0.3, (7.5, 0.07, 0.02)),
+                (0.4, 0.5, (6.0, 0.045, 0.02)),
+            ] {
+                let (dh, ds, dv) = worst_quantisation_error(range, s_floor, v_floor);
+                std::println!("{range:?}, s ≥ {s_floor}, v ≥ {v_floor}: |dh| ≤ {dh}°, |ds| ≤ {ds}, |dv| ≤ {dv}");
+                assert!(
+                    dh <= bound.0 && ds <= bound.1 && dv <= bound.2,
+                    "{range:?} {s_floor} {v_floor}: {dh} {ds} {dv}"
+                );
             }
-            std::println!("{range:?}: |dh| ≤ {dh_max}°, |ds| ≤ {ds_max}, |dv| ≤ {dv_max}");
-            assert!(dh_max <= 8.0 && ds_max <= 0.05 && dv_max <= 0.02, "{range:?}: {dh_max} {ds_max} {dv_max}");
         }
     }
 

@@ -126,7 +126,11 @@ impl Forest {
             return a;
         }
         let (la, lb) = (self.labels[usize::from(a)], self.labels[usize::from(b)]);
-        let (root, child, lc) = if la.area >= lb.area { (a, b, lb) } else { (b, a, la) };
+        let (root, child, lc) = if la.area >= lb.area {
+            (a, b, lb)
+        } else {
+            (b, a, la)
+        };
         let r = &mut self.labels[usize::from(root)];
         r.area += lc.area;
         r.sum_x2 += lc.sum_x2;
@@ -247,7 +251,11 @@ impl Components {
                     continue;
                 }
                 let pr = forest.find(p.label);
-                root = if root == NO_LABEL { pr } else { forest.union(root, pr) };
+                root = if root == NO_LABEL {
+                    pr
+                } else {
+                    forest.union(root, pr)
+                };
             }
             if root == NO_LABEL {
                 match forest.alloc(c.class) {
@@ -330,7 +338,11 @@ mod tests {
     fn a_u_shape_merges_into_one_blob() {
         // Two arms joined at the bottom: a merge in the last row.
         let blobs = label(
-            &[&[(0, 1, 1), (5, 6, 1)], &[(0, 1, 1), (5, 6, 1)], &[(0, 6, 1)]],
+            &[
+                &[(0, 1, 1), (5, 6, 1)],
+                &[(0, 1, 1), (5, 6, 1)],
+                &[(0, 6, 1)],
+            ],
             Connectivity::Eight,
         );
         assert_eq!(blobs.len(), 1);
@@ -340,7 +352,10 @@ mod tests {
         assert_eq!((b.x_min, b.x_max, b.y_min, b.y_max), (0, 6, 0, 2));
         let cx = (2.0 * (0.5 + 0.5 + 5.5 + 5.5) + 7.0 * 3.0) / 15.0;
         let cy = (4.0 * 0.0 + 4.0 * 1.0 + 7.0 * 2.0) / 15.0;
-        assert!((b.cx - cx).abs() < 1e-5 && (b.cy - cy).abs() < 1e-5, "{b:?}");
+        assert!(
+            (b.cx - cx).abs() < 1e-5 && (b.cy - cy).abs() < 1e-5,
+            "{b:?}"
+        );
     }
 
     #[test]
@@ -362,7 +377,11 @@ mod tests {
         // A 2-row blob on top, then a long blob: labels are recycled, many blobs fit.
         let mut rows: Vec<Vec<(u16, u16, u8)>> = Vec::new();
         for i in 0..300u16 {
-            rows.push((0..100).map(|k| (k * 6, k * 6 + 1, 1 + (i % 3) as u8)).collect());
+            rows.push(
+                (0..100)
+                    .map(|k| (k * 6, k * 6 + 1, 1 + (i % 3) as u8))
+                    .collect(),
+            );
             if i % 2 == 1 {
                 rows.push(Vec::new());
             }
@@ -390,7 +409,11 @@ mod tests {
         let refs: Vec<&[(u16, u16, u8)]> = rows.iter().map(|r| r.as_slice()).collect();
         let blobs = label(&refs, Connectivity::Four);
         assert_eq!(blobs.len(), 1, "{blobs:?}");
-        let expected: u32 = rows.iter().flatten().map(|r| u32::from(r.1 - r.0) + 1).sum();
+        let expected: u32 = rows
+            .iter()
+            .flatten()
+            .map(|r| u32::from(r.1 - r.0) + 1)
+            .sum();
         assert_eq!(blobs[0].1.area, expected);
     }
 }

@@ -65,7 +65,10 @@ impl MarkerChoice {
             }
             let inside = match self.roi[i] {
                 Some(r) => r.contains(blob.cx, blob.cy),
-                None => !self.excluded[i].iter().flatten().any(|r| r.contains(blob.cx, blob.cy)),
+                None => !self.excluded[i]
+                    .iter()
+                    .flatten()
+                    .any(|r| r.contains(blob.cx, blob.cy)),
             };
             if !inside {
                 continue;
@@ -132,7 +135,11 @@ mod tests {
         c.consider(1, &blob(230, 495.0, 434.0));
         c.consider(1, &blob(40, 600.0, 20.0));
         let chosen = c.chosen();
-        assert_eq!(chosen[0].map(|b| b.area), Some(230), "effector ignores the fixed ROI");
+        assert_eq!(
+            chosen[0].map(|b| b.area),
+            Some(230),
+            "effector ignores the fixed ROI"
+        );
         assert_eq!(chosen[2].map(|b| b.area), Some(1400));
         assert!(THESIS_FIXED_ROI.contains(174.0, 134.0));
         assert_eq!(c.min_area_of_class(1), 20);

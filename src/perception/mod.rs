@@ -81,10 +81,16 @@ impl fmt::Display for FrameError {
         match *self {
             FrameError::Format { got } => write!(f, "frame format {got} is not YUYV"),
             FrameError::Width { expected, got } => {
-                write!(f, "frame width {got} differs from the configured {expected}")
+                write!(
+                    f,
+                    "frame width {got} differs from the configured {expected}"
+                )
             }
             FrameError::Height { expected, got } => {
-                write!(f, "frame height {got} differs from the configured {expected}")
+                write!(
+                    f,
+                    "frame height {got} differs from the configured {expected}"
+                )
             }
             FrameError::Length { expected, got } => write!(
                 f,
@@ -232,7 +238,11 @@ impl Perception {
         let mut sink = |class: u8, blob: Blob| {
             finished += 1;
             choice.consider(class, &blob);
-            let min_area = blobs.min_area.get(usize::from(class)).copied().unwrap_or(u32::MAX);
+            let min_area = blobs
+                .min_area
+                .get(usize::from(class))
+                .copied()
+                .unwrap_or(u32::MAX);
             if blob.area >= min_area {
                 match blobs.items.get_mut(blobs.len) {
                     Some(slot) => {

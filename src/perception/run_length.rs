@@ -230,11 +230,15 @@ mod tests {
         let t = table();
         let mut out = RunRow::EMPTY;
         // Red pair, grey pair, …: width / 4 runs per 640-pixel row fit.
-        let colours: Vec<Rgb> = (0..640).map(|x| if (x / 2) % 2 == 0 { RED_PAINT } else { GREY }).collect();
+        let colours: Vec<Rgb> = (0..640)
+            .map(|x| if (x / 2) % 2 == 0 { RED_PAINT } else { GREY })
+            .collect();
         assert_eq!(encode_row(&t, &row_of(&colours), &mut out), 0);
         assert_eq!(out.len, 160);
         // Garbage: every byte pattern, never a panic, runs bounded.
-        let row: Vec<u8> = (0..1280u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+        let row: Vec<u8> = (0..1280u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+            .collect();
         let dropped = encode_row(&t, &row, &mut out);
         assert!(out.len <= MAX_RUNS_PER_ROW);
         assert!(out.len > 0 || dropped == 0);

@@ -23,10 +23,13 @@ pub const MAX_HEIGHT: u16 = 480;
 /// Saturation and value in `0..=1` (`s = (max − min) / max`, `v = max` of R, G, B in 0..1).
 ///
 /// Tuning note: a YUYV pixel pair shares one chroma sample, so at a colour edge inside a pair
-/// the chroma is a 50 % mix; perception re-evaluates the two pixels next to such an edge with
-/// interpolated chroma (25 % / 75 % mixes). Put `s_min` near half the marker's own
-/// saturation so that the 75 % mix is in the range and the 25 % mix is not: then edges land
-/// on the right pixel and areas are unbiased.
+/// both pixels see a 50 % chroma mix, each with its own luma; next to an edge between pairs,
+/// perception re-evaluates the two pixels with interpolated chroma (25 % / 75 % mixes, see
+/// `run_length`). Put `s_min` below the saturation of the 50 % mix at the marker's luma and
+/// above that of the 50 % mix at the background's luma: then every edge lands on the right
+/// pixel and areas are unbiased. For the rig's colours on its grey (160) these are: red
+/// 0.56 / 0.37, green 0.45 / 0.35 (0.29 for the darkest face), blue 0.59 / 0.36; the defaults
+/// below sit between them. Saturation does not change with brightness (RGB scaling).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HsvRange {
     pub h_min: f32,
@@ -62,7 +65,10 @@ pub struct Roi {
 impl Roi {
     /// True when the point (pixel-centre coordinates) lies in the rectangle.
     pub fn contains(&self, x: f32, y: f32) -> bool {
-        x >= f32::from(self.x0) && x < f32::from(self.x1) && y >= f32::from(self.y0) && y < f32::from(self.y1)
+        x >= f32::from(self.x0)
+            && x < f32::from(self.x1)
+            && y >= f32::from(self.y0)
+            && y < f32::from(self.y1)
     }
 
     /// True when the two rectangles share at least one pixel.
@@ -120,31 +126,31 @@ pub enum Connectivity {
     Eight,
 }
 
-/// Red effector disc: hue wraps through 0.
+/// Red effector disc (rig colour sRGB (200, 40, 40): h 0°, s 0.80): hue wraps through 0.
 pub const RED: HsvRange = HsvRange {
     h_min: 330.0,
     h_max: 30.0,
-    s_min: 0.40,
+    s_min: 0.46,
     s_max: 1.0,
-    v_min: 0.20,
+    v_min: 0.12,
     v_max: 1.0,
 };
-/// Green object cube.
+/// Green object cube (rig colour (40, 170, 60) and darker face shades: h 129°, s 0.76).
 pub const GREEN: HsvRange = HsvRange {
     h_min: 80.0,
     h_max: 160.0,
-    s_min: 0.35,
+    s_min: 0.40,
     s_max: 1.0,
-    v_min: 0.15,
+    v_min: 0.12,
     v_max: 1.0,
 };
-/// Blue fixed mark.
+/// Blue fixed mark (rig colour (40, 60, 200): h 232°, s 0.80).
 pub const BLUE: HsvRange = HsvRange {
     h_min: 200.0,
     h_max: 260.0,
-    s_min: 0.40,
+    s_min: 0.47,
     s_max: 1.0,
-    v_min: 0.15,
+    v_min: 0.12,
     v_max: 1.0,
 };
 
@@ -365,8 +371,10 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        let mut s = PerceptionSettings::default();
-        s.width = 641;
+        let s = PerceptionSettings {
+            width: 641,
+            ..PerceptionSettings::default()
+        };
         let e = s.validate().unwrap_err();
         assert_eq!((e.marker, e.field), (None, "width"));
 
