@@ -227,17 +227,6 @@ impl fmt::Display for DataError {
 
 impl std::error::Error for DataError {}
 
-/// Reads and validates a data file.
-pub fn read(path: &Path) -> Result<Dataset, DataError> {
-    let bytes = std::fs::read(path).map_err(|e| DataError {
-        path: path.to_path_buf(),
-        line: None,
-        column: None,
-        message: format!("cannot read: {e}"),
-    })?;
-    parse(path, &bytes)
-}
-
 /// Parses and validates the bytes of a data file (`path` only names it in errors).
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DataError> {
     let err = |line: Option<usize>, column: Option<usize>, message: String| DataError {
@@ -396,16 +385,14 @@ fn parse_row(line: &str) -> Result<Sample, RowError> {
         }
         values[i] = v;
     }
-    let zone = match values[col::ZONE] {
-        z if z == 1.0 => 1,
-        z if z == 2.0 => 2,
-        z if z == 3.0 => 3,
-        _ => {
-            return Err((
-                Some(col::ZONE),
-                format!("zone must be 1, 2 or 3, found `{}`", fields[col::ZONE]),
-            ))
-        }
+    let z = values[col::ZONE];
+    let zone = if z == 1.0 || z == 2.0 || z == 3.0 {
+        z as u8
+    } else {
+        return Err((
+            Some(col::ZONE),
+            format!("zone must be 1, 2 or 3, found `{}`", fields[col::ZONE]),
+        ));
     };
     let positive = |i: usize| -> Result<f64, RowError> {
         if values[i] > 0.0 {

@@ -2,6 +2,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod babble;
 mod collect;
 mod dataset;
 mod export;

@@ -1,6 +1,7 @@
 //! The training-curve picture: training and validation error per epoch of every net, as PNG.
 //!
-//! Owns: the layout (one panel per net, log-scale error axis, the kept epoch marked) and the
+//! Owns: the layout (one panel per net, error on a log10 axis, the kept epoch marked by a
+//! grey line) and the
 //! embedded font (DejaVu Sans, registered with plotters; no system fonts are needed).
 //! Never: decides anything about training; it draws the curves it is given.
 
@@ -45,53 +46,40 @@ pub fn training_curves(path: &Path, panels: &[Curves<'_>]) -> Result<(), String>
         .map_err(|x| e(&x))?;
     for (panel, area) in panels.iter().zip(root.split_evenly((rows, cols))) {
         let epochs = panel.train.len().max(2) - 1;
-        let all = panel.train.iter().chain(panel.validation);
-        let lo = all
-            .clone()
-            .copied()
-            .filter(|v| *v > 0.0)
-            .fold(f64::INFINITY, f64::min);
-        let hi = all.copied().fold(0.0f64, f64::max);
-        let (lo, hi) = if lo.is_finite() && hi > lo {
-            (lo * 0.8, hi * 1.25)
+        // log10 of the error on a linear axis: labels stay readable over any span.
+        let log = |v: f64| libm::log10(v.max(1e-12));
+        let all = panel.train.iter().chain(panel.validation).map(|v| log(*v));
+        let lo = all.clone().fold(f64::INFINITY, f64::min);
+        let hi = all.fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+            let pad = ((hi - lo) * 0.08).max(0.05);
+            (lo - pad, hi + pad)
         } else {
-            (1e-4, 1.0)
+            (-4.0, 0.0)
         };
         let mut chart = ChartBuilder::on(&area)
             .caption(panel.title, (FONT, 16))
             .margin(8)
             .x_label_area_size(28)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0usize..epochs, (lo..hi).log_scale())
+            .y_label_area_size(64)
+            .build_cartesian_2d(0usize..epochs, lo..hi)
             .map_err(|x| e(&x))?;
         chart
             .configure_mesh()
             .x_desc("epoch")
+            .y_desc("MSE")
             .label_style((FONT, 12))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .y_label_formatter(&|v| format!("{:.1e}", libm::pow(10.0, *v)))
             .draw()
             .map_err(|x| e(&x))?;
-        let positive = |v: f64| v.max(lo);
-        chart
-            .draw_series(LineSeries::new(
-                panel
-                    .train
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| (i, positive(*v))),
-                &BLUE,
-            ))
-            .map_err(|x| e(&x))?;
-        chart
-            .draw_series(LineSeries::new(
-                panel
-                    .validation
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| (i, positive(*v))),
-                &RED,
-            ))
-            .map_err(|x| e(&x))?;
+        for (curve, colour) in [(panel.train, &BLUE), (panel.validation, &RED)] {
+            chart
+                .draw_series(LineSeries::new(
+                    curve.iter().enumerate().map(|(i, v)| (i, log(*v))),
+                    colour,
+                ))
+                .map_err(|x| e(&x))?;
+        }
         let best = panel.best_epoch.min(epochs);
         chart
             .draw_series(LineSeries::new(

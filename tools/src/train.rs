@@ -625,8 +625,9 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
         ImageCheck::None => None,
     };
     print_report(&outcomes, &table, &image);
-    eprintln!(
-        "trained {} nets in {:.2} s ({} restarts each)",
+    println!();
+    println!(
+        "trained {} nets in {:.2} s wall time ({} restarts each)",
         outcomes.len(),
         elapsed.as_secs_f64(),
         a.restarts
