@@ -10,7 +10,7 @@
 use crate::link::ByteLink;
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
-use std::string::{String, ToString};
+use std::string::String;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -337,26 +337,10 @@ impl ByteLink for SerialLink {
     }
 
     fn read_available(&mut self, buf: &mut [u8]) -> Result<usize, SerialError> {
-        if buf.is_empty() {
-            return Ok(0);
-        }
-        let available = self.port.bytes_to_read().map_err(|e| SerialError::Io {
-            path: self.path.clone(),
-            op: "FIONREAD",
-            source: io::Error::other(e.to_string()),
-        })?;
-        if available == 0 {
-            // A hang-up shows as "readable with EOF": check without waiting.
-            return self.read_timeout(buf, 0);
-        }
-        let n = buf.len().min(available as usize);
-        self.port
-            .set_timeout(Duration::ZERO)
-            .map_err(|source| SerialError::Open {
-                path: self.path.clone(),
-                source,
-            })?;
-        self.read_now(&mut buf[..n])
+        // A zero-timeout poll + read, not FIONREAD: on a Linux PTY, FIONREAD lags bytes the
+        // other side already wrote (a kernel work item moves them), while poll/read flush that
+        // work first, so this sees every byte written before the call.
+        self.read_timeout(buf, 0)
     }
 
     fn read_timeout(&mut self, buf: &mut [u8], timeout_us: u32) -> Result<usize, SerialError> {
@@ -376,6 +360,7 @@ impl ByteLink for SerialLink {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::string::ToString;
 
     #[test]
     fn settings_errors_name_key_and_path() {
