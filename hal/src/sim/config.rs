@@ -242,9 +242,15 @@ impl RigConfig {
         })
     }
 
-    /// The frame period in microseconds of simulated time (frame k is at k·10⁶/rate, rounded).
-    pub fn frame_time_us(&self, frame: u32) -> u64 {
-        (f64::from(frame) * 1e6 / self.frame_rate).round() as u64
+    /// The frame period in µs of simulated time (10⁶ / frame_rate, rounded; frame n is at
+    /// n · period).
+    pub fn frame_period_us(&self) -> u64 {
+        let p = (1e6 / self.frame_rate).round();
+        if p.is_finite() && p >= 1.0 {
+            p as u64
+        } else {
+            1
+        }
     }
 
     /// Checks every value; the error names the full key.
@@ -329,8 +335,7 @@ mod tests {
         assert_eq!(cfg.camera, Camera::thesis());
         assert_eq!(cfg.scene.object.centre, [390.0, 0.0, -126.0]);
         assert_eq!(cfg.frame_rate, 30.0);
-        assert_eq!(cfg.frame_time_us(3), 100_000);
-        assert_eq!(cfg.frame_time_us(1), 33_333);
+        assert_eq!(cfg.frame_period_us(), 33_333);
     }
 
     #[test]

@@ -1,0 +1,309 @@
+//! The whole simulated rig through its real transports: the camera socket with
+//! `CameraLinkClient` and the PTY with `SerialLink` (+ `TxCounter`, so that the frame request
+//! carries the serial byte count: sync point 1). Every wait is a bounded read or frame
+//! timeout, never a sleep.
+#![cfg(feature = "sim")]
+
+use servo_hal::camera_link::{CameraLinkClient, CameraLinkError, ClientOptions};
+use servo_hal::link::{ByteLink, FrameSource, PixelFormat};
+use servo_hal::reply::{parse_er, LineAssembler};
+use servo_hal::serial::{SerialLink, SerialSettings};
+use servo_hal::sim::config::{ClockMode, LightingFault, OcclusionFault, RigConfig};
+use servo_hal::sim::kinematics::START_POSE;
+use servo_hal::sim::render::rgb_to_yuv;
+use servo_hal::sim::rig::Rig;
+use servo_hal::sim::scene::{SceneMarker, RED};
+
+/// Bound of every frame wait (never reached when things work).
+const FRAME_TIMEOUT_US: u32 = 5_000_000;
+
+fn lockstep() -> RigConfig {
+    RigConfig {
+        clock: ClockMode::Lockstep,
+        ..RigConfig::default()
+    }
+}
+
+fn start(cfg: RigConfig) -> Rig {
+    match Rig::start(cfg) {
+        Ok(r) => r,
+        Err(e) => panic!("rig starts: {e}"),
+    }
+}
+
+fn camera(rig: &Rig, link: Option<&SerialLink>) -> CameraLinkClient {
+    let options = ClientOptions {
+        tx_counter: link.map(|l| l.tx_counter()),
+        ..ClientOptions::default()
+    };
+    match CameraLinkClient::connect_with(rig.camera_path(), options) {
+        Ok(c) => c,
+        Err(e) => panic!("camera connects: {e}"),
+    }
+}
+
+fn serial(rig: &Rig) -> SerialLink {
+    let path = rig.serial_path().to_string_lossy().into_owned();
+    match SerialLink::open(&SerialSettings::with_path(path)) {
+        Ok(l) => l,
+        Err(e) => panic!("serial opens: {e}"),
+    }
+}
+
+/// Count of pixels whose Y is within 12 of the effector colour's and whose chroma is red.
+fn red_pixels(data: &[u8]) -> usize {
+    let red = rgb_to_yuv(RED);
+    data.chunks_exact(4)
+        .map(|q| {
+            let chroma_red = q[3] > 170 && q[1] < 120;
+            [q[0], q[2]]
+                .iter()
+                .filter(|&&y| chroma_red && (i16::from(y) - i16::from(red[0])).abs() <= 12)
+                .count()
+        })
+        .sum()
+}
+
+#[test]
+fn lockstep_frames_advance_one_period_each_and_have_the_configured_size() {
+    let rig = start(lockstep());
+    let period = rig.config().frame_period_us();
+    assert_eq!(period, 33_333);
+    let mut cam = camera(&rig, None);
+    for k in 1..=5u32 {
+        let f = match cam.next_frame(FRAME_TIMEOUT_US) {
+            Ok(f) => f,
+            Err(e) => panic!("frame {k}: {e}"),
+        };
+        assert_eq!(f.seq, k);
+        assert_eq!(f.t_us, u64::from(k) * period);
+        assert_eq!((f.width, f.height, f.format), (640, 480, PixelFormat::Yuyv));
+        assert_eq!(f.data.len(), 640 * 480 * 2);
+        assert!(f.is_consistent());
+        assert!(red_pixels(f.data) > 150, "the effector disc is drawn");
+    }
+    assert_eq!(rig.t_us(), 5 * period);
+    assert_eq!(rig.camera_stats().frames_served, 5);
+}
+
+#[test]
+fn a_move_is_seen_in_the_frames_and_er_arrives_at_the_same_frame_every_run() {
+    let run = || {
+        let rig = start(lockstep());
+        let mut link = serial(&rig);
+        let mut cam = camera(&rig, Some(&link));
+        let first_red = red_pixels(
+            cam.next_frame(FRAME_TIMEOUT_US)
+                .map(|f| f.data)
+                .unwrap_or(&[]),
+        );
+        link.write_all(b"SP 10\rMJ 0,-10,0,0,0\rER\r").unwrap();
+        let mut lines = LineAssembler::<64>::new();
+        let mut buf = [0u8; 64];
+        let mut er_frame = None;
+        let mut seq = 0;
+        for _ in 0..200 {
+            let f = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+            seq = f.seq;
+            let n = link.read_available(&mut buf).unwrap();
+            let mut got = None;
+            lines.feed(&buf[..n], |line| {
+                if let Ok(line) = line {
+                    got = Some(parse_er(line));
+                }
+            });
+            if let Some(er) = got {
+                assert_eq!(er.map(|e| e.code), Ok(0));
+                er_frame = Some(seq);
+                break;
+            }
+        }
+        let er_frame = er_frame.unwrap_or_else(|| panic!("no ER reply within {seq} frames"));
+        let joints = rig.joints();
+        assert!(
+            (joints[1] - (START_POSE[1] - 10.0)).abs() < 1e-9,
+            "{joints:?}"
+        );
+        let transcript: Vec<String> = rig.transcript().iter().map(|e| e.to_string()).collect();
+        assert_eq!(rig.sync_stats().rx_sync_timeouts, 0);
+        (first_red, er_frame, transcript)
+    };
+    let (red_a, frame_a, transcript_a) = run();
+    let (red_b, frame_b, transcript_b) = run();
+    assert!(red_a > 150);
+    assert_eq!(red_a, red_b);
+    assert!(
+        frame_a > 2,
+        "the move takes simulated time: ER at frame {frame_a}"
+    );
+    assert_eq!(frame_a, frame_b, "ER at the same frame in both runs");
+    assert_eq!(transcript_a, transcript_b);
+    assert_eq!(transcript_a.len(), 3);
+}
+
+#[test]
+fn camera_faults_occlusion_lighting_truncation_and_stall() {
+    let mut cfg = lockstep();
+    cfg.render.noise = 0;
+    cfg.faults.camera.occlude.push(OcclusionFault {
+        marker: SceneMarker::Effector,
+        from_frame: 2,
+        to_frame: Some(2),
+    });
+    cfg.faults.camera.lighting.push(LightingFault {
+        factor: 0.5,
+        from_frame: 3,
+        to_frame: Some(3),
+    });
+    cfg.faults.camera.truncated_frame_at = Some(4);
+    cfg.faults.camera.stall_at_frame = Some(6);
+    let rig = start(cfg);
+    let mut cam = camera(&rig, None);
+    let f1 = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    let (red1, y1) = (red_pixels(f1.data), f1.data[0]);
+    assert!(red1 > 150);
+    let f2 = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    assert_eq!(
+        (f2.seq, red_pixels(f2.data)),
+        (2, 0),
+        "effector hidden on frame 2"
+    );
+    let f3 = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    assert_eq!(f3.seq, 3);
+    assert!(
+        f3.data[0] < y1 - 40,
+        "half the light: Y {} vs {y1}",
+        f3.data[0]
+    );
+    match cam.next_frame(FRAME_TIMEOUT_US) {
+        Err(CameraLinkError::Truncated { expected, got }) => {
+            assert_eq!(expected, 28 + 640 * 480 * 2);
+            assert_eq!(got, 28 + 640 * 480);
+        }
+        other => panic!(
+            "frame 4 should be truncated, got {:?}",
+            other.map(|f| f.seq)
+        ),
+    }
+    // The rig accepts a new client after the disconnect.
+    let mut cam = camera(&rig, None);
+    let f5 = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    assert_eq!(f5.seq, 5);
+    assert!(red_pixels(f5.data) > 150);
+    // Frame 6 never comes.
+    match cam.next_frame(200_000) {
+        Err(CameraLinkError::Timeout { .. }) => {}
+        other => panic!("frame 6 should stall, got {:?}", other.map(|f| f.seq)),
+    }
+    assert_eq!(rig.camera_stats().requests_unanswered, 1);
+    assert_eq!(
+        rig.t_us(),
+        5 * rig.config().frame_period_us(),
+        "a stalled camera stops time"
+    );
+}
+
+#[test]
+fn realtime_answers_er_after_the_move_without_a_camera_client() {
+    let cfg = RigConfig {
+        clock: ClockMode::Realtime,
+        ..RigConfig::default()
+    };
+    let rig = start(cfg);
+    let mut link = serial(&rig);
+    // 2° at SP 30 (180 deg/s) + 1 ms: about 12 ms of wall-clock time.
+    link.write_all(b"SP 30\rMJ 2,0,0,0,0\rER\r").unwrap();
+    let mut lines = LineAssembler::<64>::new();
+    let mut buf = [0u8; 64];
+    let mut code = None;
+    for _ in 0..100 {
+        let n = link.read_timeout(&mut buf, 100_000).unwrap();
+        lines.feed(&buf[..n], |line| {
+            if let Ok(line) = line {
+                code = Some(parse_er(line).map(|e| e.code));
+            }
+        });
+        if code.is_some() {
+            break;
+        }
+    }
+    assert_eq!(code, Some(Ok(0)));
+    assert!((rig.joints()[0] - 2.0).abs() < 1e-9);
+    assert!(rig.t_us() > 0, "simulated time follows the wall clock");
+    // Frames come at the frame rate, numbered by wall-clock frame index.
+    let mut cam = camera(&rig, None);
+    let a = cam
+        .next_frame(FRAME_TIMEOUT_US)
+        .map(|f| (f.seq, f.t_us))
+        .unwrap();
+    let b = cam
+        .next_frame(FRAME_TIMEOUT_US)
+        .map(|f| (f.seq, f.t_us))
+        .unwrap();
+    assert!(b.0 > a.0);
+    assert_eq!(
+        b.1 - a.1,
+        u64::from(b.0 - a.0) * rig.config().frame_period_us()
+    );
+}
+
+#[test]
+fn unplug_fault_closes_the_serial_side() {
+    let mut cfg = lockstep();
+    cfg.faults.serial.unplug_at_command = Some(1);
+    let rig = start(cfg);
+    let mut link = serial(&rig);
+    let mut cam = camera(&rig, Some(&link));
+    link.write_all(b"SP 10\rWH\r").unwrap();
+    // The frame request carries tx_total, so both commands are in when the frame is served.
+    cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    assert_eq!(rig.transcript().len(), 2);
+    let mut buf = [0u8; 64];
+    let mut failed = false;
+    for _ in 0..50 {
+        match link.read_timeout(&mut buf, 100_000) {
+            Err(_) => {
+                failed = true;
+                break;
+            }
+            Ok(_) if rig.serial_unplugged() => {
+                // Reads after the hang-up fail; writes too.
+                failed = link.read_timeout(&mut buf, 100_000).is_err()
+                    || link.write_all(b"ER\r").is_err();
+                if failed {
+                    break;
+                }
+            }
+            Ok(_) => {}
+        }
+    }
+    assert!(rig.serial_unplugged());
+    assert!(failed, "the client sees the cable pulled");
+}
+
+#[test]
+fn shutdown_removes_the_socket_and_its_directory() {
+    let mut rig = start(lockstep());
+    let path = rig.camera_path().to_path_buf();
+    assert!(path.exists());
+    let dir = path.parent().map(|p| p.to_path_buf()).unwrap();
+    let mut cam = camera(&rig, None);
+    cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+    rig.shutdown();
+    assert!(!path.exists());
+    assert!(!dir.exists());
+    assert!(matches!(
+        cam.next_frame(FRAME_TIMEOUT_US),
+        Err(CameraLinkError::Closed { .. })
+    ));
+}
+
+#[test]
+fn a_bad_config_is_refused_with_its_key() {
+    let mut cfg = lockstep();
+    cfg.camera.fx = 0.0;
+    match Rig::start(cfg) {
+        Err(e) => assert!(e.to_string().contains("camera.fx"), "{e}"),
+        Ok(_) => panic!("fx = 0 accepted"),
+    }
+}
