@@ -1,5 +1,141 @@
-//! (being written)
+//! `servo-tools rig [--config FILE]`: the simulated rig, standalone.
+//!
+//! Owns: loading the rig's TOML configuration (with `clock = "realtime"` unless the file says
+//! otherwise, so a person at a serial terminal sees moves finish), starting the rig, printing
+//! `serial: PATH` and `camera: PATH` as the first two lines of standard output, and serving
+//! until SIGINT or SIGTERM.
+//! Never: busy-waits (the main thread sleeps in `sigwait` on the two signals, blocked before
+//! any thread starts so that only it receives them), or exits without stopping the rig and
+//! removing its socket.
+//!
+//! Exit codes: 0 after a clean stop on a signal; 1 when the rig cannot start (PTY, socket);
+//! 2 for a bad command line or configuration (the message names the file and key).
+
+use nix::sys::signal::{SigSet, Signal};
+use servo_hal::sim::config::{ClockMode, RigConfig};
+use servo_hal::sim::rig::{Rig, RigError};
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-#[derive(clap::Args)]
-pub struct Args {}
-pub fn run(_a: Args) -> ExitCode { ExitCode::FAILURE }
+
+/// Arguments of `servo-tools rig`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Rig configuration (TOML; see servo_hal::sim::config). Without it: the thesis scenario.
+    /// `clock` defaults to "realtime" here.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// The configuration: the file's, or the thesis defaults, with a realtime clock unless the
+/// file sets `clock`.
+pub fn load_config(path: Option<&Path>) -> Result<RigConfig, String> {
+    let Some(path) = path else {
+        return Ok(RigConfig {
+            clock: ClockMode::Realtime,
+            ..RigConfig::default()
+        });
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read config file {}: {e}", path.display()))?;
+    let mut cfg =
+        RigConfig::from_toml_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    // Parsed once more as a plain table only to see whether `clock` was given (it parsed
+    // above, so this cannot fail differently).
+    let sets_clock = text
+        .parse::<toml::Table>()
+        .map(|t| t.contains_key("clock"))
+        .unwrap_or(false);
+    if !sets_clock {
+        cfg.clock = ClockMode::Realtime;
+    }
+    Ok(cfg)
+}
+
+/// Runs `servo-tools rig`.
+pub fn run(args: Args) -> ExitCode {
+    let cfg = match load_config(args.config.as_deref()) {
+        Ok(c) => c,
+        Err(msg) => {
+            eprintln!("servo-tools rig: {msg}");
+            return ExitCode::from(2);
+        }
+    };
+    // Block the stop signals before the rig's threads exist: they inherit the mask, so the
+    // signals stay pending until this thread takes them with sigwait.
+    let mut signals = SigSet::empty();
+    signals.add(Signal::SIGINT);
+    signals.add(Signal::SIGTERM);
+    if let Err(e) = signals.thread_block() {
+        eprintln!("servo-tools rig: cannot block SIGINT/SIGTERM: {e}");
+        return ExitCode::from(1);
+    }
+    let mut rig = match Rig::start(cfg) {
+        Ok(r) => r,
+        Err(e @ RigError::Config(_)) => {
+            eprintln!("servo-tools rig: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("servo-tools rig: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    {
+        let mut out = std::io::stdout().lock();
+        // Nobody may be reading stdout (e.g. started in the background): serve anyway.
+        let _ = writeln!(out, "serial: {}", rig.serial_path().display());
+        let _ = writeln!(out, "camera: {}", rig.camera_path().display());
+        let _ = out.flush();
+    }
+    let code = match signals.wait() {
+        Ok(sig) => {
+            eprintln!("servo-tools rig: {sig} received, stopping");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("servo-tools rig: waiting for a signal failed: {e}");
+            ExitCode::from(1)
+        }
+    };
+    rig.shutdown();
+    code
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("servo-tools-rig-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn no_file_is_the_thesis_scenario_in_realtime() {
+        let cfg = load_config(None).unwrap();
+        assert_eq!(cfg.clock, ClockMode::Realtime);
+        assert_eq!(cfg.scene, RigConfig::default().scene);
+    }
+
+    #[test]
+    fn a_file_without_clock_runs_realtime_and_one_with_it_keeps_it() {
+        let p = write("noclock.toml", "seed = 3\n");
+        let cfg = load_config(Some(&p)).unwrap();
+        assert_eq!((cfg.clock, cfg.seed), (ClockMode::Realtime, 3));
+        let p = write("lockstep.toml", "clock = \"lockstep\"\n");
+        assert_eq!(load_config(Some(&p)).unwrap().clock, ClockMode::Lockstep);
+    }
+
+    #[test]
+    fn errors_name_the_file_and_key() {
+        let p = write("bad.toml", "[camera]\nfx = -3.0\n");
+        let e = load_config(Some(&p)).unwrap_err();
+        assert!(e.contains("bad.toml") && e.contains("camera.fx"), "{e}");
+        let e = load_config(Some(Path::new("/nonexistent/rig.toml"))).unwrap_err();
+        assert!(e.contains("/nonexistent/rig.toml"), "{e}");
+    }
+}
