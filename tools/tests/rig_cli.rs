@@ -103,7 +103,7 @@ fn rig_announces_serves_both_links_and_stops_cleanly_on_sigterm() {
     assert_eq!(code, Some(0), "stderr: {err}");
     assert!(!camera.exists(), "socket removed");
     assert!(
-        !camera.parent().map_or(false, |d| d.exists()),
+        !camera.parent().is_some_and(|d| d.exists()),
         "directory removed"
     );
 }
