@@ -1,2 +1,71 @@
-//! The `servo` Linux program (being written).
-fn main() {}
+//! `servo`: the Linux program that wires the no_std control core to a camera and the arm's
+//! serial port (or to the built-in simulated rig, which is what `servo` with no arguments
+//! runs: one episode of the thesis scenario). Command line: DESIGN.md §6.
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+
+mod app;
+
+#[global_allocator]
+static ALLOCATOR: app::alloc_count::CountingAllocator = app::alloc_count::CountingAllocator;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "servo",
+    version,
+    about = "Vision-guided look-and-move firmware for the Movemaster RV-E3J",
+    long_about = "With no arguments, runs one episode of the thesis scenario on the built-in \
+                  simulated rig (fake controller on a real PTY, frames over the sim camera \
+                  link) and prints one line per look-and-move iteration and a result line."
+)]
+pub struct Cli {
+    /// Run on the built-in simulated rig (the default when no --config is given).
+    #[arg(long)]
+    pub sim: bool,
+    /// TOML configuration file (hardware or sim).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Cube centre in mm, base frame (built-in rig only), e.g. 390,0,-126.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_cube)]
+    pub cube: Option<[f64; 3]>,
+    /// Write every byte sent on the serial link to FILE, one command per line.
+    #[arg(long, value_name = "FILE")]
+    pub transcript: Option<PathBuf>,
+    /// Write one JSON telemetry record per frame to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub telemetry: Option<PathBuf>,
+    /// Stop cleanly after N frames.
+    #[arg(long, value_name = "N")]
+    pub max_frames: Option<u64>,
+    /// Built-in rig: run as fast as possible instead of at the simulated frame rate.
+    #[arg(long)]
+    pub fast: bool,
+    /// Print the effective configuration as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
+}
+
+fn parse_cube(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z in mm, got {s:?}"));
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .parse()
+            .map_err(|_| format!("{p:?} is not a number (expected X,Y,Z in mm)"))?;
+        if !v.is_finite() {
+            return Err(format!("{p:?} is not a finite number"));
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    app::run(cli)
+}

@@ -8,8 +8,10 @@
 //! Errors always name the device path.
 
 use crate::link::ByteLink;
-use serialport::{SerialPort, TTYPort};
-use std::io::{self, Read, Write};
+use nix::poll::{poll, PollFd, PollFlags, PollTimeout};
+use serialport::TTYPort;
+use std::io;
+use std::os::fd::{AsRawFd, BorrowedFd};
 use std::string::String;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -287,15 +289,48 @@ impl SerialLink {
         }
     }
 
-    fn read_now(&mut self, buf: &mut [u8]) -> Result<usize, SerialError> {
-        match self.port.read(buf) {
+    /// Waits up to `timeout` for the port to be ready for `events`; false on timeout.
+    ///
+    /// Hand-written over nix's `poll` on a one-element array on the stack, because
+    /// serialport's own read/write wait allocates a Vec per call, and the firmware reads and
+    /// writes the link on its per-frame path, which must not allocate.
+    fn wait(&self, events: PollFlags, timeout: Duration) -> Result<bool, SerialError> {
+        // Round up to whole milliseconds (poll's unit) so a short timeout still waits.
+        let ms = timeout.as_micros().div_ceil(1000).min(i32::MAX as u128) as i32;
+        let fd = self.port.as_raw_fd();
+        // SAFETY: `fd` belongs to `self.port`, which outlives this call.
+        let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
+        let mut fds = [PollFd::new(borrowed, events)];
+        loop {
+            match poll(&mut fds, PollTimeout::try_from(ms).unwrap_or(PollTimeout::MAX)) {
+                Ok(0) => return Ok(false),
+                Ok(_) => {
+                    let r = fds[0].revents().unwrap_or(PollFlags::empty());
+                    if r.intersects(PollFlags::POLLNVAL) {
+                        return Err(SerialError::Disconnected {
+                            path: self.path.clone(),
+                        });
+                    }
+                    // POLLHUP/POLLERR: let the read or write report what happened.
+                    return Ok(true);
+                }
+                Err(nix::errno::Errno::EINTR) => continue,
+                Err(e) => return Err(self.io_error("poll", io::Error::from(e))),
+            }
+        }
+    }
+
+    fn read_now(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, SerialError> {
+        if !self.wait(PollFlags::POLLIN, timeout)? {
+            return Ok(0);
+        }
+        match nix::unistd::read(self.port.as_raw_fd(), buf) {
             Ok(0) => Err(SerialError::Disconnected {
                 path: self.path.clone(),
             }),
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => Ok(0),
-            Err(e) => Err(self.io_error("read", e)),
+            Err(nix::errno::Errno::EAGAIN) | Err(nix::errno::Errno::EINTR) => Ok(0),
+            Err(e) => Err(self.io_error("read", io::Error::from(e))),
         }
     }
 }
@@ -304,15 +339,20 @@ impl ByteLink for SerialLink {
     type Error = SerialError;
 
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), SerialError> {
-        self.port
-            .set_timeout(self.write_timeout)
-            .map_err(|source| SerialError::Open {
-                path: self.path.clone(),
-                source,
-            })?;
+        let deadline = std::time::Instant::now() + self.write_timeout;
         let mut written = 0;
         while written < bytes.len() {
-            match self.port.write(&bytes[written..]) {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() || !self.wait(PollFlags::POLLOUT, left)? {
+                return Err(SerialError::WriteTimeout {
+                    path: self.path.clone(),
+                    written,
+                    total: bytes.len(),
+                });
+            }
+            // SAFETY: the fd belongs to `self.port`, which outlives this call.
+            let fd = unsafe { BorrowedFd::borrow_raw(self.port.as_raw_fd()) };
+            match nix::unistd::write(fd, &bytes[written..]) {
                 Ok(0) => {
                     return Err(SerialError::Disconnected {
                         path: self.path.clone(),
@@ -322,15 +362,8 @@ impl ByteLink for SerialLink {
                     written += n;
                     self.tx.add(n as u64);
                 }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) if e.kind() == io::ErrorKind::TimedOut => {
-                    return Err(SerialError::WriteTimeout {
-                        path: self.path.clone(),
-                        written,
-                        total: bytes.len(),
-                    })
-                }
-                Err(e) => return Err(self.io_error("write", e)),
+                Err(nix::errno::Errno::EINTR) | Err(nix::errno::Errno::EAGAIN) => {}
+                Err(e) => return Err(self.io_error("write", io::Error::from(e))),
             }
         }
         Ok(())
@@ -347,13 +380,7 @@ impl ByteLink for SerialLink {
         if buf.is_empty() {
             return Ok(0);
         }
-        self.port
-            .set_timeout(Duration::from_micros(u64::from(timeout_us)))
-            .map_err(|source| SerialError::Open {
-                path: self.path.clone(),
-                source,
-            })?;
-        self.read_now(buf)
+        self.read_now(buf, Duration::from_micros(u64::from(timeout_us)))
     }
 }
 

@@ -1,0 +1,525 @@
+//! The `servo` configuration file: one TOML document holding every setting.
+//!
+//! Owns: the file's schema (serde, unknown keys rejected), its defaults, turning a TOML error
+//! into one line that names the file, the line and the key, the checks that need more than
+//! one key (hardware mode requires the joint limits to be written), and the conversion into
+//! the core's settings (whose own validation names `control.<field>`/`markers.<field>`).
+//! Never: opens a device; that is start-up's job, after every check here has passed.
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use servo::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
+use servo::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
+use servo_hal::serial::{FlowControl, Parity, SerialSettings};
+use servo_hal::sim::config::RigConfig;
+
+use super::realtime::RealtimeSettings;
+
+/// A configuration problem: exit code 2, one line.
+#[derive(Debug)]
+pub struct ConfigError(pub String);
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub camera: CameraConfig,
+    pub serial: SerialConfig,
+    pub control: ControlConfig,
+    pub markers: MarkersConfig,
+    pub realtime: RealtimeSettings,
+    pub telemetry: TelemetryConfig,
+    /// The built-in simulated rig (camera backend `builtin`).
+    pub sim: SimConfig,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraBackend {
+    /// The simulated rig inside this process (fake controller on a real PTY, frames over the
+    /// sim camera link): `servo` with no arguments.
+    #[default]
+    Builtin,
+    /// A standalone rig (`servo-tools rig`): frames from its Unix socket.
+    Sim,
+    /// A V4L2 camera (build with `--features v4l`).
+    V4l,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    pub backend: CameraBackend,
+    /// V4L2 device (backend `v4l`).
+    pub device: String,
+    /// Socket of the sim camera link (backend `sim`).
+    pub socket: Option<PathBuf>,
+    pub width: u16,
+    pub height: u16,
+    /// Only `YUYV` is supported.
+    pub pixel_format: String,
+    pub frame_rate: u32,
+    /// `limited` (BT.601 studio swing, V4L2's default) or `full`.
+    pub yuv_range: YuvRangeConfig,
+    /// Camera watchdog: longest wait for one frame.
+    pub timeout_ms: u32,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            backend: CameraBackend::Builtin,
+            device: "/dev/video0".into(),
+            socket: None,
+            width: 640,
+            height: 480,
+            pixel_format: "YUYV".into(),
+            frame_rate: 30,
+            yuv_range: YuvRangeConfig::Limited,
+            timeout_ms: 1000,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum YuvRangeConfig {
+    #[default]
+    Limited,
+    Full,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ParityConfig {
+    None,
+    Even,
+    Odd,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowControlConfig {
+    None,
+    Software,
+    Hardware,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SerialConfig {
+    /// Device path; required unless the camera backend is `builtin` (which brings its PTY).
+    pub path: Option<String>,
+    pub baud: u32,
+    pub data_bits: u8,
+    pub parity: ParityConfig,
+    pub stop_bits: u8,
+    pub flow_control: FlowControlConfig,
+    pub write_timeout_ms: u32,
+    /// Start-up handshake: longest wait for each reply.
+    pub handshake_timeout_ms: u32,
+    /// Send `RS` at start-up (clears an error left by a previous run).
+    pub reset_on_start: bool,
+    /// Send `MO n` at start-up: position `n` must hold `control.start_pose_deg`.
+    pub start_position: Option<u16>,
+}
+
+impl Default for SerialConfig {
+    fn default() -> Self {
+        let d = SerialSettings::default();
+        SerialConfig {
+            path: None,
+            baud: d.baud,
+            data_bits: d.data_bits,
+            parity: ParityConfig::Even,
+            stop_bits: d.stop_bits,
+            flow_control: FlowControlConfig::None,
+            write_timeout_ms: d.write_timeout_ms,
+            handshake_timeout_ms: 2000,
+            reset_on_start: true,
+            start_position: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlaneNetConfig {
+    #[default]
+    Ratio,
+    Image,
+}
+
+/// Mirrors [`ControlSettings`] key for key, so that the core's errors (`control.<field>`)
+/// name the key of this file. Joint limits are optional here only so that hardware mode can
+/// insist on them being written.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    pub gain: f32,
+    pub tolerance_px: f32,
+    pub done_frames: u16,
+    pub settle_frames: u16,
+    pub zone_thresholds_deg: [f32; 2],
+    pub step_bound_deg: [f32; 5],
+    /// `[[min, max]; 5]` for W, S, E, P, R in degrees. Required with a real arm.
+    pub joint_limits_deg: Option<[[f32; 2]; 5]>,
+    pub joint_margin_deg: f32,
+    pub start_pose_deg: [f32; 5],
+    pub plane_tolerance_deg: f32,
+    pub plane_step_bound_deg: f32,
+    pub plane_net: PlaneNetConfig,
+    pub mj_fields: u8,
+    pub speed: Option<u8>,
+    pub frame_timeout_us: u64,
+    pub reply_timeout_base_us: u64,
+    pub reply_timeout_per_degree_us: u64,
+    pub marker_loss_timeout_us: u64,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        let d = ControlSettings::default();
+        ControlConfig {
+            gain: d.gain,
+            tolerance_px: d.tolerance_px,
+            done_frames: d.done_frames,
+            settle_frames: d.settle_frames,
+            zone_thresholds_deg: [d.zone_thresholds_deg.0, d.zone_thresholds_deg.1],
+            step_bound_deg: d.step_bound_deg,
+            joint_limits_deg: None,
+            joint_margin_deg: d.joint_margin_deg,
+            start_pose_deg: d.start_pose_deg,
+            plane_tolerance_deg: d.plane_tolerance_deg,
+            plane_step_bound_deg: d.plane_step_bound_deg,
+            plane_net: PlaneNetConfig::Ratio,
+            mj_fields: d.mj_fields,
+            speed: d.speed,
+            frame_timeout_us: d.frame_timeout_us,
+            reply_timeout_base_us: d.reply_timeout.base_us,
+            reply_timeout_per_degree_us: d.reply_timeout.per_degree_us,
+            marker_loss_timeout_us: d.marker_loss_timeout_us,
+        }
+    }
+}
+
+/// One marker: HSV ranges (hue in degrees, wrapping when min > max; saturation and value in
+/// 0..1), an optional ROI `[x0, y0, x1, y1]` (half-open) and a minimum area in pixels.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkerConfig {
+    pub hue: [f32; 2],
+    pub saturation: [f32; 2],
+    pub value: [f32; 2],
+    #[serde(default)]
+    pub roi: Option<[u16; 4]>,
+    pub min_area: u32,
+}
+
+impl MarkerConfig {
+    fn from_spec(s: &MarkerSpec) -> Self {
+        MarkerConfig {
+            hue: [s.hsv.h_min, s.hsv.h_max],
+            saturation: [s.hsv.s_min, s.hsv.s_max],
+            value: [s.hsv.v_min, s.hsv.v_max],
+            roi: s.roi.map(|r| [r.x0, r.y0, r.x1, r.y1]),
+            min_area: s.min_area,
+        }
+    }
+    fn to_spec(&self) -> MarkerSpec {
+        MarkerSpec {
+            hsv: HsvRange {
+                h_min: self.hue[0],
+                h_max: self.hue[1],
+                s_min: self.saturation[0],
+                s_max: self.saturation[1],
+                v_min: self.value[0],
+                v_max: self.value[1],
+            },
+            roi: self.roi.map(|[x0, y0, x1, y1]| Roi { x0, y0, x1, y1 }),
+            min_area: self.min_area,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ConnectivityConfig {
+    Four,
+    #[default]
+    Eight,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MarkersConfig {
+    pub effector: MarkerConfig,
+    pub object: MarkerConfig,
+    pub fixed: MarkerConfig,
+    pub connectivity: ConnectivityConfig,
+}
+
+impl Default for MarkersConfig {
+    fn default() -> Self {
+        let d = PerceptionSettings::default();
+        MarkersConfig {
+            effector: MarkerConfig::from_spec(&d.markers[0]),
+            object: MarkerConfig::from_spec(&d.markers[1]),
+            fixed: MarkerConfig::from_spec(&d.markers[2]),
+            connectivity: ConnectivityConfig::Eight,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TelemetryConfig {
+    /// One human-readable line per look-and-move iteration on stdout.
+    pub iterations: bool,
+    /// JSON lines, one record per frame.
+    pub json: Option<PathBuf>,
+    /// Every byte written to the serial link, one command per line.
+    pub transcript: Option<PathBuf>,
+}
+
+impl Default for TelemetryConfig {
+    fn default() -> Self {
+        TelemetryConfig {
+            iterations: true,
+            json: None,
+            transcript: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pace {
+    /// Show frames at the simulated frame rate (a person watches the episode).
+    #[default]
+    Realtime,
+    /// As fast as the loop runs (tests, evaluation).
+    Fast,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    pub pace: Pace,
+    /// The rig: scene, camera, fake controller, faults (see `servo-tools rig`).
+    pub rig: RigConfig,
+}
+
+/// Reads and checks a config file. Every error names the file and the key.
+pub fn load(path: &Path) -> Result<Config, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError(format!("config {}: cannot read: {e}", path.display())))?;
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses config text; `origin` names it in errors.
+pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
+    let cfg: Config = toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
+    cfg.check()
+        .map_err(|e| ConfigError(format!("config {origin}: {e}")))?;
+    Ok(cfg)
+}
+
+/// One line from a TOML error: file, line, the key on that line, and serde's message.
+fn toml_error(text: &str, origin: &str, e: &toml::de::Error) -> ConfigError {
+    let message = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            let key = line.split('=').next().unwrap_or("").trim();
+            if !key.is_empty() && line.contains('=') {
+                ConfigError(format!(
+                    "config {origin} line {line_no}: key `{key}`: {message}"
+                ))
+            } else {
+                ConfigError(format!(
+                    "config {origin} line {line_no} (`{line}`): {message}"
+                ))
+            }
+        }
+        None => ConfigError(format!("config {origin}: {message}")),
+    }
+}
+
+impl Config {
+    /// Checks that need more than one key, and every core setting (through the core's own
+    /// validation, whose field names are this file's keys).
+    pub fn check(&self) -> Result<(), String> {
+        let hardware = self.camera.backend == CameraBackend::V4l;
+        if hardware && self.control.joint_limits_deg.is_none() {
+            return Err("control.joint_limits_deg: required with a real arm (camera.backend = \"v4l\"): write the installation's own limits".into());
+        }
+        match self.camera.backend {
+            CameraBackend::Builtin => {
+                if self.serial.path.is_some() {
+                    return Err("serial.path: must not be set with camera.backend = \"builtin\" (the built-in rig brings its own PTY)".into());
+                }
+            }
+            CameraBackend::Sim | CameraBackend::V4l => {
+                if self.serial.path.is_none() {
+                    return Err(format!(
+                        "serial.path: required with camera.backend = \"{}\"",
+                        backend_name(self.camera.backend)
+                    ));
+                }
+            }
+        }
+        if self.camera.backend == CameraBackend::Sim && self.camera.socket.is_none() {
+            return Err("camera.socket: required with camera.backend = \"sim\"".into());
+        }
+        if self.camera.pixel_format != "YUYV" {
+            return Err(format!(
+                "camera.pixel_format: only \"YUYV\" is supported, not {:?}",
+                self.camera.pixel_format
+            ));
+        }
+        if self.camera.frame_rate == 0 || self.camera.frame_rate > 1000 {
+            return Err(format!(
+                "camera.frame_rate: must be 1..=1000, not {}",
+                self.camera.frame_rate
+            ));
+        }
+        if self.camera.timeout_ms == 0 {
+            return Err("camera.timeout_ms: must be greater than zero".into());
+        }
+        if self.serial.handshake_timeout_ms == 0 {
+            return Err("serial.handshake_timeout_ms: must be greater than zero".into());
+        }
+        if let Some(path) = &self.serial.path {
+            self.serial_settings(path)
+                .validate()
+                .map_err(|e| e.to_string())?;
+        }
+        self.control_settings().validate().map_err(|e| {
+            let field = match e.field {
+                "reply_timeout.base_us" => "reply_timeout_base_us",
+                "reply_timeout.per_degree_us" => "reply_timeout_per_degree_us",
+                other => other,
+            };
+            format!("control.{field}: {}", e.problem)
+        })?;
+        self.perception_settings().validate().map_err(|e| {
+            // Perception names its fields by the core's struct (`hsv.h_min`, `roi.x1`);
+            // this file spells them `hue`, `saturation`, `value`, `roi`.
+            let field = match e.field {
+                "hsv.h_min" | "hsv.h_max" => "hue",
+                "hsv.s_min" | "hsv.s_max" => "saturation",
+                "hsv.v_min" | "hsv.v_max" => "value",
+                f if f.starts_with("roi") => "roi",
+                "width" | "height" => return format!("camera.{}: {}", e.field, e.problem),
+                other => other,
+            };
+            match e.marker {
+                Some(m) => format!(
+                    "markers.{}.{field}: {}",
+                    servo::perception::marker_name(m),
+                    e.problem
+                ),
+                None => format!("markers.{field}: {}", e.problem),
+            }
+        })?;
+        self.sim
+            .rig
+            .validate()
+            .map_err(|e| format!("sim.rig.{e}"))?;
+        Ok(())
+    }
+
+    pub fn serial_settings(&self, path: &str) -> SerialSettings {
+        let s = &self.serial;
+        SerialSettings {
+            path: path.to_string(),
+            baud: s.baud,
+            data_bits: s.data_bits,
+            parity: match s.parity {
+                ParityConfig::None => Parity::None,
+                ParityConfig::Even => Parity::Even,
+                ParityConfig::Odd => Parity::Odd,
+            },
+            stop_bits: s.stop_bits,
+            flow_control: match s.flow_control {
+                FlowControlConfig::None => FlowControl::None,
+                FlowControlConfig::Software => FlowControl::Software,
+                FlowControlConfig::Hardware => FlowControl::Hardware,
+            },
+            write_timeout_ms: s.write_timeout_ms,
+        }
+    }
+
+    pub fn control_settings(&self) -> ControlSettings {
+        let c = &self.control;
+        let d = ControlSettings::default();
+        ControlSettings {
+            gain: c.gain,
+            tolerance_px: c.tolerance_px,
+            done_frames: c.done_frames,
+            settle_frames: c.settle_frames,
+            zone_thresholds_deg: (c.zone_thresholds_deg[0], c.zone_thresholds_deg[1]),
+            step_bound_deg: c.step_bound_deg,
+            joint_limits_deg: match c.joint_limits_deg {
+                Some(l) => l.map(|[lo, hi]| (lo, hi)),
+                None => d.joint_limits_deg,
+            },
+            joint_margin_deg: c.joint_margin_deg,
+            start_pose_deg: c.start_pose_deg,
+            plane_tolerance_deg: c.plane_tolerance_deg,
+            plane_step_bound_deg: c.plane_step_bound_deg,
+            plane_net: match c.plane_net {
+                PlaneNetConfig::Ratio => PlaneNetVariant::Ratio,
+                PlaneNetConfig::Image => PlaneNetVariant::Image,
+            },
+            mj_fields: c.mj_fields,
+            speed: c.speed,
+            frame_timeout_us: c.frame_timeout_us,
+            reply_timeout: ReplyTimeout {
+                base_us: c.reply_timeout_base_us,
+                per_degree_us: c.reply_timeout_per_degree_us,
+            },
+            marker_loss_timeout_us: c.marker_loss_timeout_us,
+        }
+    }
+
+    pub fn perception_settings(&self) -> PerceptionSettings {
+        let m = &self.markers;
+        // Indexed by `Marker as usize`: effector, object, fixed.
+        let markers = [m.effector.to_spec(), m.object.to_spec(), m.fixed.to_spec()];
+        PerceptionSettings {
+            width: self.camera.width,
+            height: self.camera.height,
+            markers,
+            yuv_range: match self.camera.yuv_range {
+                YuvRangeConfig::Limited => YuvRange::Limited,
+                YuvRangeConfig::Full => YuvRange::Full,
+            },
+            connectivity: match m.connectivity {
+                ConnectivityConfig::Four => Connectivity::Four,
+                ConnectivityConfig::Eight => Connectivity::Eight,
+            },
+        }
+    }
+
+    /// The effective config as TOML (`--print-config`).
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        toml::to_string_pretty(self).map_err(|e| ConfigError(format!("cannot print config: {e}")))
+    }
+}
+
+pub fn backend_name(b: CameraBackend) -> &'static str {
+    match b {
+        CameraBackend::Builtin => "builtin",
+        CameraBackend::Sim => "sim",
+        CameraBackend::V4l => "v4l",
+    }
+}

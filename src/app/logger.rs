@@ -1,0 +1,178 @@
+//! The logger thread: drains the loop's telemetry queue and writes it out.
+//!
+//! Owns: the record that crosses from the loop to the logger ([`Record`], `Copy`, fixed
+//! size), and everything that formats: one human line per look-and-move iteration on stdout,
+//! JSON lines (one per frame), and the transcript of every byte written to the serial link
+//! (one command per line).
+//! Never: runs on the loop thread, or blocks the loop (the queue is wait-free; a full queue
+//! is counted by the loop, not waited for).
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use heapless::spsc::Consumer;
+use servo::control::{Telemetry, BATCH_CAPACITY};
+
+/// Records in flight between the loop and the logger (~1 s at 30 Hz, times 8).
+pub const QUEUE_LEN: usize = 256;
+
+/// One frame's record with the bytes written on that frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Record {
+    pub telemetry: Telemetry,
+    pub batch_len: u8,
+    pub batch: [u8; BATCH_CAPACITY],
+}
+
+impl Record {
+    pub fn new(telemetry: Telemetry, batch: &[u8]) -> Record {
+        let mut bytes = [0u8; BATCH_CAPACITY];
+        let n = batch.len().min(BATCH_CAPACITY);
+        bytes[..n].copy_from_slice(&batch[..n]);
+        Record {
+            telemetry,
+            batch_len: n as u8,
+            batch: bytes,
+        }
+    }
+    pub fn batch(&self) -> &[u8] {
+        &self.batch[..usize::from(self.batch_len)]
+    }
+}
+
+pub struct LoggerOptions {
+    pub iterations_to_stdout: bool,
+    pub json: Option<PathBuf>,
+    pub transcript: Option<PathBuf>,
+}
+
+pub struct Sinks {
+    iterations: bool,
+    json: Option<BufWriter<File>>,
+    transcript: Option<BufWriter<File>>,
+    json_line: String,
+}
+
+fn create(path: &Path, what: &str) -> Result<BufWriter<File>, String> {
+    File::create(path)
+        .map(BufWriter::new)
+        .map_err(|e| format!("{what} {}: cannot create: {e}", path.display()))
+}
+
+impl Sinks {
+    /// Opens the files before the loop starts (a path that cannot be written is a start-up
+    /// error, exit 2).
+    pub fn open(o: &LoggerOptions) -> Result<Sinks, String> {
+        Ok(Sinks {
+            iterations: o.iterations_to_stdout,
+            json: o
+                .json
+                .as_deref()
+                .map(|p| create(p, "telemetry"))
+                .transpose()?,
+            transcript: o
+                .transcript
+                .as_deref()
+                .map(|p| create(p, "transcript"))
+                .transpose()?,
+            json_line: String::with_capacity(1024),
+        })
+    }
+
+    /// Bytes written at start-up (the handshake), before the loop.
+    pub fn transcript_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
+        if let Some(t) = &mut self.transcript {
+            write_transcript(t, bytes)?;
+        }
+        Ok(())
+    }
+
+    fn write(&mut self, r: &Record) -> io::Result<()> {
+        let t = &r.telemetry;
+        if let Some(j) = &mut self.json {
+            self.json_line.clear();
+            t.write_json(&mut self.json_line)
+                .map_err(|_| io::Error::other("telemetry record could not be formatted"))?;
+            j.write_all(self.json_line.as_bytes())?;
+            j.write_all(b"\n")?;
+        }
+        if let Some(tr) = &mut self.transcript {
+            write_transcript(tr, r.batch())?;
+        }
+        if self.iterations && t.sent_deg.is_some() {
+            println!("{}", iteration_line(t));
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        if let Some(j) = &mut self.json {
+            j.flush()?;
+        }
+        if let Some(t) = &mut self.transcript {
+            t.flush()?;
+        }
+        io::stdout().flush()
+    }
+}
+
+/// CR-terminated commands → one per line.
+fn write_transcript(w: &mut impl Write, bytes: &[u8]) -> io::Result<()> {
+    for line in bytes.split(|&b| b == b'\r').filter(|l| !l.is_empty()) {
+        w.write_all(line)?;
+        w.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+/// `iteration 3: approach zone=1 error=(+12.3, -4.5) px |e|=12.8 px move=+0.00,+1.25,…`
+pub fn iteration_line(t: &Telemetry) -> String {
+    let mut s = format!("iteration {}: {}", t.iteration, t.state.as_str());
+    if let Some(z) = t.zone {
+        s += &format!(" zone={}", u32::from(z) + 1);
+    }
+    if let Some(target) = t.theta1_target_deg {
+        s += &format!(" theta1_target={target:.2}");
+    }
+    if let Some([eu, ev]) = t.error_px {
+        s += &format!(
+            " error=({eu:+.1}, {ev:+.1}) px |e|={:.1} px",
+            (eu * eu + ev * ev).sqrt()
+        );
+    }
+    if let Some(d) = t.sent_deg {
+        s += &format!(
+            " move=[{:+.2}, {:+.2}, {:+.2}, {:+.2}, {:+.2}]",
+            d[0], d[1], d[2], d[3], d[4]
+        );
+    }
+    if !t.guards.is_empty() {
+        s += &format!(" guard=0x{:02x}", t.guards.flags);
+    }
+    s
+}
+
+/// The logger thread's body: drain until `done` is set and the queue is empty.
+pub fn drain(
+    mut sinks: Sinks,
+    mut queue: Consumer<'_, Record, QUEUE_LEN>,
+    done: &AtomicBool,
+) -> io::Result<()> {
+    loop {
+        let mut wrote = false;
+        while let Some(r) = queue.dequeue() {
+            sinks.write(&r)?;
+            wrote = true;
+        }
+        if wrote {
+            sinks.flush()?;
+        }
+        if done.load(Ordering::Acquire) && !queue.ready() {
+            return sinks.flush();
+        }
+        // Woken by the loop's unpark after each push; the timeout only bounds a lost wake-up.
+        std::thread::park_timeout(Duration::from_millis(100));
+    }
+}

@@ -1,0 +1,187 @@
+//! The Linux side of the firmware: start-up, the loop, and everything around it.
+//!
+//! Owns: the order of start-up (config → every check → devices → handshake → loop), the
+//! exit codes of DESIGN.md §6 (0 converged or cleanly stopped, 1 runtime fault, 2 bad usage
+//! or config), and the result line.
+//! Never: sends a byte to the arm before every check has passed.
+pub mod alloc_count;
+pub mod camera;
+pub mod config;
+pub mod episode;
+pub mod logger;
+pub mod notify;
+pub mod realtime;
+pub mod signals;
+pub mod startup;
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::Cli;
+use config::{CameraBackend, Config, Pace};
+use episode::{Ending, LoopOptions, Summary};
+
+/// Bad usage or bad config.
+const EXIT_CONFIG: u8 = 2;
+/// Runtime fault.
+const EXIT_FAULT: u8 = 1;
+
+pub fn run(cli: Cli) -> ExitCode {
+    let cfg = match effective_config(&cli) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("servo: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    if cli.print_config {
+        return match cfg.to_toml() {
+            Ok(t) => {
+                print!("{t}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("servo: {e}");
+                ExitCode::from(EXIT_CONFIG)
+            }
+        };
+    }
+    let mut parts = match startup::open(&cfg) {
+        Ok(p) => p,
+        Err(startup::StartError::Config(e)) => {
+            eprintln!("servo: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+        Err(startup::StartError::Runtime(e)) => {
+            eprintln!("servo: {e}");
+            println!("result: failed reason=handshake frames=0");
+            return ExitCode::from(EXIT_FAULT);
+        }
+    };
+    for w in realtime::apply(&cfg.realtime) {
+        eprintln!("servo: warning: {w}");
+    }
+    if let Err(e) = signals::install() {
+        eprintln!("servo: warning: cannot install SIGINT/SIGTERM handlers: {e}");
+    }
+
+    let options = LoopOptions {
+        camera_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
+        max_frames: cfg_max_frames(&cli),
+        pace_to_frame_time: cfg.camera.backend == CameraBackend::Builtin
+            && cfg.sim.pace == Pace::Realtime,
+    };
+    let mut queue: Box<heapless::spsc::Queue<logger::Record, { logger::QUEUE_LEN }>> =
+        Box::default();
+    let (mut producer, consumer) = queue.split();
+    let done = AtomicBool::new(false);
+    let sinks = parts.sinks.take();
+    let summary = std::thread::scope(|s| {
+        let logger = s.spawn(|| match sinks {
+            Some(sinks) => logger::drain(sinks, consumer, &done),
+            None => Ok(()),
+        });
+        let logger_thread = logger.thread().clone();
+        let wake = move || logger_thread.unpark();
+        parts.notifier.ready();
+        let summary = episode::run(
+            &mut parts.camera,
+            &mut parts.link,
+            &mut parts.perception,
+            &mut parts.controller,
+            &mut producer,
+            &wake,
+            &mut parts.notifier,
+            &options,
+        );
+        parts.notifier.stopping();
+        done.store(true, Ordering::Release);
+        wake();
+        if let Ok(Err(e)) = logger.join() {
+            eprintln!("servo: warning: telemetry writer failed: {e}");
+        }
+        summary
+    });
+    report(&summary)
+}
+
+fn cfg_max_frames(cli: &Cli) -> Option<u64> {
+    cli.max_frames
+}
+
+/// The config file (or the built-in default) with the command-line overrides applied, checked.
+fn effective_config(cli: &Cli) -> Result<Config, String> {
+    let mut cfg = match &cli.config {
+        Some(path) => config::load(path).map_err(|e| e.to_string())?,
+        None => Config::default(),
+    };
+    if cli.sim && cfg.camera.backend != CameraBackend::Builtin {
+        return Err(format!(
+            "--sim runs the built-in rig, but the config sets camera.backend = \"{}\"",
+            config::backend_name(cfg.camera.backend)
+        ));
+    }
+    if let Some(c) = cli.cube {
+        if cfg.camera.backend != CameraBackend::Builtin {
+            return Err(
+                "--cube moves the built-in rig's cube: it needs camera.backend = \"builtin\""
+                    .into(),
+            );
+        }
+        cfg.sim.rig.scene.object.centre = c;
+    }
+    if cli.fast {
+        cfg.sim.pace = Pace::Fast;
+    }
+    if let Some(t) = &cli.transcript {
+        cfg.telemetry.transcript = Some(t.clone());
+    }
+    if let Some(t) = &cli.telemetry {
+        cfg.telemetry.json = Some(t.clone());
+    }
+    cfg.check().map_err(|e| match &cli.config {
+        Some(p) => format!("config {}: {e}", p.display()),
+        None => e,
+    })?;
+    Ok(cfg)
+}
+
+/// Prints the result line (DESIGN.md §6) and the loop's own accounting; picks the exit code.
+fn report(s: &Summary) -> ExitCode {
+    if let Some(f) = &s.failure {
+        eprintln!("servo: {f}");
+    }
+    eprintln!(
+        "loop: frames={} allocations={} dropped_records={}",
+        s.frames, s.loop_allocations, s.dropped_records
+    );
+    let error_px = s
+        .last_error_px
+        .map(|[u, v]| (u * u + v * v).sqrt())
+        .unwrap_or(f32::NAN);
+    let error_uv = s
+        .last_error_px
+        .map(|[u, v]| format!(" error_uv={u:.1},{v:.1}"))
+        .unwrap_or_default();
+    match s.ending {
+        Ending::Converged => {
+            println!(
+                "result: converged iterations={} error_px={error_px:.1} frames={}",
+                s.iterations, s.frames
+            );
+            ExitCode::SUCCESS
+        }
+        other => {
+            println!(
+                "result: failed reason={} iterations={} error_px={error_px:.1}{error_uv} frames={}",
+                other.word(),
+                s.iterations,
+                s.frames
+            );
+            match other {
+                Ending::Stopped | Ending::MaxFrames => ExitCode::SUCCESS,
+                _ => ExitCode::from(EXIT_FAULT),
+            }
+        }
+    }
+}

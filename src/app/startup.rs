@@ -1,0 +1,221 @@
+//! Start-up: from a checked config to running devices and a ready controller.
+//!
+//! Owns: starting the built-in rig (when asked), opening the serial port and the camera (each
+//! failure is a config-class error naming the path: exit 2), building perception and the
+//! controller with the compiled-in model, opening the telemetry files, and the handshake with
+//! the arm controller (`ER`, optional `RS`, optional `MO n`) — the first bytes ever sent, and
+//! only after all of the above succeeded.
+//! Never: sends anything before every check has passed, or retries a failed device silently.
+use std::time::Duration;
+
+use servo::control::Controller;
+use servo::perception::Perception;
+use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
+use servo_hal::command::Command;
+use servo_hal::link::ByteLink;
+use servo_hal::reply::{parse_er, LineAssembler};
+use servo_hal::serial::SerialLink;
+use servo_hal::sim::config::ClockMode;
+use servo_hal::sim::rig::Rig;
+
+use super::camera::Camera;
+use super::config::{CameraBackend, Config};
+use super::logger::{LoggerOptions, Sinks};
+use super::notify::SystemdNotifier;
+
+pub enum StartError {
+    /// Bad config, missing device, busy port, camera that cannot do the format: exit 2.
+    Config(String),
+    /// The arm did not answer the handshake as expected: exit 1.
+    Runtime(String),
+}
+
+/// Everything the loop needs, opened and checked.
+pub struct Parts {
+    /// The built-in rig, kept alive for the run (dropped last: it outlives the link).
+    pub _rig: Option<Rig>,
+    pub camera: Camera,
+    pub link: SerialLink,
+    pub perception: Box<Perception>,
+    pub controller: Controller,
+    pub notifier: SystemdNotifier,
+    pub sinks: Option<Sinks>,
+}
+
+pub fn open(cfg: &Config) -> Result<Parts, StartError> {
+    let cfg_err = StartError::Config;
+
+    // Pure checks first: settings and model (nothing is opened yet).
+    let perception_settings = cfg.perception_settings();
+    let mut slot = Box::new(std::mem::MaybeUninit::<Perception>::uninit());
+    Perception::init_in_place(&mut slot, &perception_settings)
+        .map_err(|e| cfg_err(format!("markers: {e}")))?;
+    // SAFETY: `init_in_place` returned Ok, so `slot` is fully initialised.
+    let perception: Box<Perception> = unsafe { Box::from_raw(Box::into_raw(slot).cast()) };
+    let controller = Controller::new(&cfg.control_settings(), &servo_models::DEFAULT)
+        .map_err(|e| cfg_err(format!("control.{e} (compiled-in model or settings)")))?;
+    let sinks = Sinks::open(&LoggerOptions {
+        iterations_to_stdout: cfg.telemetry.iterations,
+        json: cfg.telemetry.json.clone(),
+        transcript: cfg.telemetry.transcript.clone(),
+    })
+    .map_err(cfg_err)?;
+    let notifier = SystemdNotifier::from_env()
+        .map_err(|e| cfg_err(format!("NOTIFY_SOCKET: cannot connect: {e}")))?;
+
+    // Devices.
+    let (rig, serial_path, socket_path) = match cfg.camera.backend {
+        CameraBackend::Builtin => {
+            let mut rig_cfg = cfg.sim.rig.clone();
+            // The built-in rig always runs in lockstep: deterministic, paced by our pulls.
+            rig_cfg.clock = ClockMode::Lockstep;
+            let rig = Rig::start(rig_cfg)
+                .map_err(|e| cfg_err(format!("built-in rig: cannot start: {e}")))?;
+            let serial = rig.serial_path().to_string_lossy().into_owned();
+            let socket = rig.camera_path().to_path_buf();
+            (Some(rig), serial, Some(socket))
+        }
+        CameraBackend::Sim => (
+            None,
+            cfg.serial.path.clone().unwrap_or_default(),
+            cfg.camera.socket.clone(),
+        ),
+        CameraBackend::V4l => (None, cfg.serial.path.clone().unwrap_or_default(), None),
+    };
+    let link = SerialLink::open(&cfg.serial_settings(&serial_path))
+        .map_err(|e| cfg_err(format!("{e}")))?;
+    let camera = match (cfg.camera.backend, socket_path) {
+        (CameraBackend::Builtin | CameraBackend::Sim, Some(socket)) => {
+            let client = CameraLinkClient::connect_with(
+                &socket,
+                ClientOptions {
+                    max_width: cfg.camera.width,
+                    max_height: cfg.camera.height,
+                    tx_counter: Some(link.tx_counter()),
+                },
+            )
+            .map_err(|e| cfg_err(format!("camera.socket: {e}")))?;
+            Camera::Sim(client)
+        }
+        (CameraBackend::V4l, _) => open_v4l(cfg)?,
+        (_, None) => return Err(cfg_err("camera.socket: required".into())),
+    };
+
+    let mut parts = Parts {
+        _rig: rig,
+        camera,
+        link,
+        perception,
+        controller,
+        notifier,
+        sinks: Some(sinks),
+    };
+    handshake(cfg, &mut parts)?;
+    Ok(parts)
+}
+
+#[cfg(feature = "v4l")]
+fn open_v4l(cfg: &Config) -> Result<Camera, StartError> {
+    use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
+    let c = &cfg.camera;
+    V4lCamera::open(&V4lSettings {
+        device: c.device.clone(),
+        width: u32::from(c.width),
+        height: u32::from(c.height),
+        frame_rate: c.frame_rate,
+    })
+    .map(Camera::V4l)
+    .map_err(|e| StartError::Config(format!("camera.device {}: {e}", c.device)))
+}
+
+#[cfg(not(feature = "v4l"))]
+fn open_v4l(_cfg: &Config) -> Result<Camera, StartError> {
+    Err(StartError::Config(
+        "camera.backend = \"v4l\": this servo was built without V4L2 support; rebuild with `cargo build --release --features v4l`".into(),
+    ))
+}
+
+/// `ER` (and `RS` if the arm reports an error and `serial.reset_on_start`), then `MO n` if
+/// configured. Every byte goes to the transcript.
+fn handshake(cfg: &Config, parts: &mut Parts) -> Result<(), StartError> {
+    let timeout = Duration::from_millis(u64::from(cfg.serial.handshake_timeout_ms));
+    let code = ask_er(parts, timeout)?;
+    if code != 0 {
+        if !cfg.serial.reset_on_start {
+            return Err(StartError::Runtime(format!(
+                "the arm controller reports error {code} at start (ER); clear it, or set serial.reset_on_start = true"
+            )));
+        }
+        send(parts, &Command::Reset)?;
+        let after = ask_er(parts, timeout)?;
+        if after != 0 {
+            return Err(StartError::Runtime(format!(
+                "the arm controller still reports error {after} after RS"
+            )));
+        }
+    }
+    if let Some(n) = cfg.serial.start_position {
+        send(parts, &Command::MovePosition(n))?;
+        let code = ask_er(parts, timeout)?;
+        if code != 0 {
+            return Err(StartError::Runtime(format!(
+                "the arm controller reports error {code} after MO {n} (start position)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn send(parts: &mut Parts, c: &Command) -> Result<(), StartError> {
+    let line = c
+        .encode()
+        .map_err(|e| StartError::Runtime(format!("cannot encode {c:?}: {e:?}")))?;
+    parts
+        .link
+        .write_all(&line)
+        .map_err(|e| StartError::Runtime(format!("serial: {e}")))?;
+    if let Some(s) = &mut parts.sinks {
+        s.transcript_bytes(&line)
+            .map_err(|e| StartError::Runtime(format!("transcript: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Sends `ER` and waits for its reply line.
+fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
+    send(parts, &Command::ErrorRead)?;
+    let deadline = std::time::Instant::now() + timeout;
+    let mut assembler: LineAssembler<64> = LineAssembler::default();
+    let mut buf = [0u8; 64];
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Err(StartError::Runtime(format!(
+                "no reply to ER from the arm controller on {} within {} ms (cable, baud, power?)",
+                parts.link.path(),
+                timeout.as_millis()
+            )));
+        }
+        let n = parts
+            .link
+            .read_timeout(&mut buf, left.as_micros().min(u128::from(u32::MAX)) as u32)
+            .map_err(|e| StartError::Runtime(format!("serial: {e}")))?;
+        let mut result = None;
+        assembler.feed(&buf[..n], |line| {
+            if result.is_none() {
+                result = Some(match line {
+                    Ok(l) => parse_er(l).map(|r| r.code).map_err(|e| {
+                        format!(
+                            "reply to ER not understood: {e} ({:?})",
+                            String::from_utf8_lossy(l)
+                        )
+                    }),
+                    Err(e) => Err(format!("reply to ER not understood: {e}")),
+                });
+            }
+        });
+        if let Some(r) = result {
+            return r.map_err(StartError::Runtime);
+        }
+    }
+}
