@@ -105,6 +105,58 @@ pub struct ClassTable {
     ranges: [HsvRange; CLASS_COUNT],
     /// Number of class ids in use, background included.
     class_count: u8,
+    /// The neutral-block test derived from the table (see [`NeutralGate`]).
+    gate: NeutralGate,
+}
+
+/// A shortcut for the bulk of a frame: four pixels (two YUYV pairs, one `u64`) whose U and V
+/// all lie in a small box around 128 and whose Y are all at least `y_min` are background,
+/// because every table cell in that box and brightness range is background (checked when the
+/// table is built; the gate is off when no box qualifies). Tested with SWAR arithmetic on
+/// 16-bit lanes, a handful of instructions for four pixels; the result is identical to four
+/// table lookups (test `gate_agrees_with_the_table`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NeutralGate {
+    pub enabled: bool,
+    /// U and V in `chroma_lo .. chroma_lo + chroma_width` (a multiple of 4, width 8 or 16).
+    pub chroma_lo: u8,
+    pub chroma_width: u8,
+    /// Y at least this (a multiple of 4).
+    pub y_min: u8,
+    /// Lane constants: `add` to the chroma lanes, `mask` and `want` for the range test, and
+    /// `y_add` to the luma lanes (bit 8 of each lane then says `y ≥ y_min`).
+    chroma_add: u64,
+    chroma_mask: u64,
+    y_add: u64,
+}
+
+/// One in each 16-bit lane.
+const LANES: u64 = 0x0001_0001_0001_0001;
+const LOW_BYTES: u64 = 0x00FF_00FF_00FF_00FF;
+
+impl NeutralGate {
+    /// True when all four pixels of the two pairs in `w` (little-endian Y0 U Y1 V Y0 U Y1 V)
+    /// are certainly background. Always false when disabled.
+    #[inline(always)]
+    pub fn is_background(&self, w: u64) -> bool {
+        let chroma = ((w >> 8) & LOW_BYTES) + self.chroma_add;
+        let luma = (w & LOW_BYTES) + self.y_add;
+        self.enabled
+            & ((chroma & self.chroma_mask) == 0x0100 * LANES)
+            & ((luma & (0x0100 * LANES)) == 0x0100 * LANES)
+    }
+
+    fn new(chroma_lo: u8, chroma_width: u8, y_min: u8) -> NeutralGate {
+        NeutralGate {
+            enabled: true,
+            chroma_lo,
+            chroma_width,
+            y_min,
+            chroma_add: (256 - u64::from(chroma_lo)) * LANES,
+            chroma_mask: (0xFFFF & !(u64::from(chroma_width) - 1)) * LANES,
+            y_add: (256 - u64::from(y_min)) * LANES,
+        }
+    }
 }
 
 /// Placeholder for unused range slots.
@@ -124,6 +176,15 @@ impl ClassTable {
         class_of_marker: [BACKGROUND; 3],
         ranges: [NO_RANGE; CLASS_COUNT],
         class_count: 1,
+        gate: NeutralGate {
+            enabled: false,
+            chroma_lo: 0,
+            chroma_width: 0,
+            y_min: 0,
+            chroma_add: 0,
+            chroma_mask: 0,
+            y_add: 0,
+        },
     };
 
     /// Fills the table for `settings` (already validated), in place.
@@ -156,6 +217,49 @@ impl ClassTable {
                 }
             }
         }
+        self.gate = self.find_gate();
+    }
+
+    /// The widest chroma box around 128 (16, else 8 codes) with the lowest Y bound such that
+    /// all its cells are background; disabled when even the narrow box needs Y ≥ 192.
+    fn find_gate(&self) -> NeutralGate {
+        // Lowest qy from which every cell of the chroma box is background.
+        let y_bound = |lo: u32, width: u32| -> u32 {
+            let mut bound = 0;
+            for qu in lo / 4..(lo + width) / 4 {
+                for qv in lo / 4..(lo + width) / 4 {
+                    for qy in (0..64u32).rev() {
+                        let i = ((qu << 12) | (qv << 6) | qy) as usize;
+                        if self.cells[i & (TABLE_LEN - 1)] != BACKGROUND {
+                            bound = bound.max(qy + 1);
+                            break;
+                        }
+                    }
+                }
+            }
+            bound * 4
+        };
+        let wide = y_bound(120, 16);
+        let narrow = y_bound(124, 8);
+        if wide <= 64 || (wide <= narrow + 16 && wide < 192) {
+            NeutralGate::new(120, 16, wide as u8)
+        } else if narrow < 192 {
+            NeutralGate::new(124, 8, narrow as u8)
+        } else {
+            NeutralGate::default()
+        }
+    }
+
+    /// The neutral-block shortcut derived from this table.
+    #[inline(always)]
+    pub fn gate(&self) -> &NeutralGate {
+        &self.gate
+    }
+
+    /// Switches the shortcut off (to compare against the plain table path).
+    #[cfg(test)]
+    pub fn disable_gate(&mut self) {
+        self.gate.enabled = false;
     }
 
     fn classify_hsv(&self, h: f32, s: f32, v: f32) -> u8 {
@@ -292,6 +396,58 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn gate_agrees_with_the_table() {
+        for settings in [
+            PerceptionSettings::default(),
+            PerceptionSettings::thesis_red_red(),
+        ] {
+            let t = table(&settings);
+            let g = *t.gate();
+            std::println!("{g:?}");
+            assert!(g.enabled && g.chroma_width >= 8 && g.y_min <= 96, "{g:?}");
+            // Every pixel the gate passes is background in the table, and the gate passes
+            // exactly the box it claims.
+            let mut state = 0x2545_F491_4F6C_DD1Du64;
+            for _ in 0..200_000 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                // Bias chroma towards 128 so that both outcomes are exercised.
+                let mut w = state;
+                if state & 1 == 0 {
+                    w = (w & !0xFF00_FF00_FF00_FF00)
+                        | (((w >> 3) & 0x0F00_0F00_0F00_0F00) + 0x7800_7800_7800_7800);
+                }
+                let b = w.to_le_bytes();
+                let in_box = |c: u8| {
+                    c >= g.chroma_lo
+                        && u32::from(c) < u32::from(g.chroma_lo) + u32::from(g.chroma_width)
+                };
+                let claimed = [b[1], b[3], b[5], b[7]].iter().all(|&c| in_box(c))
+                    && [b[0], b[2], b[4], b[6]].iter().all(|&y| y >= g.y_min);
+                assert_eq!(g.is_background(w), claimed, "{b:?}");
+                if claimed {
+                    assert_eq!(t.class(b[0], b[1], b[3]), BACKGROUND);
+                    assert_eq!(t.class(b[2], b[1], b[3]), BACKGROUND);
+                    assert_eq!(t.class(b[4], b[5], b[7]), BACKGROUND);
+                    assert_eq!(t.class(b[6], b[5], b[7]), BACKGROUND);
+                }
+            }
+        }
+        // A range that takes grey itself leaves no neutral box: the gate is off.
+        let mut s = PerceptionSettings::default();
+        s.markers[1].hsv = HsvRange {
+            h_min: 0.0,
+            h_max: 360.0,
+            s_min: 0.0,
+            s_max: 1.0,
+            v_min: 0.0,
+            v_max: 1.0,
+        };
+        assert!(!table(&s).gate().enabled);
     }
 
     #[test]

@@ -13,8 +13,13 @@
 //! classified again with linearly interpolated chroma, `(3·own + neighbour) / 4`, i.e. with
 //! each pair's chroma taken to sit at the pair's centre. For a hard edge this restores the
 //! per-pixel class when the class threshold sits between the 25 % and 75 % mixes (see
-//! `HsvRange`'s tuning note). Uniform stretches (almost every pixel) take the fast path: one
-//! lookup per pixel and no branch taken.
+//! `HsvRange`'s tuning note).
+//!
+//! # Speed
+//! Neutral background (almost every pixel) is skipped four pixels at a time by the class
+//! table's `NeutralGate` (a SWAR test on one `u64`, exact: it only passes blocks whose every
+//! pixel the table calls background); inside uniform regions a pair costs two lookups and no
+//! branch taken; only class changes take the slow path.
 
 use super::class_table::{ClassTable, BACKGROUND};
 use super::settings::MAX_WIDTH;
@@ -112,8 +117,9 @@ impl Builder<'_> {
     }
 }
 
-/// Classifies one YUYV row (`row.len() / 4` pixel pairs; a trailing partial pair is ignored)
-/// into `out` (cleared first). Returns the number of runs dropped for lack of room.
+/// Classifies one YUYV row (`row.len() / 4` pixel pairs, at most `MAX_WIDTH / 2`; a trailing
+/// partial pair is ignored) into `out` (cleared first). Returns the number of runs dropped
+/// for lack of room.
 pub fn encode_row(table: &ClassTable, row: &[u8], out: &mut RunRow) -> u32 {
     out.len = 0;
     let mut b = Builder {
@@ -122,19 +128,41 @@ pub fn encode_row(table: &ClassTable, row: &[u8], out: &mut RunRow) -> u32 {
         class: BACKGROUND,
         start: 0,
     };
+    let gate = *table.gate();
+    let pairs = (row.len() / 4).min(usize::from(MAX_WIDTH) / 2);
+    let row = &row[..pairs * 4];
     // Raw class of the right pixel of the previous pair (pending: not yet fed to `b`).
     let mut prev_raw = BACKGROUND;
-    let mut prev: [u8; 4] = [0; 4];
-    let pairs = row.chunks_exact(4).take(usize::from(MAX_WIDTH) / 2);
-    let mut x: u16 = 0;
-    for px in pairs {
-        let (y0, u, y1, v) = (px[0], px[1], px[2], px[3]);
+    let mut i = 0usize;
+    while i < pairs {
+        // Bulk: two neutral pairs while nothing is open (the common case by far).
+        if prev_raw == BACKGROUND && b.class == BACKGROUND {
+            let mut skipped = false;
+            while let Some(bytes) = row.get(4 * i..4 * i + 8) {
+                let mut w = [0u8; 8];
+                w.copy_from_slice(bytes);
+                if !gate.is_background(u64::from_le_bytes(w)) {
+                    break;
+                }
+                i += 2;
+                skipped = true;
+            }
+            if skipped {
+                continue;
+            }
+        }
+        let Some(&[y0, u, y1, v]) = row
+            .get(4 * i..4 * i + 4)
+            .and_then(|p| <&[u8; 4]>::try_from(p).ok())
+        else {
+            break;
+        };
+        let x = (2 * i) as u16;
         let c0 = table.class(y0, u, v);
         let c1 = table.class(y1, u, v);
+        i += 1;
         if c0 == prev_raw && c1 == prev_raw && prev_raw == b.class {
-            // Fast path: the open run (or background) simply continues.
-            prev = [y0, u, y1, v];
-            x += 2;
+            // The open run (or background) simply continues.
             continue;
         }
         if x == 0 {
@@ -142,7 +170,10 @@ pub fn encode_row(table: &ClassTable, row: &[u8], out: &mut RunRow) -> u32 {
         } else if c0 != prev_raw {
             // A class boundary between pairs: re-decide both neighbours of it with
             // interpolated chroma.
-            let [_, pu, py1, pv] = prev;
+            let (py1, pu, pv) = match row.get(4 * i - 8..4 * i - 4) {
+                Some(&[_, pu, py1, pv]) => (py1, pu, pv),
+                _ => (y0, u, v),
+            };
             let left = table.class(py1, mix(pu, u), mix(pv, v));
             let right = table.class(y0, mix(u, pu), mix(v, pv));
             b.pixel(x - 1, left);
@@ -152,13 +183,12 @@ pub fn encode_row(table: &ClassTable, row: &[u8], out: &mut RunRow) -> u32 {
             b.pixel(x, c0);
         }
         prev_raw = c1;
-        prev = [y0, u, y1, v];
-        x += 2;
     }
-    if x > 0 {
-        b.pixel(x - 1, prev_raw);
+    let end = (2 * pairs) as u16;
+    if end > 0 {
+        b.pixel(end - 1, prev_raw);
     }
-    b.close(x);
+    b.close(end);
     b.dropped
 }
 
@@ -167,7 +197,7 @@ mod tests {
     extern crate std;
     use super::*;
     use crate::perception::settings::PerceptionSettings;
-    use crate::perception::test_frames::{self, Rgb, GREY, RED_PAINT};
+    use crate::perception::test_frames::{self, Rgb, GREEN_PAINT, GREY, RED_PAINT};
     use std::vec::Vec;
 
     fn table() -> std::boxed::Box<ClassTable> {
@@ -206,6 +236,43 @@ mod tests {
                     "start {start} len {len}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn gate_changes_nothing() {
+        let t = table();
+        let mut plain = table();
+        plain.disable_gate();
+        let (mut a, mut b) = (RunRow::EMPTY, RunRow::EMPTY);
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for k in 0..400 {
+            // Grey with noise, random red/green stretches, some raw random bytes.
+            let mut colours = [GREY; 640];
+            for c in colours.iter_mut() {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                if state % 50 == 0 {
+                    *c = if state % 3 == 0 {
+                        RED_PAINT
+                    } else {
+                        GREEN_PAINT
+                    };
+                }
+            }
+            let mut row = row_of(&colours);
+            test_frames::add_noise(&mut row, (k % 8) as u8, k);
+            if k % 10 == 0 {
+                for (j, byte) in row.iter_mut().enumerate() {
+                    *byte = (j as u64 ^ state).wrapping_mul(0x2545_F491_4F6C_DD1D) as u8;
+                }
+            }
+            assert_eq!(
+                encode_row(&t, &row, &mut a),
+                encode_row(&plain, &row, &mut b)
+            );
+            assert_eq!(a.as_slice(), b.as_slice(), "row {k}");
         }
     }
 

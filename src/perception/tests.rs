@@ -369,6 +369,13 @@ fn smaller_frames_and_blobs_touching_the_borders() {
 }
 
 #[test]
+fn the_pipeline_is_about_300_kib_and_the_table_most_of_it() {
+    let size = core::mem::size_of::<Perception>();
+    std::println!("size_of::<Perception>() = {size} bytes");
+    assert!(size < 320 * 1024 && size > 256 * 1024, "{size}");
+}
+
+#[test]
 fn settings_errors_come_out_of_new() {
     let s = PerceptionSettings {
         height: 0,
