@@ -6,9 +6,11 @@
 //! Never: computes anything; it is data. Depends on nothing.
 #![no_std]
 
+// Generated source (`servo-tools train`): kept byte for byte as written, not reformatted.
+#[rustfmt::skip]
 mod default_model;
 
-pub use default_model::{DEFAULT, APPROACH_HIDDEN, PLANE_HIDDEN};
+pub use default_model::{APPROACH_HIDDEN, DEFAULT, PLANE_HIDDEN};
 
 /// Number of workspace zones chosen by joint 1 (thesis Fig. 5.5): θ1 < −5°, −5..5°, > 5°.
 pub const ZONES: usize = 3;

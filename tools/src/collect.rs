@@ -51,7 +51,7 @@ pub struct CollectConfig {
     /// Hardware (or the standalone rig): serial port and camera.
     pub link: Option<LinkConfig>,
     /// The in-process rig of `--sim` (its own configuration format).
-    pub rig: Option<toml::Value>,
+    pub rig: Option<servo_hal::sim::config::RigConfig>,
 }
 
 /// `[motion]`: how the arm is moved.
@@ -267,6 +267,10 @@ pub trait Arm {
     fn grip(&mut self, closed: bool) -> Result<(), CollectError>;
     /// Measures the markers on a fresh frame.
     fn observe(&mut self) -> Result<Observation, CollectError>;
+    /// Measures the markers while the gripper holds the object (the joint-1 data).
+    fn observe_held(&mut self) -> Result<Observation, CollectError> {
+        self.observe()
+    }
     /// Dead-reckoned joints (centidegrees).
     fn joints_centideg(&self) -> [i32; 5];
     /// Largest |increment| of one move, centidegrees.
@@ -365,7 +369,7 @@ pub fn execute(
             for &w in &sweep.w_deg {
                 let pose = [w, sweep.arm[0], sweep.arm[1], sweep.arm[2]];
                 travel_to(arm, pose)?;
-                let seen = arm.observe()?;
+                let seen = arm.observe_held()?;
                 tick();
                 match (seen.object, seen.fixed) {
                     (Some(o), Some(f)) => {
@@ -403,6 +407,66 @@ pub struct LinkArm<L: ByteLink, F: FrameSource> {
     reply_timeout_us: u64,
     /// Frames pulled so far (for messages).
     pub frames_seen: u64,
+    /// Renders the held object instead of the camera, for a rig without a held-object mode.
+    held: Option<HeldObjectRenderer>,
+}
+
+/// The joint-1 data of a simulated rig that does not draw the object in the gripper: a frame
+/// rendered by the rig's own renderer (its camera, scene, render settings and seed) with the
+/// cube centred at the dead-reckoned tool point, measured by the core's perception.
+pub struct HeldObjectRenderer {
+    camera: servo_hal::sim::camera::Camera,
+    scene: servo_hal::sim::scene::SceneConfig,
+    render: servo_hal::sim::render::RenderSettings,
+    seed: u64,
+    buffer: Vec<u8>,
+    frames: u32,
+}
+
+impl HeldObjectRenderer {
+    pub fn new(rig: &servo_hal::sim::config::RigConfig) -> HeldObjectRenderer {
+        HeldObjectRenderer {
+            camera: rig.camera,
+            scene: rig.scene,
+            render: rig.render,
+            seed: rig.seed,
+            buffer: Vec::new(),
+            frames: 0,
+        }
+    }
+
+    fn observe(
+        &mut self,
+        joints_cd: [i32; 5],
+        perception: &mut Perception,
+    ) -> Result<Observation, CollectError> {
+        use servo_hal::sim::render::{Conditions, Renderer};
+        use servo_hal::sim::scene::Scene;
+        let joints = joints_cd.map(|c| f64::from(c) / 100.0);
+        let tool = servo_hal::sim::kinematics::tool_point(&joints);
+        let mut scene = self.scene;
+        scene.object.centre = tool;
+        let bad = |e: &dyn std::fmt::Display| CollectError::run(format!("held-object render: {e}"));
+        let scene = Scene::new(self.camera, scene).map_err(|e| bad(&e))?;
+        let mut renderer = Renderer::new(scene, self.render, self.seed).map_err(|e| bad(&e))?;
+        self.buffer.resize(renderer.frame_len(), 0);
+        self.frames += 1;
+        renderer
+            .render_at(tool, self.frames, &Conditions::default(), &mut self.buffer)
+            .map_err(|e| bad(&format!("{e:?}")))?;
+        let frame = servo_hal::link::Frame {
+            seq: self.frames,
+            t_us: 0,
+            width: self.camera.width,
+            height: self.camera.height,
+            format: servo_hal::link::PixelFormat::Yuyv,
+            data: &self.buffer,
+        };
+        let features = perception
+            .process(&frame)
+            .map_err(|e| CollectError::run(format!("perception refused a frame: {e}")))?;
+        Ok(Observation::from(&features))
+    }
 }
 
 impl<L: ByteLink, F: FrameSource> LinkArm<L, F> {
@@ -426,11 +490,17 @@ impl<L: ByteLink, F: FrameSource> LinkArm<L, F> {
             frame_timeout_us: motion.frame_timeout_ms.saturating_mul(1000),
             reply_timeout_us: motion.reply_timeout_ms.saturating_mul(1000),
             frames_seen: 0,
+            held: None,
         };
         if let Some(sp) = control.speed {
             arm.command_and_wait(&Command::Speed(sp))?;
         }
         Ok(arm)
+    }
+
+    /// Measure held-object samples with `r` instead of the camera.
+    pub fn render_held_object(&mut self, r: HeldObjectRenderer) {
+        self.held = Some(r);
     }
 
     fn next_frame_t(&mut self) -> Result<u64, CollectError> {
@@ -575,6 +645,14 @@ impl<L: ByteLink, F: FrameSource> Arm for LinkArm<L, F> {
         Ok(Observation::from(&features))
     }
 
+    fn observe_held(&mut self) -> Result<Observation, CollectError> {
+        let joints = self.guards.theta_centideg();
+        match &mut self.held {
+            Some(r) => r.observe(joints, &mut self.perception),
+            None => self.observe(),
+        }
+    }
+
     fn joints_centideg(&self) -> [i32; 5] {
         self.guards.theta_centideg()
     }
@@ -636,10 +714,14 @@ fn run_on_link<L: ByteLink, F: FrameSource>(
     frames: F,
     cfg: &CollectConfig,
     plan: &Plan,
+    held: Option<HeldObjectRenderer>,
 ) -> Result<(Vec<Sample>, Counts), CollectError> {
     let control = guard_settings(&cfg.motion)?;
     let perception = perception_settings(&cfg.perception)?;
     let mut arm = LinkArm::new(link, frames, &perception, &control, &cfg.motion)?;
+    if let Some(h) = held {
+        arm.render_held_object(h);
+    }
     let bar = progress(plan.steps());
     let result = execute(&mut arm, plan, || bar.inc(1));
     let result = result.and_then(|r| {
@@ -714,7 +796,7 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
             link.serial.path,
             link.camera.path.display()
         );
-        (source, run_on_link(serial, camera, &cfg, &plan)?)
+        (source, run_on_link(serial, camera, &cfg, &plan, None)?)
     };
     let text = data_file_text(&source, &cfg, &samples);
     let mut staged = Staged::new();
@@ -738,13 +820,41 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
 mod sim {
     //! `--sim`: the rig started in-process, reached through its PTY and camera socket.
     use super::*;
+    use servo_hal::sim::config::RigConfig;
+    use servo_hal::sim::rig::Rig;
 
     pub fn run(
-        _cfg: &CollectConfig,
-        _plan: &Plan,
+        cfg: &CollectConfig,
+        plan: &Plan,
     ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
-        Err(CollectError::Run(
-            "the in-process rig is not available yet".into(),
+        let rig_cfg: RigConfig = cfg.rig.clone().unwrap_or_default();
+        let mut rig =
+            Rig::start(rig_cfg.clone()).map_err(|e| CollectError::Config(format!("rig: {e}")))?;
+        let serial = SerialLink::open(&SerialSettings::with_path(
+            rig.serial_path().to_string_lossy().into_owned(),
+        ))
+        .map_err(|e| CollectError::run(format!("rig serial: {e}")))?;
+        let camera = CameraLinkClient::connect_with(
+            rig.camera_path(),
+            ClientOptions {
+                tx_counter: Some(serial.tx_counter()),
+                ..ClientOptions::default()
+            },
+        )
+        .map_err(|e| CollectError::run(format!("rig camera: {e}")))?;
+        // The rig does not draw the object in a closed gripper: the joint-1 frames are
+        // rendered here by the rig's renderer with the cube at the tool point.
+        let held = HeldObjectRenderer::new(&rig_cfg);
+        let out = run_on_link(serial, camera, cfg, plan, Some(held));
+        rig.shutdown();
+        Ok((
+            format!(
+                "simulated rig in-process ({:?} clock, seed {}) through its PTY and camera \
+                 socket; plane rows: object at the tool point rendered by the rig's renderer \
+                 (the rig has no held-object mode)",
+                rig_cfg.clock, rig_cfg.seed
+            ),
+            out?,
         ))
     }
 }

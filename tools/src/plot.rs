@@ -34,7 +34,7 @@ pub fn training_curves(path: &Path, panels: &[Curves<'_>]) -> Result<(), String>
     register_font()?;
     let cols = 3usize;
     let rows = panels.len().div_ceil(cols).max(1);
-    let size = (1200u32, 300 * rows as u32 + 40);
+    let size = (1050u32, 260 * rows as u32 + 40);
     let root = BitMapBackend::new(path, size).into_drawing_area();
     let e = |err: &dyn std::fmt::Display| format!("{}: {err}", path.display());
     root.fill(&WHITE).map_err(|x| e(&x))?;
@@ -68,6 +68,7 @@ pub fn training_curves(path: &Path, panels: &[Curves<'_>]) -> Result<(), String>
             .configure_mesh()
             .x_desc("epoch")
             .y_desc("MSE")
+            .light_line_style(TRANSPARENT)
             .label_style((FONT, 12))
             .y_label_formatter(&|v| format!("{:.1e}", libm::pow(10.0, *v)))
             .draw()
