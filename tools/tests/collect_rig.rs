@@ -1,0 +1,214 @@
+//! `servo-tools collect` through the real-hardware code path: against the standalone rig
+//! (`servo-tools rig`, a separate process) over its PTY and camera socket; and `--sim`
+//! (the rig in-process) twice, byte-identical; and bad configurations refused with exit code 2.
+
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+
+const HEADER: &str = "kind,zone,theta1_deg,theta2_deg,theta3_deg,theta4_deg,u_g_px,v_g_px,du_px,\
+dv_px,dtheta2_deg,dtheta3_deg,dtheta4_deg,area_g_px2,u_obj_px,v_obj_px,area_obj_px2,\
+area_mark_px2,area_ratio";
+
+const SMALL_PROTOCOL: &str = "
+[protocol]
+zones = [2, 3]
+s_deg = [65.0, 80.0]
+e_deg = [95.0]
+p_deg = [0.0]
+perturbations = 3
+
+[protocol.plane]
+poses = [[82.0, 95.5, 0.0]]
+w_min_deg = -2.0
+w_max_deg = 2.0
+";
+
+/// The standalone rig as a child process; stopped with SIGTERM on drop.
+struct RigProcess {
+    child: Child,
+    serial: String,
+    camera: String,
+}
+
+impl RigProcess {
+    fn start(config: &Path) -> RigProcess {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_servo-tools"))
+            .arg("rig")
+            .arg("--config")
+            .arg(config)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let mut next = |prefix: &str| -> String {
+            let line = lines.next().expect("rig printed its paths").unwrap();
+            line.strip_prefix(prefix)
+                .unwrap_or_else(|| panic!("expected `{prefix}…`, got `{line}`"))
+                .to_string()
+        };
+        let serial = next("serial: ");
+        let camera = next("camera: ");
+        RigProcess {
+            child,
+            serial,
+            camera,
+        }
+    }
+}
+
+impl Drop for RigProcess {
+    fn drop(&mut self) {
+        let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGTERM);
+        let _ = self.child.wait();
+    }
+}
+
+fn collect(config: &Path, out: &Path, sim: bool) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_servo-tools"));
+    c.arg("collect");
+    if sim {
+        c.arg("--sim");
+    }
+    c.arg("--config").arg(config).arg("--out").arg(out);
+    c.output().unwrap()
+}
+
+/// Checks the data file: header, row kinds and counts, every number finite.
+fn check_data(text: &str, approach: usize, plane: usize) -> Vec<Vec<String>> {
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(lines.next(), Some(HEADER));
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    for r in &rows {
+        assert_eq!(r.len(), 19, "{r:?}");
+        for f in r[1..].iter().filter(|f| !f.is_empty()) {
+            let v: f64 = f
+                .parse()
+                .unwrap_or_else(|_| panic!("not a number `{f}` in {r:?}"));
+            assert!(v.is_finite());
+        }
+    }
+    let count = |k: &str| rows.iter().filter(|r| r[0] == k).count();
+    assert_eq!(count("approach"), approach);
+    assert_eq!(count("plane"), plane);
+    rows
+}
+
+#[test]
+fn collect_against_the_standalone_rig_over_pty_and_socket() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig_cfg = dir.path().join("rig.toml");
+    std::fs::write(&rig_cfg, "clock = \"lockstep\"\n").unwrap();
+    let rig = RigProcess::start(&rig_cfg);
+    assert!(Path::new(&rig.serial).exists(), "{}", rig.serial);
+
+    let cfg = dir.path().join("collect.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{SMALL_PROTOCOL}
+[link.serial]
+path = \"{}\"
+[link.camera]
+kind = \"sim-link\"
+path = \"{}\"
+",
+            rig.serial, rig.camera
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("data.csv");
+    let o = collect(&cfg, &out, false);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "collect failed: {stderr}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains(&format!("# source: serial {}", rig.serial)),
+        "{text}"
+    );
+    let rows = check_data(&text, 2 * 2 * 3, 5);
+    // The perturbations moved the effector in the image.
+    let moved = rows
+        .iter()
+        .filter(|r| r[0] == "approach")
+        .filter(|r| {
+            let du: f64 = r[8].parse().unwrap();
+            let dv: f64 = r[9].parse().unwrap();
+            du.hypot(dv) > 1.0
+        })
+        .count();
+    assert!(
+        moved >= 10,
+        "only {moved} of 12 perturbations moved the effector"
+    );
+    // Nothing but the data file was left in the directory.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.contains("partial")), "{names:?}");
+}
+
+#[test]
+fn collect_sim_is_reproducible() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("collect.toml");
+    std::fs::write(&cfg, SMALL_PROTOCOL).unwrap();
+    let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+    for out in [&a, &b] {
+        let o = collect(&cfg, out, true);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let text = std::fs::read_to_string(&a).unwrap();
+    assert_eq!(text, std::fs::read_to_string(&b).unwrap());
+    let rows = check_data(&text, 12, 5);
+    // Held object at the tool point: its area grows as joint 1 turns it towards the camera.
+    let areas: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[0] == "plane")
+        .map(|r| r[16].parse().unwrap())
+        .collect();
+    assert!(areas[4] > areas[0], "{areas:?}");
+}
+
+#[test]
+fn bad_configurations_are_refused_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "[protocol]\nperturbation_deg = -1.0\n",
+            "protocol.perturbation_deg",
+        ),
+        ("[protocol]\ns_deg = [179.5]\n", "protocol.s_deg"),
+        (
+            "[motion]\nstep_bound_deg = 1.0\n",
+            "exceeds motion.step_bound_deg",
+        ),
+        ("[protocol]\nunknown = 3\n", "unknown"),
+        ("[perception]\npreset = \"purple\"\n", "perception.preset"),
+    ];
+    for (i, (text, wanted)) in cases.iter().enumerate() {
+        let cfg = dir.path().join(format!("c{i}.toml"));
+        std::fs::write(&cfg, text).unwrap();
+        let out = dir.path().join(format!("o{i}.csv"));
+        let o = collect(&cfg, &out, true);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
+        assert!(
+            stderr.contains(wanted),
+            "{text}: `{wanted}` not in {stderr}"
+        );
+        assert!(!out.exists());
+    }
+    // Neither --sim nor a [link] section.
+    let cfg = dir.path().join("nolink.toml");
+    std::fs::write(&cfg, "").unwrap();
+    let o = collect(&cfg, &dir.path().join("x.csv"), false);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no [link] section"));
+}
