@@ -1,1 +1,453 @@
-//! (being written)
+//! The real camera: a V4L2 capture device through the `v4l` crate, as a [`FrameSource`].
+//!
+//! Owns: opening the device, checking it can capture and stream, negotiating YUYV at the
+//! requested size (and frame rate, if asked) with an error that says what the driver offered
+//! instead, memory-mapped streaming (buffers mapped once at open), and turning each dequeued
+//! buffer into a [`Frame`] with the driver's sequence number and timestamp.
+//! Never: converts or copies pixels (the frame borrows the mapped buffer until the next call),
+//! allocates per frame, or hands out a buffer the driver flagged as corrupt or short.
+//!
+//! Timestamps: `t_us` is the driver's buffer timestamp (usually CLOCK_MONOTONIC) in µs.
+//! Timeouts: the device fd is polled with the caller's timeout before a buffer is dequeued, so
+//! a timeout never leaves the stream in a state the `v4l` crate would trip over (its own
+//! dequeue timeout re-queues a buffer twice). A timeout before the very first frame restarts
+//! the stream on the next call.
+
+use crate::link::{Frame, FrameSource, PixelFormat};
+use std::format;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::string::{String, ToString};
+use std::vec::Vec;
+use v4l::buffer::{Flags, Type};
+use v4l::capability::Flags as CapFlags;
+use v4l::io::mmap::Stream;
+use v4l::io::traits::CaptureStream;
+use v4l::video::capture::Parameters;
+use v4l::video::Capture;
+use v4l::{Device, Format, FourCC};
+
+/// How to open the camera.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct V4lSettings {
+    /// Device node, e.g. `/dev/video0`.
+    pub device: PathBuf,
+    /// Frame width, pixels (even).
+    pub width: u16,
+    /// Frame height, pixels.
+    pub height: u16,
+    /// Memory-mapped buffers (2..=32).
+    pub buffers: u32,
+    /// Frames per second to ask for; `None` keeps the driver's setting.
+    pub frame_rate: Option<u32>,
+}
+
+impl Default for V4lSettings {
+    fn default() -> Self {
+        V4lSettings {
+            device: PathBuf::from("/dev/video0"),
+            width: 640,
+            height: 480,
+            buffers: 4,
+            frame_rate: None,
+        }
+    }
+}
+
+/// What went wrong with the camera (the device path is named).
+#[derive(Debug)]
+pub enum V4lError {
+    /// A setting is unusable.
+    Settings {
+        /// The key, e.g. `camera.width`.
+        key: &'static str,
+        /// Why.
+        problem: String,
+    },
+    /// The device could not be opened or queried.
+    Open {
+        /// Device path.
+        path: PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+    /// The device is not a streaming video capture device.
+    NotCapture {
+        /// Device path.
+        path: PathBuf,
+        /// Driver and card name.
+        device: String,
+    },
+    /// The driver cannot deliver what was asked.
+    Format {
+        /// Device path.
+        path: PathBuf,
+        /// What was asked, e.g. `640x480 YUYV`.
+        wanted: String,
+        /// What the driver chose instead and what it offers.
+        offered: String,
+    },
+    /// No frame within the timeout.
+    Timeout {
+        /// The timeout, µs.
+        timeout_us: u32,
+    },
+    /// The driver returned a buffer flagged as corrupt or with the wrong size.
+    BadFrame {
+        /// Driver sequence number.
+        seq: u32,
+        /// Bytes in the buffer.
+        bytes: usize,
+        /// Bytes a frame should have.
+        expected: usize,
+        /// The driver flagged it as an error.
+        flagged: bool,
+    },
+    /// Streaming failed (device gone, I/O error).
+    Stream {
+        /// Device path.
+        path: PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+}
+
+impl core::fmt::Display for V4lError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            V4lError::Settings { key, problem } => write!(f, "camera settings: `{key}` {problem}"),
+            V4lError::Open { path, source } => {
+                write!(f, "cannot open camera {}: {source}", path.display())
+            }
+            V4lError::NotCapture { path, device } => write!(
+                f,
+                "{} ({device}) is not a streaming video capture device",
+                path.display()
+            ),
+            V4lError::Format {
+                path,
+                wanted,
+                offered,
+            } => write!(
+                f,
+                "camera {} cannot deliver {wanted}: {offered}",
+                path.display()
+            ),
+            V4lError::Timeout { timeout_us } => write!(f, "no camera frame within {timeout_us} µs"),
+            V4lError::BadFrame {
+                seq,
+                bytes,
+                expected,
+                flagged,
+            } => write!(
+                f,
+                "camera frame {seq} unusable: {bytes} bytes (expected {expected}){}",
+                if *flagged {
+                    ", flagged corrupt by the driver"
+                } else {
+                    ""
+                }
+            ),
+            V4lError::Stream { path, source } => {
+                write!(f, "camera {} streaming failed: {source}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for V4lError {}
+
+/// A V4L2 camera delivering YUYV frames.
+pub struct V4lCamera {
+    path: PathBuf,
+    device: Device,
+    buffers: u32,
+    stream: Stream<'static>,
+    /// True once a frame has been dequeued (the stream is running and consistent).
+    streaming: bool,
+    /// The first dequeue timed out inside the stream: rebuild it before the next try.
+    restart: bool,
+    width: u16,
+    height: u16,
+}
+
+impl core::fmt::Debug for V4lCamera {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("V4lCamera")
+            .field("path", &self.path)
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("streaming", &self.streaming)
+            .finish()
+    }
+}
+
+fn describe_offers(device: &Device) -> String {
+    let Ok(formats) = device.enum_formats() else {
+        return "the driver does not list its formats".to_string();
+    };
+    let list: Vec<String> = formats
+        .iter()
+        .map(|d| {
+            let sizes = device
+                .enum_framesizes(d.fourcc)
+                .map(|s| {
+                    s.into_iter()
+                        .flat_map(|fs| fs.size.to_discrete())
+                        .map(|d| format!("{}x{}", d.width, d.height))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .unwrap_or_default();
+            format!("{} [{}]", d.fourcc, sizes)
+        })
+        .collect();
+    format!("it offers {}", list.join(", "))
+}
+
+impl V4lCamera {
+    /// Opens the device and negotiates the format; buffers are mapped here, streaming starts
+    /// with the first `next_frame`.
+    pub fn open(settings: &V4lSettings) -> Result<V4lCamera, V4lError> {
+        if settings.width == 0 || settings.width % 2 != 0 {
+            return Err(V4lError::Settings {
+                key: "camera.width",
+                problem: format!("must be even and > 0, got {}", settings.width),
+            });
+        }
+        if settings.height == 0 {
+            return Err(V4lError::Settings {
+                key: "camera.height",
+                problem: "must be > 0".to_string(),
+            });
+        }
+        if !(2..=32).contains(&settings.buffers) {
+            return Err(V4lError::Settings {
+                key: "camera.buffers",
+                problem: format!("must be 2..=32, got {}", settings.buffers),
+            });
+        }
+        if settings.frame_rate == Some(0) {
+            return Err(V4lError::Settings {
+                key: "camera.frame_rate",
+                problem: "must be > 0".to_string(),
+            });
+        }
+        let path = settings.device.clone();
+        let open_err = |source| V4lError::Open {
+            path: path.clone(),
+            source,
+        };
+        let device = Device::with_path(&path).map_err(open_err)?;
+        let caps = device.query_caps().map_err(open_err)?;
+        if !caps.capabilities.contains(CapFlags::VIDEO_CAPTURE)
+            || !caps.capabilities.contains(CapFlags::STREAMING)
+        {
+            return Err(V4lError::NotCapture {
+                path,
+                device: format!("{} / {}", caps.driver, caps.card),
+            });
+        }
+        let wanted = Format::new(
+            u32::from(settings.width),
+            u32::from(settings.height),
+            FourCC::new(b"YUYV"),
+        );
+        let wanted_text = format!("{}x{} YUYV", settings.width, settings.height);
+        let got = device.set_format(&wanted).map_err(|e| V4lError::Format {
+            path: path.clone(),
+            wanted: wanted_text.clone(),
+            offered: format!(
+                "the driver refused the format ({e}); {}",
+                describe_offers(&device)
+            ),
+        })?;
+        if got.width != wanted.width || got.height != wanted.height || got.fourcc != wanted.fourcc {
+            return Err(V4lError::Format {
+                path,
+                offered: format!(
+                    "the driver chose {}x{} {}; {}",
+                    got.width,
+                    got.height,
+                    got.fourcc,
+                    describe_offers(&device)
+                ),
+                wanted: wanted_text,
+            });
+        }
+        if got.stride != 0 && got.stride != wanted.width * 2 {
+            return Err(V4lError::Format {
+                path,
+                wanted: wanted_text,
+                offered: format!(
+                    "rows are padded to {} bytes (frames must be packed, {} bytes per row)",
+                    got.stride,
+                    wanted.width * 2
+                ),
+            });
+        }
+        if let Some(fps) = settings.frame_rate {
+            let params =
+                device
+                    .set_params(&Parameters::with_fps(fps))
+                    .map_err(|e| V4lError::Format {
+                        path: path.clone(),
+                        wanted: format!("{wanted_text} at {fps} fps"),
+                        offered: format!("setting the frame rate failed: {e}"),
+                    })?;
+            let i = params.interval;
+            // The driver rounds to an interval it supports; accept within 1 %.
+            let actual = f64::from(i.denominator) / f64::from(i.numerator.max(1));
+            if (actual - f64::from(fps)).abs() > 0.01 * f64::from(fps) {
+                return Err(V4lError::Format {
+                    path,
+                    wanted: format!("{wanted_text} at {fps} fps"),
+                    offered: format!("the driver chose {actual:.2} fps"),
+                });
+            }
+        }
+        let stream = Stream::with_buffers(&device, Type::VideoCapture, settings.buffers).map_err(
+            |source| V4lError::Stream {
+                path: path.clone(),
+                source,
+            },
+        )?;
+        Ok(V4lCamera {
+            path,
+            device,
+            buffers: settings.buffers,
+            stream,
+            streaming: false,
+            restart: false,
+            width: settings.width,
+            height: settings.height,
+        })
+    }
+
+    /// The device path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn stream_err(&self, source: io::Error) -> V4lError {
+        V4lError::Stream {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Waits up to `timeout_us` for a filled buffer on the device fd.
+    fn wait_ready(&self, timeout_us: u32) -> Result<(), V4lError> {
+        let ms = i32::try_from(u64::from(timeout_us).div_ceil(1000)).unwrap_or(i32::MAX);
+        match self.stream.handle().poll(nix::libc::POLLIN, ms) {
+            Ok(0) => Err(V4lError::Timeout { timeout_us }),
+            Ok(_) => Ok(()),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {
+                Err(V4lError::Timeout { timeout_us })
+            }
+            Err(e) => Err(self.stream_err(e)),
+        }
+    }
+}
+
+impl FrameSource for V4lCamera {
+    type Error = V4lError;
+
+    fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, V4lError> {
+        if self.restart {
+            // Dropping the old stream turns streaming off and unmaps its buffers.
+            let fresh = Stream::with_buffers(&self.device, Type::VideoCapture, self.buffers)
+                .map_err(|e| self.stream_err(e))?;
+            self.stream = fresh;
+            self.restart = false;
+        }
+        if self.streaming {
+            // Buffers are queued and streaming: wait here, so that `next` (which first
+            // re-queues the buffer we held) finds a filled buffer at once.
+            self.wait_ready(timeout_us)?;
+            self.stream.clear_timeout();
+        } else {
+            // First frame: `next` queues every buffer and starts streaming; its own dequeue
+            // waits with our timeout.
+            let ms = u64::from(timeout_us).div_ceil(1000).max(1);
+            self.stream
+                .set_timeout(std::time::Duration::from_millis(ms.min(i32::MAX as u64)));
+        }
+        let first = !self.streaming;
+        let expected = usize::from(self.width) * usize::from(self.height) * 2;
+        let path = self.path.clone();
+        let (width, height) = (self.width, self.height);
+        let (bytes, meta) = match self.stream.next() {
+            Ok(x) => x,
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => {
+                if first {
+                    self.restart = true;
+                }
+                return Err(V4lError::Timeout { timeout_us });
+            }
+            Err(source) => return Err(V4lError::Stream { path, source }),
+        };
+        self.streaming = true;
+        let used = (meta.bytesused as usize).min(bytes.len());
+        let flagged = meta.flags.contains(Flags::ERROR);
+        if flagged || used != expected {
+            return Err(V4lError::BadFrame {
+                seq: meta.sequence,
+                bytes: used,
+                expected,
+                flagged,
+            });
+        }
+        let ts = meta.timestamp;
+        let t_us = u64::try_from(ts.sec)
+            .unwrap_or(0)
+            .saturating_mul(1_000_000)
+            .saturating_add(u64::try_from(ts.usec).unwrap_or(0));
+        Ok(Frame {
+            seq: meta.sequence,
+            t_us,
+            width,
+            height,
+            format: PixelFormat::Yuyv,
+            data: &bytes[..used],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_are_checked_before_the_device_is_touched() {
+        let bad = V4lSettings {
+            width: 641,
+            ..V4lSettings::default()
+        };
+        let e = V4lCamera::open(&bad).unwrap_err();
+        assert!(e.to_string().contains("camera.width"), "{e}");
+        let bad = V4lSettings {
+            buffers: 1,
+            ..V4lSettings::default()
+        };
+        assert!(V4lCamera::open(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("camera.buffers"));
+    }
+
+    #[test]
+    fn a_missing_device_names_its_path() {
+        let s = V4lSettings {
+            device: PathBuf::from("/dev/nonexistent-video-device"),
+            ..V4lSettings::default()
+        };
+        let e = V4lCamera::open(&s).unwrap_err();
+        assert!(matches!(e, V4lError::Open { .. }));
+        assert!(
+            e.to_string().contains("/dev/nonexistent-video-device"),
+            "{e}"
+        );
+    }
+}
