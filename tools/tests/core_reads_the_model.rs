@@ -19,10 +19,7 @@ fn rows(root: &Path) -> Rows {
     };
     for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        let nums: Vec<f64> = f
-            .iter()
-            .map(|v| v.parse().unwrap_or(f64::NAN))
-            .collect();
+        let nums: Vec<f64> = f.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect();
         match f[0] {
             "approach" => r.approach.push(nums),
             "plane" => r.plane.push(nums),
