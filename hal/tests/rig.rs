@@ -9,10 +9,10 @@ use servo_hal::link::{ByteLink, FrameSource, PixelFormat};
 use servo_hal::reply::{parse_er, LineAssembler};
 use servo_hal::serial::{SerialLink, SerialSettings};
 use servo_hal::sim::config::{ClockMode, LightingFault, OcclusionFault, RigConfig};
-use servo_hal::sim::kinematics::START_POSE;
+use servo_hal::sim::kinematics::{tool_point, START_POSE};
 use servo_hal::sim::render::rgb_to_yuv;
 use servo_hal::sim::rig::Rig;
-use servo_hal::sim::scene::{SceneMarker, RED};
+use servo_hal::sim::scene::{Scene, SceneMarker, RED};
 
 /// Bound of every frame wait (never reached when things work).
 const FRAME_TIMEOUT_US: u32 = 5_000_000;
@@ -62,6 +62,24 @@ fn red_pixels(data: &[u8]) -> usize {
                 .count()
         })
         .sum()
+}
+
+/// Pixel count and centroid (u, v) of the red pixels.
+fn red_blob(data: &[u8]) -> (f64, f64, f64) {
+    let red = rgb_to_yuv(RED);
+    let (mut n, mut su, mut sv) = (0.0, 0.0, 0.0);
+    for (k, q) in data.chunks_exact(4).enumerate() {
+        let chroma_red = q[3] > 170 && q[1] < 120;
+        for (half, y) in [q[0], q[2]].into_iter().enumerate() {
+            if chroma_red && (i16::from(y) - i16::from(red[0])).abs() <= 12 {
+                let i = 2 * k + half;
+                n += 1.0;
+                su += (i % 640) as f64;
+                sv += (i / 640) as f64;
+            }
+        }
+    }
+    (n, su / n, sv / n)
 }
 
 #[test]
