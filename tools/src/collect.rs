@@ -136,10 +136,13 @@ pub struct LinkConfig {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraConfig {
-    /// `sim-link`: the rig's camera socket (the only kind this build has).
+    /// `sim-link` (the rig's camera socket at `path`) or `v4l` (a V4L2 device, settings in
+    /// `[link.camera.v4l]`; needs servo-tools built with the `v4l` feature).
     pub kind: String,
-    /// Socket path.
-    pub path: PathBuf,
+    /// `sim-link`: the socket path.
+    pub path: Option<PathBuf>,
+    /// `v4l`: device, width, height, buffers, frame_rate (see servo_hal::v4l_camera).
+    pub v4l: Option<toml::Table>,
 }
 
 /// Why collect stopped.
@@ -775,28 +778,35 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
         if cfg.rig.is_some() {
             return Err(CollectError::Config("[rig] is only used with --sim".into()));
         }
-        if link.camera.kind != "sim-link" {
+        if !matches!(link.camera.kind.as_str(), "sim-link" | "v4l") {
             return Err(CollectError::Config(format!(
-                "link.camera.kind: unknown kind `{}` (this build has: sim-link)",
+                "link.camera.kind: unknown kind `{}` (known: sim-link, v4l)",
                 link.camera.kind
             )));
         }
         let serial = SerialLink::open(&link.serial)
             .map_err(|e| CollectError::Config(format!("link.serial: {e}")))?;
-        let camera = CameraLinkClient::connect_with(
-            &link.camera.path,
-            ClientOptions {
-                tx_counter: Some(serial.tx_counter()),
-                ..ClientOptions::default()
-            },
-        )
-        .map_err(|e| CollectError::Run(format!("link.camera: {e}")))?;
-        let source = format!(
-            "serial {} + camera socket {}",
-            link.serial.path,
-            link.camera.path.display()
-        );
-        (source, run_on_link(serial, camera, &cfg, &plan, None)?)
+        let serial_path = link.serial.path.clone();
+        match link.camera.kind.as_str() {
+            "sim-link" => {
+                let Some(path) = &link.camera.path else {
+                    return Err(CollectError::Config(
+                        "link.camera.path: missing (the rig's camera socket)".into(),
+                    ));
+                };
+                let camera = CameraLinkClient::connect_with(
+                    path,
+                    ClientOptions {
+                        tx_counter: Some(serial.tx_counter()),
+                        ..ClientOptions::default()
+                    },
+                )
+                .map_err(|e| CollectError::Run(format!("link.camera: {e}")))?;
+                let source = format!("serial {serial_path} + camera socket {}", path.display());
+                (source, run_on_link(serial, camera, &cfg, &plan, None)?)
+            }
+            _ => v4l::run(serial, &link.camera, &cfg, &plan)?,
+        }
     };
     let text = data_file_text(&source, &cfg, &samples);
     let mut staged = Staged::new();
@@ -815,6 +825,49 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
         counts.skipped_plane
     );
     Ok(())
+}
+
+mod v4l {
+    //! `[link.camera] kind = "v4l"`: a V4L2 camera (servo-tools built with `--features v4l`).
+    use super::*;
+
+    #[cfg(feature = "v4l")]
+    pub fn run(
+        serial: SerialLink,
+        camera: &CameraConfig,
+        cfg: &CollectConfig,
+        plan: &Plan,
+    ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
+        use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
+        let settings: V4lSettings = camera
+            .v4l
+            .clone()
+            .unwrap_or_default()
+            .try_into()
+            .map_err(|e| CollectError::Config(format!("link.camera.v4l: {e}")))?;
+        let device = V4lCamera::open(&settings)
+            .map_err(|e| CollectError::Config(format!("link.camera.v4l: {e}")))?;
+        let source = format!(
+            "serial {} + V4L2 camera {}",
+            serial.path(),
+            settings.device.display()
+        );
+        Ok((source, run_on_link(serial, device, cfg, plan, None)?))
+    }
+
+    #[cfg(not(feature = "v4l"))]
+    pub fn run(
+        _serial: SerialLink,
+        _camera: &CameraConfig,
+        _cfg: &CollectConfig,
+        _plan: &Plan,
+    ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
+        Err(CollectError::Config(
+            "link.camera.kind = \"v4l\": this servo-tools was built without the `v4l` \
+             feature (cargo build -p servo-tools --features v4l)"
+                .into(),
+        ))
+    }
 }
 
 mod sim {
