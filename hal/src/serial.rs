@@ -387,6 +387,8 @@ impl ByteLink for SerialLink {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serialport::SerialPort;
+    use std::io::{Read, Write};
     use std::string::ToString;
 
     #[test]

@@ -119,10 +119,11 @@ fn open_v4l(cfg: &Config) -> Result<Camera, StartError> {
     use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
     let c = &cfg.camera;
     V4lCamera::open(&V4lSettings {
-        device: c.device.clone(),
-        width: u32::from(c.width),
-        height: u32::from(c.height),
-        frame_rate: c.frame_rate,
+        device: c.device.clone().into(),
+        width: c.width,
+        height: c.height,
+        frame_rate: Some(c.frame_rate),
+        ..V4lSettings::default()
     })
     .map(Camera::V4l)
     .map_err(|e| StartError::Config(format!("camera.device {}: {e}", c.device)))

@@ -111,6 +111,12 @@ pub struct EffectorDiscConfig {
     pub radius: f64,
     /// Colour (sRGB).
     pub colour: [u8; 3],
+    /// Draw the disc over everything else. The rig has no collisions: when the effector sits
+    /// on the object in the image, the tool point is at the cube's depth, inside it, and a
+    /// depth-sorted disc would vanish behind the cube's front face just before the goal (a
+    /// real marker taped to the gripper's camera side is never hidden by the object it is
+    /// about to grasp). `false` restores plain depth order.
+    pub on_top: bool,
 }
 
 impl Default for EffectorDiscConfig {
@@ -118,6 +124,7 @@ impl Default for EffectorDiscConfig {
         EffectorDiscConfig {
             radius: 15.0,
             colour: RED,
+            on_top: true,
         }
     }
 }
@@ -359,7 +366,12 @@ impl Scene {
             if let Some(outline) = self.effector_outline(tool_point) {
                 let _ = out.push(Shape {
                     marker: SceneMarker::Effector,
-                    depth: depth(tool_point),
+                    // Painter's order is far to near: −∞ is drawn last, over everything.
+                    depth: if self.config.effector.on_top {
+                        f64::NEG_INFINITY
+                    } else {
+                        depth(tool_point)
+                    },
                     colour: self.config.effector.colour,
                     outline,
                 });
@@ -587,6 +599,18 @@ mod tests {
         assert!((union - hull.area).abs() < 1e-6, "{union} vs {hull:?}");
         let c = s.camera.project([390.0, 0.0, -126.0]).unwrap();
         assert!((hull.u - c[0]).abs() < 3.0 && (hull.v - c[1]).abs() < 3.0);
+    }
+
+    #[test]
+    fn effector_inside_the_cube_is_drawn_last_unless_depth_order_is_asked_for() {
+        let mut s = thesis();
+        let mut out = FixedVec::new();
+        // Tool point at the cube centre: behind the cube's front face in depth.
+        s.shapes([390.0, 0.0, -126.0], [false; 3], &mut out);
+        assert_eq!(out[out.len() - 1].marker, SceneMarker::Effector);
+        s.config.effector.on_top = false;
+        s.shapes([390.0, 0.0, -126.0], [false; 3], &mut out);
+        assert_ne!(out[out.len() - 1].marker, SceneMarker::Effector);
     }
 
     #[test]
