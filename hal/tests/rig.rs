@@ -12,7 +12,7 @@ use servo_hal::sim::config::{ClockMode, LightingFault, OcclusionFault, RigConfig
 use servo_hal::sim::kinematics::{tool_point, START_POSE};
 use servo_hal::sim::render::rgb_to_yuv;
 use servo_hal::sim::rig::Rig;
-use servo_hal::sim::scene::{Scene, SceneMarker, RED};
+use servo_hal::sim::scene::{Scene, SceneMarker, GREY, RED};
 
 /// Bound of every frame wait (never reached when things work).
 const FRAME_TIMEOUT_US: u32 = 5_000_000;
@@ -50,28 +50,18 @@ fn serial(rig: &Rig) -> SerialLink {
     }
 }
 
-/// Count of pixels whose Y is within 12 of the effector colour's and whose chroma is red.
-fn red_pixels(data: &[u8]) -> usize {
-    let red = rgb_to_yuv(RED);
-    data.chunks_exact(4)
-        .map(|q| {
-            let chroma_red = q[3] > 170 && q[1] < 120;
-            [q[0], q[2]]
-                .iter()
-                .filter(|&&y| chroma_red && (i16::from(y) - i16::from(red[0])).abs() <= 12)
-                .count()
-        })
-        .sum()
-}
-
-/// Pixel count and centroid (u, v) of the red pixels.
+/// Pixel count and centroid (u, v) of the pixels nearer (in Y, U, V: each pixel's Y with its
+/// pair's chroma) to the effector's red than to the grey background.
 fn red_blob(data: &[u8]) -> (f64, f64, f64) {
-    let red = rgb_to_yuv(RED);
+    let red = rgb_to_yuv(RED).map(f64::from);
+    let grey = rgb_to_yuv(GREY).map(f64::from);
+    let d = |p: [f64; 3], q: [f64; 3]| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>();
     let (mut n, mut su, mut sv) = (0.0, 0.0, 0.0);
     for (k, q) in data.chunks_exact(4).enumerate() {
-        let chroma_red = q[3] > 170 && q[1] < 120;
         for (half, y) in [q[0], q[2]].into_iter().enumerate() {
-            if chroma_red && (i16::from(y) - i16::from(red[0])).abs() <= 12 {
+            let p = [f64::from(y), f64::from(q[1]), f64::from(q[3])];
+            // V above the grey's keeps the green cube and the blue mark out.
+            if p[2] > grey[2] + 10.0 && d(p, red) < d(p, grey) {
                 let i = 2 * k + half;
                 n += 1.0;
                 su += (i % 640) as f64;
@@ -80,6 +70,10 @@ fn red_blob(data: &[u8]) -> (f64, f64, f64) {
         }
     }
     (n, su / n, sv / n)
+}
+
+fn red_pixels(data: &[u8]) -> usize {
+    red_blob(data).0 as usize
 }
 
 #[test]
@@ -115,7 +109,7 @@ fn a_move_is_seen_in_the_frames_and_er_arrives_at_the_same_frame_every_run() {
                 .map(|f| f.data)
                 .unwrap_or(&[]),
         );
-        link.write_all(b"SP 10\rMJ 0,-10,0,0,0\rER\r").unwrap();
+        link.write_all(b"SP 10\rMJ 0,10,0,0,0\rER\r").unwrap();
         let mut lines = LineAssembler::<64>::new();
         let mut buf = [0u8; 64];
         let mut er_frame = None;
@@ -139,8 +133,27 @@ fn a_move_is_seen_in_the_frames_and_er_arrives_at_the_same_frame_every_run() {
         let er_frame = er_frame.unwrap_or_else(|| panic!("no ER reply within {seq} frames"));
         let joints = rig.joints();
         assert!(
-            (joints[1] - (START_POSE[1] - 10.0)).abs() < 1e-9,
+            (joints[1] - (START_POSE[1] + 10.0)).abs() < 1e-9,
             "{joints:?}"
+        );
+        // The next frame shows the effector where the projection of the new pose says.
+        let f = cam.next_frame(FRAME_TIMEOUT_US).unwrap();
+        let scene = Scene::new(rig.config().camera, rig.config().scene).unwrap();
+        let want = scene
+            .expected_blob(SceneMarker::Effector, tool_point(&joints))
+            .unwrap();
+        let start = scene
+            .expected_blob(SceneMarker::Effector, tool_point(&START_POSE))
+            .unwrap();
+        let (n, u, v) = red_blob(f.data);
+        assert!(
+            (u - want.u).abs() < 0.5 && (v - want.v).abs() < 0.5,
+            "({u}, {v}) vs {want:?}"
+        );
+        assert!((n - want.area).abs() < 0.03 * want.area, "{n} vs {want:?}");
+        assert!(
+            (want.v - start.v).abs() > 10.0,
+            "the disc moved: {start:?} → {want:?}"
         );
         let transcript: Vec<String> = rig.transcript().iter().map(|e| e.to_string()).collect();
         assert_eq!(rig.sync_stats().rx_sync_timeouts, 0);
