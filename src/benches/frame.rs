@@ -1,6 +1,6 @@
 //! Per-frame path benchmark (DESIGN.md §8): one 640×480 YUYV frame rendered by the simulated
-//! rig, through perception (and, once added, the controller step), against a baseline that
-//! only reads the frame's bytes, measured in the same run.
+//! rig, through perception and the controller step (networks, guards, encode + re-parse),
+//! against a baseline that only reads the frame's bytes, measured in the same run.
 //!
 //! Owns: the fixture (rendered frame + pipeline built once), the criterion benches and a
 //! small per-call timing loop that reports median and p99 in µs and the ratio to the byte
@@ -17,7 +17,9 @@ use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use servo::control::{ControlSettings, Controller, State};
 use servo::perception::{Features, Perception, PerceptionSettings};
+use servo_hal::reply::ErReply;
 use servo_hal::link::{Frame, PixelFormat};
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::kinematics::START_POSE;
@@ -41,6 +43,11 @@ const HEADER: Frame<'static> = Frame {
 struct Fixture {
     data: Vec<u8>,
     perception: Box<Perception>,
+    /// A fresh controller, copied in when the running one reaches Done or Fault.
+    fresh: Controller,
+    controller: Controller,
+    /// Frame counter: every call is the next frame, 30 Hz apart (the frame watchdog holds).
+    seq: u32,
 }
 
 impl Fixture {
@@ -58,21 +65,51 @@ impl Fixture {
         // SAFETY: `init_in_place` succeeded, so the slot is initialised, and
         // `MaybeUninit<Perception>` has the layout of `Perception`.
         let perception = unsafe { Box::from_raw(Box::into_raw(slot).cast::<Perception>()) };
-        let mut fixture = Fixture { data, perception };
+        let settings = ControlSettings {
+            settle_frames: 0,
+            ..ControlSettings::default()
+        };
+        let fresh =
+            Controller::new(&settings, &servo_models::DEFAULT).expect("default model loads");
+        let mut fixture = Fixture {
+            data,
+            perception,
+            controller: fresh.clone(),
+            fresh,
+            seq: 0,
+        };
         assert!(
             fixture.step().all_seen(),
             "the rendered frame shows all markers"
+        );
+        for _ in 0..20 {
+            fixture.step();
+        }
+        assert!(
+            fixture.controller.iteration() > 0,
+            "the controller moves on the rendered frame"
         );
         fixture
     }
 
     /// One pass of the per-frame path over the fixture's frame.
     fn step(&mut self) -> Features {
+        self.seq = self.seq.wrapping_add(1);
         let frame = Frame {
             data: &self.data,
+            seq: self.seq,
+            t_us: u64::from(self.seq) * 33_333,
             ..HEADER
         };
-        per_frame_path(&mut self.perception, &frame)
+        // The same frame every time: restart before dead reckoning walks into the limits.
+        if matches!(self.controller.state(), State::Done | State::Fault)
+            || self.controller.iteration() >= 8
+        {
+            self.controller = self.fresh.clone();
+        }
+        // The arm answers every ER at once: each other frame is a decision with an MJ.
+        let reply = (!self.controller.is_idle()).then_some(ErReply { code: 0 });
+        per_frame_path(&mut self.perception, &mut self.controller, &frame, reply)
     }
 }
 
@@ -81,9 +118,15 @@ fn byte_sum(data: &[u8]) -> u64 {
     black_box(data).iter().map(|&b| u64::from(b)).sum()
 }
 
-/// The per-frame path measured against the budget: perception (+ control step, to be added).
-fn per_frame_path(perception: &mut Perception, frame: &Frame) -> Features {
+/// The per-frame path measured against the budget: perception, then the controller step.
+fn per_frame_path(
+    perception: &mut Perception,
+    controller: &mut Controller,
+    frame: &Frame,
+    reply: Option<ErReply>,
+) -> Features {
     let features = perception.process(black_box(frame)).expect("valid frame");
+    black_box(controller.step(&features, reply));
     black_box(features)
 }
 
@@ -94,7 +137,7 @@ fn bench_byte_sum(c: &mut Criterion) {
 
 fn bench_perception(c: &mut Criterion) {
     let mut fx = Fixture::new();
-    c.bench_function("frame_perception", |b| b.iter(|| fx.step()));
+    c.bench_function("frame_perception_and_control", |b| b.iter(|| fx.step()));
 }
 
 /// Median and p99 of single calls, µs.

@@ -74,6 +74,7 @@ struct Outstanding {
 
 /// The look-and-move controller. `A`/`P` are the decision seams; the defaults run the
 /// compiled-in networks.
+#[derive(Clone)]
 pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     settings: ControlSettings,
     guards: Guards,
