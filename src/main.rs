@@ -66,6 +66,27 @@ fn parse_cube(s: &str) -> Result<[f64; 3], String> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
     app::run(cli)
+}
+
+/// `--help` and `--version` print as clap writes them; a usage error becomes one stderr line
+/// and exit code 2, like every other bad input (clap's own report spans several lines).
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        _ => {
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad command line").trim();
+            let first = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("servo: {first} (see servo --help)");
+            ExitCode::from(2)
+        }
+    }
 }
