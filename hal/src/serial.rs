@@ -302,7 +302,10 @@ impl SerialLink {
         let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
         let mut fds = [PollFd::new(borrowed, events)];
         loop {
-            match poll(&mut fds, PollTimeout::try_from(ms).unwrap_or(PollTimeout::MAX)) {
+            match poll(
+                &mut fds,
+                PollTimeout::try_from(ms).unwrap_or(PollTimeout::MAX),
+            ) {
                 Ok(0) => return Ok(false),
                 Ok(_) => {
                     let r = fds[0].revents().unwrap_or(PollFlags::empty());
