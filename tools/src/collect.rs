@@ -416,7 +416,8 @@ pub struct LinkArm<L: ByteLink, F: FrameSource> {
 
 /// The joint-1 data of a simulated rig that does not draw the object in the gripper: a frame
 /// rendered by the rig's own renderer (its camera, scene, render settings and seed) with the
-/// cube centred at the dead-reckoned tool point, measured by the core's perception.
+/// cube centred at the dead-reckoned tool point and the effector marker hidden behind it,
+/// measured by the core's perception.
 pub struct HeldObjectRenderer {
     camera: servo_hal::sim::camera::Camera,
     scene: servo_hal::sim::scene::SceneConfig,
@@ -424,6 +425,14 @@ pub struct HeldObjectRenderer {
     seed: u64,
     buffer: Vec<u8>,
     frames: u32,
+}
+
+/// The effector marker is hidden behind the object the gripper holds.
+fn held_conditions() -> servo_hal::sim::render::Conditions {
+    use servo_hal::sim::scene::SceneMarker;
+    let mut c = servo_hal::sim::render::Conditions::default();
+    c.hidden[SceneMarker::Effector as usize] = true;
+    c
 }
 
 impl HeldObjectRenderer {
@@ -443,7 +452,7 @@ impl HeldObjectRenderer {
         joints_cd: [i32; 5],
         perception: &mut Perception,
     ) -> Result<Observation, CollectError> {
-        use servo_hal::sim::render::{Conditions, Renderer};
+        use servo_hal::sim::render::Renderer;
         use servo_hal::sim::scene::Scene;
         let joints = joints_cd.map(|c| f64::from(c) / 100.0);
         let tool = servo_hal::sim::kinematics::tool_point(&joints);
@@ -455,7 +464,7 @@ impl HeldObjectRenderer {
         self.buffer.resize(renderer.frame_len(), 0);
         self.frames += 1;
         renderer
-            .render_at(tool, self.frames, &Conditions::default(), &mut self.buffer)
+            .render_at(tool, self.frames, &held_conditions(), &mut self.buffer)
             .map_err(|e| bad(&format!("{e:?}")))?;
         let frame = servo_hal::link::Frame {
             seq: self.frames,
