@@ -97,49 +97,49 @@ const ZONE1_JOINT4: ApproachNet = MlpWeights {
 };
 
 /// Zone 2, joint 2: effector image position and wanted displacement → dθ2.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.00920, validation 0.01216, test 0.01463;
-/// epochs 16 (best 16); test mean |error| 0.2823.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.00818, validation 0.01201, test 0.01335;
+/// epochs 19 (best 19); test mean |error| 0.2687.
 const ZONE2_JOINT2: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.8058084, 0.13612698, -0.4767656, -0.5881342],
-        [0.2726854, -0.01858275, -1.1967969, 0.6154668],
-        [-0.6206314, -0.2705452, -0.9347978, -0.4905571],
+        [0.77043855, 0.15423623, -0.42240384, -0.5558753],
+        [0.24890436, -0.0043073813, -1.1310605, 0.587511],
+        [-0.63161725, -0.25541982, -0.8852715, -0.4388808],
     ],
-    b_hidden: [0.4652236, -0.21365859, -0.9236256],
-    w_out: [[1.8672479, -2.344269, 1.9449295]],
-    b_out: [0.09368624],
+    b_hidden: [0.49502888, -0.18870468, -0.9190396],
+    w_out: [[2.0569859, -2.4699814, 2.0800517]],
+    b_out: [0.10021552],
     input_range: [(251.19, 523.966), (187.155, 387.763), (-24.569, 21.91), (-23.225, 22.774)],
     output_range: [(-2.97, 2.99)],
 };
 
 /// Zone 2, joint 3: effector image position and wanted displacement → dθ3.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.07600, validation 0.06398, test 0.09563;
-/// epochs 9 (best 3); test mean |error| 0.7832.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.07540, validation 0.06359, test 0.09442;
+/// epochs 9 (best 3); test mean |error| 0.7752.
 const ZONE2_JOINT3: ApproachNet = MlpWeights {
     w_hidden: [
-        [1.5061263, 0.41121787, 2.866853, 0.96607244],
-        [0.21568884, -0.6145747, 0.48752582, -5.1487174],
-        [-0.23183425, -0.28484946, 2.5702982, -0.94431937],
+        [1.5101136, 0.43195352, 2.9054444, 0.92483],
+        [0.20355435, -0.61519223, 0.5139514, -5.106382],
+        [-0.24523208, -0.2734445, 2.573931, -0.95037985],
     ],
-    b_hidden: [-1.7736963, -0.39603236, 0.28277698],
-    w_out: [[-0.38571665, -0.36883956, -0.8158252]],
-    b_out: [-0.015496481],
+    b_hidden: [-1.775362, -0.38687375, 0.26981854],
+    w_out: [[-0.3812129, -0.3630353, -0.8129837]],
+    b_out: [-0.022195049],
     input_range: [(251.19, 523.966), (187.155, 387.763), (-24.569, 21.91), (-23.225, 22.774)],
     output_range: [(-2.96, 2.98)],
 };
 
 /// Zone 2, joint 4: effector image position and wanted displacement → dθ4.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.26061, validation 0.23174, test 0.37716;
-/// epochs 8 (best 2); test mean |error| 1.5847.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.26061, validation 0.23164, test 0.37718;
+/// epochs 8 (best 2); test mean |error| 1.5842.
 const ZONE2_JOINT4: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.6656051, -0.22319837, -0.87169653, 0.10564018],
-        [-0.95034873, 0.2925774, -0.78668433, -0.7265788],
-        [0.35830015, -0.8151729, -1.8259884, 1.3574983],
+        [0.66296184, -0.2256159, -0.87163496, 0.10133943],
+        [-0.9556924, 0.29720482, -0.78223306, -0.7053877],
+        [0.38505772, -0.8127262, -1.821688, 1.3502196],
     ],
-    b_hidden: [0.03629969, 0.045446474, -0.5951611],
-    w_out: [[0.2060316, 0.23794796, 0.14218633]],
-    b_out: [0.061808955],
+    b_hidden: [0.0367158, 0.043237958, -0.5941718],
+    w_out: [[0.20594114, 0.2410282, 0.14170027]],
+    b_out: [0.061721083],
     input_range: [(251.19, 523.966), (187.155, 387.763), (-24.569, 21.91), (-23.225, 22.774)],
     output_range: [(-2.98, 3.0)],
 };
