@@ -1,0 +1,145 @@
+//! The zero-allocation proof of DESIGN.md §4 invariant 6: the real `servo` binary runs its
+//! per-frame loop on the built-in rig for 1200 frames while servoing the whole time, and its
+//! counting global allocator reports zero heap allocations on the loop thread.
+//!
+//! The run is made to keep moving: the cube at the thesis's second position
+//! (500, 0, −126) with `control.tolerance_px` far below what the rig's pixels can reach, so
+//! the controller never converges and keeps sending `MJ` + `ER` and reading ER replies until
+//! `--max-frames` stops it. The transcript and the telemetry show that the measured frames
+//! did include serial writes and replies, up to the end of the run.
+//!
+//! Never: trusts the allocation count of a run that did not move the arm.
+use std::fs;
+use std::process::Command;
+
+const SERVO: &str = env!("CARGO_BIN_EXE_servo");
+const FRAMES: u64 = 1200;
+
+/// `loop: frames=N allocations=A dropped_records=D` → (N, A, D).
+fn loop_line(stderr: &str) -> (u64, u64, u64) {
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("loop: "))
+        .unwrap_or_else(|| panic!("no `loop:` line in stderr:\n{stderr}"));
+    let field = |name: &str| -> u64 {
+        line.split_whitespace()
+            .find_map(|w| w.strip_prefix(name))
+            .and_then(|v| v.strip_prefix('='))
+            .unwrap_or_else(|| panic!("no {name}= in {line:?}"))
+            .parse()
+            .unwrap_or_else(|e| panic!("{name} in {line:?}: {e}"))
+    };
+    (
+        field("frames"),
+        field("allocations"),
+        field("dropped_records"),
+    )
+}
+
+#[test]
+fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("never-converge.toml");
+    fs::write(
+        &config,
+        "# Never within tolerance: the loop keeps looking and moving for every frame.\n\
+         [control]\n\
+         tolerance_px = 0.01\n",
+    )
+    .expect("write config");
+    let transcript = dir.path().join("transcript.txt");
+    let telemetry = dir.path().join("telemetry.jsonl");
+    let frames = FRAMES.to_string();
+    let out = Command::new(SERVO)
+        .args([
+            "--config",
+            config.to_str().expect("utf-8 path"),
+            "--cube",
+            "500,0,-126",
+            "--fast",
+            "--max-frames",
+            &frames,
+            "--transcript",
+            transcript.to_str().expect("utf-8 path"),
+            "--telemetry",
+            telemetry.to_str().expect("utf-8 path"),
+        ])
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .output()
+        .expect("spawn servo");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stderr:\n{stderr}\nstdout tail:\n{}",
+        tail(&stdout)
+    );
+    // It ran to --max-frames: it neither converged nor faulted on the way.
+    let result = stdout
+        .lines()
+        .find(|l| l.starts_with("result: "))
+        .expect("result line");
+    assert!(
+        result.starts_with("result: failed reason=max_frames "),
+        "{result}"
+    );
+
+    let (n, allocations, dropped) = loop_line(&stderr);
+    assert!(n >= 1000, "loop ran {n} frames, need at least 1000");
+    assert_eq!(n, FRAMES, "loop ran to --max-frames");
+    assert_eq!(
+        allocations, 0,
+        "heap allocations on the loop thread over {n} frames"
+    );
+    assert_eq!(dropped, 0, "telemetry records dropped");
+
+    // The measured path included serial writes: MJ commands, each followed by ER.
+    let sent = fs::read_to_string(&transcript).expect("transcript written");
+    let lines: Vec<&str> = sent.lines().collect();
+    let mj = lines.iter().filter(|l| l.starts_with("MJ ")).count();
+    assert!(mj >= 100, "only {mj} MJ commands in {n} frames");
+    for (i, l) in lines.iter().enumerate() {
+        if l.starts_with("MJ ") {
+            assert_eq!(
+                lines.get(i + 1).copied(),
+                Some("ER"),
+                "MJ at line {i} not followed by ER"
+            );
+        }
+    }
+
+    // ...and ER replies read on the loop, and moves until the end of the run.
+    let text = fs::read_to_string(&telemetry).expect("telemetry written");
+    let mut records = 0u64;
+    let mut replies = 0usize;
+    let mut frames_with_bytes_in_last_quarter = 0u64;
+    for line in text.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).expect("telemetry JSON");
+        records += 1;
+        if r["reply_code"].as_i64() == Some(0) {
+            replies += 1;
+        }
+        let seq = r["seq"].as_u64().expect("seq");
+        if seq > FRAMES * 3 / 4 && r["batch_len"].as_u64().unwrap_or(0) > 0 {
+            frames_with_bytes_in_last_quarter += 1;
+        }
+    }
+    assert_eq!(records, n, "one telemetry record per frame");
+    // Every MJ but possibly the last (outstanding when --max-frames stopped the loop) was
+    // answered on the loop's non-blocking read.
+    assert!(
+        replies + 1 >= mj,
+        "{replies} ER replies read for {mj} MJ commands"
+    );
+    assert!(
+        frames_with_bytes_in_last_quarter >= 10,
+        "the run stopped moving: {frames_with_bytes_in_last_quarter} frames with writes in the last quarter"
+    );
+}
+
+fn tail(s: &str) -> String {
+    let lines: Vec<&str> = s.lines().collect();
+    lines[lines.len().saturating_sub(5)..].join("\n")
+}
