@@ -163,6 +163,24 @@ impl Player {
     }
 
     fn check_joints(&self, t_us: u64) {
+        self.check_joints_at(t_us);
+        // The end of the latest motion, where interpolation rounding would overshoot first.
+        let last_end = self
+            .c
+            .transcript()
+            .iter()
+            .rev()
+            .find_map(|e| match e.outcome {
+                Outcome::Moved { end_us } => Some(end_us),
+                _ => None,
+            });
+        if let Some(end) = last_end {
+            self.check_joints_at(end.saturating_sub(1));
+            self.check_joints_at(end.saturating_sub(2));
+        }
+    }
+
+    fn check_joints_at(&self, t_us: u64) {
         let j = self.c.joints_at(t_us);
         assert!(
             self.limits.contains(&j),
