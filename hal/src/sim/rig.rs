@@ -157,7 +157,11 @@ impl Rig {
         // From here on, an error drops `rig`, which undoes what was started.
         remove_stale_socket(&camera_path)?;
 
-        let serial = SerialServer::start(world.clone(), SerialServerOptions::default())
+        let serial_options = SerialServerOptions {
+            unplug_at_command: rig.config.faults.serial.unplug_at_command,
+            ..SerialServerOptions::default()
+        };
+        let serial = SerialServer::start(world.clone(), serial_options)
             .map_err(io_error("cannot start the PTY server"))?;
         rig.serial_path = serial.slave_path().to_path_buf();
         *lock_serial(&rig.serial) = Some(serial);

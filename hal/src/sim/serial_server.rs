@@ -12,7 +12,7 @@
 
 use crate::sim::world::{lock_world, receive_shared, PtyEnds, SharedWorld};
 use nix::errno::Errno;
-use nix::fcntl::{fcntl, FcntlArg, OFlag};
+use nix::fcntl::{fcntl, FcntlArg, FdFlag, OFlag};
 use nix::poll::{PollFd, PollFlags, PollTimeout};
 use nix::sys::termios::{self, BaudRate, ControlFlags, SetArg};
 use std::fs::File;
@@ -30,12 +30,17 @@ use std::{format, vec};
 pub struct SerialServerOptions {
     /// How often the reader thread wakes to check for stop/unplug.
     pub poll_interval: Duration,
+    /// Fault `unplug_at_command`: the reader pulls the cable itself in the same critical
+    /// section (world lock) as the receipt of the command with this transcript index, so no
+    /// frame is served and nothing more is received before the client sees the hang-up.
+    pub unplug_at_command: Option<u32>,
 }
 
 impl Default for SerialServerOptions {
     fn default() -> Self {
         SerialServerOptions {
             poll_interval: Duration::from_millis(20),
+            unplug_at_command: None,
         }
     }
 }
@@ -57,6 +62,12 @@ impl SerialServer {
     /// Create the PTY, attach its ends to `world`, and start the reader thread.
     pub fn start(world: SharedWorld, options: SerialServerOptions) -> io::Result<SerialServer> {
         let pty = nix::pty::openpty(None, None).map_err(|e| errno_to_io("openpty", e))?;
+        // openpty does not set close-on-exec: without it a process spawned while the rig runs
+        // (the firmware under test) inherits the master, and "unplugging" never hangs up.
+        for fd in [pty.master.as_raw_fd(), pty.slave.as_raw_fd()] {
+            fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC))
+                .map_err(|e| errno_to_io("fcntl FD_CLOEXEC", e))?;
+        }
         let mut t = termios::tcgetattr(&pty.slave).map_err(|e| errno_to_io("tcgetattr", e))?;
         termios::cfmakeraw(&mut t);
         termios::cfsetspeed(&mut t, BaudRate::B9600).map_err(|e| errno_to_io("cfsetspeed", e))?;
@@ -88,7 +99,7 @@ impl SerialServer {
             let stop = stop.clone();
             std::thread::Builder::new()
                 .name("sim-serial".into())
-                .spawn(move || read_master(reader, world, stop, options.poll_interval))?
+                .spawn(move || read_master(reader, world, stop, options))?
         };
         Ok(SerialServer {
             slave_path,
@@ -144,8 +155,9 @@ fn read_master(
     master: OwnedFd,
     world: SharedWorld,
     stop: Arc<AtomicBool>,
-    interval: Duration,
+    options: SerialServerOptions,
 ) -> io::Result<()> {
+    let interval = options.poll_interval;
     let timeout = PollTimeout::try_from(interval).unwrap_or(PollTimeout::from(20u16));
     let mut buf = vec![0u8; 4096];
     while !stop.load(Ordering::SeqCst) {
@@ -164,9 +176,27 @@ fn read_master(
         }
         match nix::unistd::read(master.as_raw_fd(), &mut buf) {
             Ok(0) => std::thread::park_timeout(interval),
-            Ok(n) => {
-                receive_shared(&world, &buf[..n])?;
-            }
+            Ok(n) => match options.unplug_at_command {
+                None => {
+                    receive_shared(&world, &buf[..n])?;
+                }
+                Some(k) => {
+                    let mut w = lock_world(&world);
+                    let r = w.receive(&buf[..n]);
+                    if w.transcript().len() > k as usize {
+                        // Every master fd is closed before the lock is released (the world's
+                        // write handle, then ours): the hang-up precedes the next frame.
+                        drop(w.detach_pty());
+                        drop(master);
+                        drop(w);
+                        world.1.notify_all();
+                        return r.map(|_| ());
+                    }
+                    drop(w);
+                    world.1.notify_all();
+                    r?;
+                }
+            },
             Err(Errno::EAGAIN) | Err(Errno::EINTR) => {}
             Err(Errno::EIO) => std::thread::park_timeout(interval),
             Err(e) => return Err(errno_to_io("read PTY master", e)),
