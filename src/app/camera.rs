@@ -21,6 +21,22 @@ pub enum CameraError {
     V4l(servo_hal::v4l_camera::V4lError),
 }
 
+/// Tells the camera watchdog (no frame within the timeout: reason `frame_timeout`) from
+/// other camera failures (reason `camera`).
+pub trait CameraTimeout {
+    fn is_timeout(&self) -> bool;
+}
+
+impl CameraTimeout for CameraError {
+    fn is_timeout(&self) -> bool {
+        match self {
+            CameraError::Sim(e) => matches!(e, CameraLinkError::Timeout { .. }),
+            #[cfg(feature = "v4l")]
+            CameraError::V4l(e) => matches!(e, servo_hal::v4l_camera::V4lError::Timeout { .. }),
+        }
+    }
+}
+
 impl fmt::Display for CameraError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

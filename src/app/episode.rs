@@ -17,6 +17,7 @@ use servo_hal::link::{ByteLink, FrameSource};
 use servo_hal::reply::{parse_er, ErReply, LineAssembler};
 
 use super::alloc_count;
+use super::camera::CameraTimeout;
 use super::logger::{Record, QUEUE_LEN};
 use super::notify::SystemdNotifier;
 use super::signals;
@@ -74,7 +75,7 @@ pub struct LoopOptions {
 const RX_CHUNK: usize = 256;
 
 /// Runs the loop until Done, Fault, a stop request or max-frames.
-pub fn run<F: FrameSource, L: ByteLink>(
+pub fn run<F: FrameSource<Error: CameraTimeout>, L: ByteLink>(
     camera: &mut F,
     link: &mut L,
     perception: &mut Perception,
@@ -115,8 +116,14 @@ pub fn run<F: FrameSource, L: ByteLink>(
             Err(e) => {
                 alloc_count::count_this_thread(false);
                 failure = Some(text(format_args!("camera: {e}")));
-                controller.fault(FaultReason::Camera);
-                break Ending::Fault(FaultReason::Camera);
+                // The camera watchdog is a frame timeout; anything else is a camera failure.
+                let reason = if e.is_timeout() {
+                    FaultReason::FrameTimeout
+                } else {
+                    FaultReason::Camera
+                };
+                controller.fault(reason);
+                break Ending::Fault(reason);
             }
         };
         frames += 1;
