@@ -1,0 +1,215 @@
+//! HIL: the real `servo` binary converges on the simulated rig — both thesis cube positions
+//! (start W,S,E,P,R = 0,30,90,0,0) and one target in each outer zone.
+//!
+//! Bounds: iterations and final error are asserted tightly around what was measured with the
+//! compiled-in model (`models/src/default_model.rs` of commit d17ce0a), and never looser than
+//! the thesis (DIGEST.md: 11 iterations / 21 px at B(390, 0, −126), 16 iterations / 14 px at
+//! B(500, 0, −126)). Re-measure when the model is regenerated.
+mod common;
+
+use common::{check, expect_ending, run, Run, Scenario};
+use servo_hal::sim::kinematics::tool_point;
+
+/// What a converging scenario must show.
+struct Expect {
+    /// Iterations measured, and the bound asserted (≤ the thesis's where it has one).
+    measured_iterations: u32,
+    max_iterations: u32,
+    min_iterations: u32,
+    measured_error_px: f32,
+    max_error_px: f32,
+    /// Zone (1..=3) the approach runs in.
+    zone: u8,
+}
+
+fn assert_converged(r: &Run, e: &Expect) {
+    expect_ending(r, "converged", 0);
+    let iterations = r.result.iterations();
+    let error = r.result.error_px();
+    eprintln!(
+        "[{}] measured: iterations={iterations} error_px={error} frames={} (expected ~{} / ~{} px)",
+        r.name,
+        r.result.frames(),
+        e.measured_iterations,
+        e.measured_error_px
+    );
+    check(
+        r,
+        iterations <= e.max_iterations,
+        &format!(
+            "{iterations} iterations > bound {} (measured {} with this model)",
+            e.max_iterations, e.measured_iterations
+        ),
+    );
+    check(
+        r,
+        iterations >= e.min_iterations,
+        &format!("{iterations} iterations < {}", e.min_iterations),
+    );
+    check(
+        r,
+        error <= e.max_error_px,
+        &format!("final error {error} px > bound {} px", e.max_error_px),
+    );
+
+    // One iteration line per MJ batch, one MJ per iteration, each answered with 0.
+    check(
+        r,
+        r.iteration_lines.len() == iterations as usize,
+        "one iteration line per iteration",
+    );
+    let motions = r.motions();
+    check(
+        r,
+        motions.len() == iterations as usize && motions.iter().all(|m| m.line.starts_with("MJ ")),
+        "one MJ per iteration, nothing else that moves",
+    );
+    let lines: Vec<&str> = r.transcript.iter().map(|e| e.line.as_str()).collect();
+    check(
+        r,
+        lines.starts_with(&["ER", "SP 4", "ER"]),
+        &format!(
+            "handshake ER, then SP 4 + ER: {:?}",
+            &lines[..lines.len().min(3)]
+        ),
+    );
+    check(
+        r,
+        r.deliveries.len() == lines.iter().filter(|l| **l == "ER").count()
+            && r.deliveries.iter().all(|d| d.code == 0),
+        "every ER answered with 0",
+    );
+
+    // Plane moves (joint 1 only) first, then approach moves (joints 2..4 only).
+    let fields: Vec<Vec<f64>> = motions
+        .iter()
+        .map(|m| {
+            m.line[3..]
+                .split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let plane = fields
+        .iter()
+        .take_while(|f| f[1..].iter().all(|v| *v == 0.0))
+        .count();
+    check(r, plane >= 1, "at least one plane move");
+    check(
+        r,
+        fields[plane..]
+            .iter()
+            .all(|f| f[0] == 0.0 && f[4] == 0.0 && f[1..4].iter().any(|v| *v != 0.0)),
+        "after the plane moves only joints 2..4 move",
+    );
+
+    // The zone follows the dead-reckoned θ1 and shows on the iteration lines.
+    let theta1 = r.checked.theta_deg[0];
+    let zone = if theta1 < -5.0 {
+        1
+    } else if theta1 > 5.0 {
+        3
+    } else {
+        2
+    };
+    check(
+        r,
+        zone == e.zone,
+        &format!("θ1 = {theta1}° is zone {zone}, expected {}", e.zone),
+    );
+    let tag = format!(" zone={} ", e.zone);
+    check(
+        r,
+        r.iteration_lines[plane..].iter().all(|l| l.contains(&tag)),
+        &format!("approach iteration lines show{tag}"),
+    );
+
+    // Done: the last `done_frames` decision frames were within tolerance, and the firmware
+    // sent nothing after its last MJ's reply.
+    let last = r
+        .telemetry
+        .last()
+        .unwrap_or_else(|| common::fail(r, "no telemetry"));
+    check(
+        r,
+        last["state"] == "done" && last["done_count"].as_u64() == Some(3),
+        "telemetry ends in Done after 3 frames within tolerance",
+    );
+    let p = tool_point(&r.final_joints);
+    eprintln!(
+        "[{}] final joints {:?}, tool point ({:.0}, {:.0}, {:.0}) mm",
+        r.name, r.final_joints, p[0], p[1], p[2]
+    );
+}
+
+#[test]
+fn thesis_cube_at_390_converges() {
+    let r = run(&Scenario::thesis("thesis 390").with_cube([390.0, 0.0, -126.0]));
+    assert_converged(
+        &r,
+        &Expect {
+            measured_iterations: 23,
+            // Thesis: 11. Measured 23: the approach nets' trained displacement range (about
+            // ±24 px in zone 2) caps every step while |e| ≈ 300 px.
+            max_iterations: 11,
+            // (A band around the measurement once it is within the thesis's bound.)
+            min_iterations: 2,
+            measured_error_px: 1.7,
+            max_error_px: 2.5,
+            zone: 2,
+        },
+    );
+}
+
+#[test]
+fn thesis_cube_at_500_converges() {
+    let r = run(&Scenario::thesis("thesis 500").with_cube([500.0, 0.0, -126.0]));
+    assert_converged(
+        &r,
+        &Expect {
+            measured_iterations: 23,
+            // Thesis: 16.
+            max_iterations: 16,
+            min_iterations: 2,
+            measured_error_px: 2.9,
+            max_error_px: 3.5,
+            // The cube is on the Y = 0 plane: zone 2. (Measured: the plane net answers
+            // θ1 = 6.9°, so the approach runs in zone 3, in the wrong plane.)
+            zone: 2,
+        },
+    );
+}
+
+#[test]
+fn zone_1_target_converges() {
+    // θ1 = atan2(−80, 420) = −10.8°.
+    let r = run(&Scenario::thesis("zone 1").with_cube([420.0, -80.0, -126.0]));
+    assert_converged(
+        &r,
+        &Expect {
+            measured_iterations: 20,
+            max_iterations: 21,
+            min_iterations: 18,
+            measured_error_px: 1.8,
+            max_error_px: 2.8,
+            zone: 1,
+        },
+    );
+}
+
+#[test]
+fn zone_3_target_converges() {
+    // θ1 = atan2(80, 420) = +10.8°.
+    let r = run(&Scenario::thesis("zone 3").with_cube([420.0, 80.0, -126.0]));
+    assert_converged(
+        &r,
+        &Expect {
+            measured_iterations: 25,
+            max_iterations: 26,
+            min_iterations: 23,
+            measured_error_px: 4.8,
+            max_error_px: 5.0,
+            zone: 3,
+        },
+    );
+}

@@ -1,0 +1,501 @@
+//! HIL: fault injection. For each fault: the exact reason word of the result line, the exit
+//! code, what the firmware sent (nothing after the fault, by the shared invariant checker in
+//! the harness and explicitly here), and how many frames it took to detect (printed; run
+//! with `--nocapture` to see the `detect:` lines).
+//!
+//! The command indices used below are those of the thesis scenario: 0 ER (handshake), 1 SP 4,
+//! 2 ER, 3 MJ (plane), 4 ER, 5 MJ, 6 ER, 7 MJ, 8 ER, … — each test asserts the line it aims at.
+mod common;
+
+use std::time::Duration;
+
+use common::{check, expect_ending, fail, run, run_with, when_transcript, Run, Scenario};
+use nix::sys::signal::{kill, Signal};
+use servo_hal::sim::config::{LightingFault, OcclusionFault};
+use servo_hal::sim::controller::Outcome;
+use servo_hal::sim::scene::SceneMarker;
+
+/// The approach MJ at index 7 and its ER at index 8.
+const MJ_INDEX: usize = 7;
+const ER_INDEX: usize = 8;
+
+fn assert_line(r: &Run, index: usize, prefix: &str) {
+    let line = r
+        .transcript
+        .get(index)
+        .map(|e| e.line.as_str())
+        .unwrap_or("<none>");
+    check(
+        r,
+        line.starts_with(prefix),
+        &format!("command {index} is {line:?}, expected {prefix}…"),
+    );
+}
+
+/// Nothing received after transcript index `last`.
+fn assert_nothing_after(r: &Run, last: usize) {
+    check(
+        r,
+        r.transcript.len() == last + 1,
+        &format!(
+            "commands after index {last}: {:?}",
+            &r.transcript[(last + 1).min(r.transcript.len())..]
+        ),
+    );
+}
+
+fn fault_frame(r: &Run) -> u32 {
+    r.fault_frame
+        .unwrap_or_else(|| fail(r, "no fault frame for a faulting run"))
+}
+
+/// The frame on which a reply executed at `at_us` is written (sync point 2).
+fn landing_frame(r: &Run, at_us: u64) -> u32 {
+    at_us.div_ceil(r.frame_period_us) as u32
+}
+
+fn frame_time(r: &Run, frame: u32) -> u64 {
+    u64::from(frame) * r.frame_period_us
+}
+
+#[test]
+fn serial_cable_pulled_mid_move_faults_link() {
+    let mut s = Scenario::thesis("unplug");
+    s.rig.faults.serial.unplug_at_command = Some(MJ_INDEX as u32);
+    let r = run(&s);
+    expect_ending(&r, "link", 1);
+    assert_line(&r, MJ_INDEX, "MJ ");
+    check(&r, r.unplugged, "the rig pulled the cable");
+    // The MJ's ER travelled in the same write; nothing after it.
+    assert_nothing_after(&r, ER_INDEX);
+    let mj = &r.transcript[MJ_INDEX];
+    let Outcome::Moved { end_us } = mj.outcome else {
+        fail(&r, "the MJ did not start a motion")
+    };
+    let f = fault_frame(&r);
+    check(
+        &r,
+        f < landing_frame(&r, end_us),
+        &format!("detected at frame {f}, after the move had ended: not mid-move"),
+    );
+    check(
+        &r,
+        f == mj.frame + 1,
+        "detected on the next frame's serial read",
+    );
+    check(
+        &r,
+        r.stderr.contains("disconnected"),
+        "stderr names the hang-up",
+    );
+    eprintln!(
+        "detect: unplug at command {MJ_INDEX} (frame {}): link fault at frame {f}, {} frame(s)",
+        mj.frame,
+        f - mj.frame
+    );
+}
+
+#[test]
+fn garbage_reply_faults_link() {
+    let mut s = Scenario::thesis("garbage reply");
+    s.rig.controller.faults.garbage_reply_at_command = Some(ER_INDEX as u32);
+    let r = run(&s);
+    expect_ending(&r, "link", 1);
+    assert_line(&r, ER_INDEX, "ER");
+    let er = &r.transcript[ER_INDEX];
+    check(
+        &r,
+        er.outcome == Outcome::GarbageReplied,
+        "the rig answered garbage",
+    );
+    assert_nothing_after(&r, ER_INDEX);
+    let landed = landing_frame(&r, er.executed_us.unwrap_or(u64::MAX));
+    let f = fault_frame(&r);
+    check(
+        &r,
+        f == landed,
+        &format!("garbage landed on frame {landed}, fault on {f}"),
+    );
+    check(
+        &r,
+        r.stderr.contains("reply not understood"),
+        "stderr says why",
+    );
+    eprintln!("detect: garbage reply landed on frame {landed}: link fault on frame {f} (0 frames)");
+}
+
+#[test]
+fn er_reply_that_never_comes_trips_the_reply_watchdog() {
+    let mut s = Scenario::thesis("ER withheld");
+    s.rig.controller.faults.ignore_er_after_command = Some(ER_INDEX as u32);
+    let r = run(&s);
+    expect_ending(&r, "reply_timeout", 1);
+    assert_line(&r, MJ_INDEX, "MJ ");
+    let er = &r.transcript[ER_INDEX];
+    check(
+        &r,
+        er.outcome == Outcome::NotAnswered,
+        "the ER was withheld",
+    );
+    assert_nothing_after(&r, ER_INDEX);
+    // Deadline: base + per-degree × the MJ's largest |increment|, from the frame it went out.
+    let mj = &r.transcript[MJ_INDEX];
+    let largest = mj.line[3..]
+        .split(',')
+        .filter_map(|v| v.parse::<f64>().ok())
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+    let rt = s.control.reply_timeout;
+    let centideg = (largest * 100.0).round() as u64;
+    let deadline = mj.t_us + rt.base_us + rt.per_degree_us * centideg / 100;
+    let expected = (deadline / r.frame_period_us + 1) as u32;
+    let f = fault_frame(&r);
+    check(
+        &r,
+        f == expected && frame_time(&r, f) > deadline && frame_time(&r, f - 1) <= deadline,
+        &format!("fault on frame {f}, the first frame past the deadline is {expected}"),
+    );
+    let Outcome::Moved { end_us } = mj.outcome else {
+        fail(&r, "the MJ did not start a motion")
+    };
+    eprintln!(
+        "detect: ER sent on frame {}, reply due on frame {}, reply_timeout on frame {f}: {} frames after sending ({} after it was due)",
+        mj.frame,
+        landing_frame(&r, end_us),
+        f - mj.frame,
+        f - landing_frame(&r, end_us)
+    );
+}
+
+#[test]
+fn er_answering_an_error_code_faults_arm_error() {
+    let mut s = Scenario::thesis("ER error code");
+    s.rig.controller.faults.er_error_code_at_command = Some((ER_INDEX as u32, 7));
+    let r = run(&s);
+    expect_ending(&r, "arm_error", 1);
+    assert_line(&r, ER_INDEX, "ER");
+    let er = &r.transcript[ER_INDEX];
+    check(
+        &r,
+        er.outcome == Outcome::Replied { reply: "7".into() },
+        "the rig answered 7",
+    );
+    assert_nothing_after(&r, ER_INDEX);
+    let landed = landing_frame(&r, er.executed_us.unwrap_or(u64::MAX));
+    let f = fault_frame(&r);
+    check(
+        &r,
+        f == landed,
+        &format!("reply on frame {landed}, fault on {f}"),
+    );
+    let rec = &r.telemetry[f as usize - 1];
+    check(
+        &r,
+        rec["reply_code"] == 7 && rec["fault"] == "arm_error",
+        "telemetry shows the code and the fault on that frame",
+    );
+    eprintln!("detect: ER answered 7 on frame {landed}: arm_error on frame {f} (0 frames)");
+}
+
+#[test]
+fn camera_stall_trips_the_camera_watchdog() {
+    let mut s = Scenario::thesis("camera stall");
+    s.rig.faults.camera.stall_at_frame = Some(40);
+    s.camera_timeout_ms = 300;
+    let r = run(&s);
+    expect_ending(&r, "frame_timeout", 1);
+    check(&r, r.result.frames() == 39, "39 frames, then none");
+    check(
+        &r,
+        r.transcript.iter().all(|e| e.frame <= 39),
+        "nothing sent after the last frame",
+    );
+    check(
+        &r,
+        r.stderr.contains("no frame within 300000 µs"),
+        "stderr names the watchdog",
+    );
+    eprintln!(
+        "detect: camera stalled from frame 40: frame_timeout after camera.timeout_ms = 300 ms of wall time, 0 frames"
+    );
+}
+
+#[test]
+fn truncated_frame_faults_camera() {
+    let mut s = Scenario::thesis("truncated frame");
+    s.rig.faults.camera.truncated_frame_at = Some(30);
+    let r = run(&s);
+    expect_ending(&r, "camera", 1);
+    check(&r, r.result.frames() == 29, "the 30th frame is not used");
+    check(
+        &r,
+        r.transcript.iter().all(|e| e.frame <= 29),
+        "nothing sent after the last whole frame",
+    );
+    check(&r, r.stderr.contains("truncated"), "stderr names it");
+    eprintln!("detect: frame 30 truncated: camera fault on that frame (0 frames)");
+}
+
+#[test]
+fn wrong_size_frame_faults_camera() {
+    let mut s = Scenario::thesis("wrong-size frame");
+    s.rig.camera.width = 320;
+    s.rig.camera.height = 240;
+    s.rig.camera.cx = 160.0;
+    s.rig.camera.cy = 120.0;
+    s.firmware_camera_size = Some((640, 480));
+    let r = run(&s);
+    expect_ending(&r, "camera", 1);
+    check(&r, r.result.frames() == 1, "the first frame is refused");
+    let lines: Vec<&str> = r.transcript.iter().map(|e| e.line.as_str()).collect();
+    check(&r, lines == ["ER"], "only the start-up handshake was sent");
+    check(
+        &r,
+        r.stderr
+            .contains("frame width 320 differs from the configured 640"),
+        "stderr names the size",
+    );
+    eprintln!("detect: 320x240 frames for a 640x480 config: camera fault on frame 1 (0 frames)");
+}
+
+#[test]
+fn marker_occluded_for_some_frames_holds_then_converges() {
+    let (from, to) = (60, 80);
+    let mut s = Scenario::thesis("occluded 60..=80");
+    s.rig.faults.camera.occlude.push(OcclusionFault {
+        marker: SceneMarker::Object,
+        from_frame: from,
+        to_frame: Some(to),
+    });
+    let r = run(&s);
+    expect_ending(&r, "converged", 0);
+    let hold: Vec<u32> = r
+        .telemetry_where("state", "hold")
+        .iter()
+        .filter_map(|t| t["seq"].as_u64())
+        .map(|s| s as u32)
+        .collect();
+    let (first, last) = match (hold.first(), hold.last()) {
+        (Some(&a), Some(&b)) => (a, b),
+        _ => fail(&r, "never in Hold"),
+    };
+    check(
+        &r,
+        first >= from && last == to && hold.len() as u32 == last - first + 1,
+        &format!("Hold on frames {first}..={last}, occlusion {from}..={to}"),
+    );
+    check(
+        &r,
+        r.motions()
+            .iter()
+            .all(|m| m.frame < first || m.frame > last),
+        "no motion while holding",
+    );
+    check(
+        &r,
+        r.motions().iter().any(|m| m.frame > last),
+        "moves again after the marker is back",
+    );
+    check(
+        &r,
+        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
+        "converges as without the occlusion (measured: 23 iterations, 1.7 px)",
+    );
+    eprintln!(
+        "detect: object hidden on frames {from}..={to}: Hold on frames {first}..={last} ({} frame(s) after it vanished), resumed on frame {}; converged iterations={} error_px={}",
+        first - from,
+        last + 1,
+        r.result.iterations(),
+        r.result.error_px()
+    );
+}
+
+#[test]
+fn marker_occluded_for_good_trips_the_loss_watchdog() {
+    let from = 60;
+    let mut s = Scenario::thesis("occluded for good");
+    s.rig.faults.camera.occlude.push(OcclusionFault {
+        marker: SceneMarker::Effector,
+        from_frame: from,
+        to_frame: None,
+    });
+    let r = run(&s);
+    expect_ending(&r, "marker_lost", 1);
+    let first = r
+        .first_frame_in("hold")
+        .unwrap_or_else(|| fail(&r, "never in Hold"));
+    let f = fault_frame(&r);
+    let timeout = s.control.marker_loss_timeout_us;
+    check(
+        &r,
+        first >= from
+            && frame_time(&r, f) - frame_time(&r, first) > timeout
+            && frame_time(&r, f - 1) - frame_time(&r, first) <= timeout,
+        &format!("Hold from frame {first}, marker_lost on frame {f}: not the first frame past {timeout} µs"),
+    );
+    check(
+        &r,
+        r.motions().iter().all(|m| m.frame < first),
+        "no motion from Hold on",
+    );
+    check(
+        &r,
+        r.transcript.iter().all(|e| e.frame < f),
+        "nothing sent after the fault",
+    );
+    eprintln!(
+        "detect: effector hidden from frame {from}: Hold on frame {first}, marker_lost on frame {f} ({} frames)",
+        f - first
+    );
+}
+
+fn lighting(factor: f64, name: &str) -> Run {
+    let mut s = Scenario::thesis(name);
+    s.rig.faults.camera.lighting.push(LightingFault {
+        factor,
+        from_frame: 0,
+        to_frame: None,
+    });
+    run(&s)
+}
+
+#[test]
+fn dim_lighting_still_converges() {
+    let r = lighting(0.6, "lighting x0.6");
+    expect_ending(&r, "converged", 0);
+    check(
+        &r,
+        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
+        "converges as in normal light (measured: 23 iterations, 1.8 px)",
+    );
+    eprintln!(
+        "lighting x0.6: converged iterations={} error_px={}",
+        r.result.iterations(),
+        r.result.error_px()
+    );
+}
+
+#[test]
+fn bright_lighting_still_converges() {
+    let r = lighting(1.4, "lighting x1.4");
+    expect_ending(&r, "converged", 0);
+    check(
+        &r,
+        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
+        "converges as in normal light (measured: 23 iterations, 1.8 px)",
+    );
+    eprintln!(
+        "lighting x1.4: converged iterations={} error_px={}",
+        r.result.iterations(),
+        r.result.error_px()
+    );
+}
+
+#[test]
+fn target_out_of_reach_stops_at_the_joint_limits() {
+    // 174 mm below the table: out of reach within the joint limits.
+    let mut s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -300.0]);
+    s.max_frames = Some(600);
+    let r = run(&s);
+    expect_ending(&r, "max_frames", 0);
+    let clamped: Vec<&serde_json::Value> = r
+        .telemetry
+        .iter()
+        .filter(|t| {
+            t["batch_len"].as_u64() > Some(0)
+                && t["guards"]
+                    .as_array()
+                    .is_some_and(|g| g.iter().any(|x| x == "joint_limit"))
+        })
+        .collect();
+    check(
+        &r,
+        !clamped.is_empty(),
+        "the joint-limit clamp fired on sent moves",
+    );
+    check(
+        &r,
+        r.iteration_lines.iter().any(|l| l.contains("guard=0x03")),
+        "iteration lines report the clamp",
+    );
+    // Some joint ends exactly at its limit minus margin; none beyond (the checker would have
+    // failed the run).
+    let c = &s.control;
+    let at_limit: Vec<usize> = (0..5)
+        .filter(|&j| {
+            let (lo, hi) = c.joint_limits_deg[j];
+            let m = f64::from(c.joint_margin_deg);
+            let t = r.checked.theta_deg[j];
+            (t - (f64::from(lo) + m)).abs() < 1e-6 || (t - (f64::from(hi) - m)).abs() < 1e-6
+        })
+        .collect();
+    check(
+        &r,
+        !at_limit.is_empty(),
+        &format!("no joint at its limit: {:?}", r.checked.theta_deg),
+    );
+    // Pinned: after the last move, nothing more is sent for the rest of the run.
+    let last_mj = r.motions().last().map(|m| m.frame).unwrap_or(0);
+    check(
+        &r,
+        last_mj + 100 < r.result.frames(),
+        "the arm stays pinned (no more moves)",
+    );
+    eprintln!(
+        "out of reach: joints {:?} end at limit − margin; {} clamped moves; last MJ on frame {last_mj} of {}",
+        at_limit.iter().map(|j| j + 1).collect::<Vec<_>>(),
+        clamped.len(),
+        r.result.frames()
+    );
+}
+
+#[test]
+fn sigterm_during_a_move_stops_cleanly() {
+    let s = Scenario::thesis("SIGTERM");
+    let mut signalled: Option<(usize, u32, bool)> = None;
+    let r = run_with(&s, |rig, pid| {
+        // The world stays locked from the MJ's receipt until the signal is sent: the rig
+        // serves no frame meanwhile, so the move is certainly in progress.
+        signalled = when_transcript(
+            rig,
+            Duration::from_secs(60),
+            |t| t.len() > MJ_INDEX,
+            |w| {
+                let moving = w.controller().is_moving(w.t_us());
+                let sent = kill(pid, Signal::SIGTERM).is_ok();
+                (
+                    w.transcript().len(),
+                    w.transcript()[MJ_INDEX].frame,
+                    moving && sent,
+                )
+            },
+        );
+    });
+    let Some((len_at_signal, frame_at_signal, ok)) = signalled else {
+        fail(&r, "the rig never received the MJ")
+    };
+    check(&r, ok, "the signal was sent while the MJ was moving");
+    expect_ending(&r, "stopped", 0);
+    assert_line(&r, MJ_INDEX, "MJ ");
+    // No motion after the signal; the outstanding ER was sent and answered.
+    check(
+        &r,
+        r.transcript[len_at_signal..].iter().all(|e| e.line == "ER"),
+        "only the outstanding ER after the signal",
+    );
+    assert_nothing_after(&r, ER_INDEX);
+    check(
+        &r,
+        r.transcript[ER_INDEX].outcome == Outcome::Replied { reply: "0".into() },
+        "the outstanding ER was answered",
+    );
+    let stop_seen = r
+        .telemetry
+        .iter()
+        .find(|t| t["stop_requested"] == true)
+        .and_then(|t| t["seq"].as_u64())
+        .unwrap_or_else(|| fail(&r, "telemetry never shows the stop request"));
+    eprintln!(
+        "SIGTERM on frame {frame_at_signal} mid-move: stop seen on frame {stop_seen}, exit 0 after {} frames",
+        r.result.frames()
+    );
+}
