@@ -4,13 +4,18 @@ use std::process::ExitCode;
 
 mod babble;
 mod collect;
+mod controllers;
 mod dataset;
+mod episode;
+mod eval;
 mod export;
 mod lm;
 mod output;
 mod plot;
 mod rig;
+mod sim;
 mod train;
+mod trajectory_plot;
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +36,10 @@ enum Command {
     Collect(collect::Args),
     /// Train the networks from a data file and export them as Rust source.
     Train(train::Args),
+    /// Run one closed-loop episode in-process and print it (optionally as a PNG).
+    Sim(sim::Args),
+    /// Evaluate every controller on the same random episodes and the thesis experiments.
+    Eval(eval::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,5 +48,7 @@ fn main() -> ExitCode {
         Command::Rig(a) => rig::run(a),
         Command::Collect(a) => collect::run(a),
         Command::Train(a) => train::run(a),
+        Command::Sim(a) => sim::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }
