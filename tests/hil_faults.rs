@@ -499,3 +499,106 @@ fn sigterm_during_a_move_stops_cleanly() {
         r.result.frames()
     );
 }
+
+/// The harness's wiring of the shared checker (where Reply and Fault events go) catches what
+/// it must, on hand-made controller-side transcripts.
+#[test]
+fn harness_checker_catches_violations() {
+    use common::{check_received, FaultAt};
+    use servo::control::invariants::{CheckError, ViolationKind};
+    use servo::control::ControlSettings;
+    use servo_hal::sim::controller::TranscriptEntry;
+
+    const P: u64 = 33_333;
+    // (frame, line, executed_us, outcome); reception time = frame · P.
+    fn transcript(rows: &[(u32, &str, Option<u64>, Outcome)]) -> Vec<TranscriptEntry> {
+        rows.iter()
+            .enumerate()
+            .map(|(i, (frame, line, executed_us, outcome))| TranscriptEntry {
+                index: i as u32,
+                t_us: u64::from(*frame) * P,
+                frame: *frame,
+                line: (*line).into(),
+                executed_us: *executed_us,
+                outcome: outcome.clone(),
+            })
+            .collect()
+    }
+    let ok = || Outcome::Replied { reply: "0".into() };
+    // Handshake ER (answered at once), SP + ER on frame 1 (read on frame 2), an MJ on
+    // frame 3 whose ER is answered when the move ends at 140 ms (written on frame 5).
+    let mut rows = vec![
+        (0, "ER", Some(0), ok()),
+        (1, "SP 4", Some(P), Outcome::Applied),
+        (1, "ER", Some(P), ok()),
+        (
+            3,
+            "MJ 1,0,0,0,0",
+            Some(3 * P),
+            Outcome::Moved { end_us: 140_000 },
+        ),
+        (3, "ER", Some(140_000), ok()),
+    ];
+    let settings = ControlSettings::default();
+    let kind = |rows: &[(u32, &str, Option<u64>, Outcome)], fault| match check_received(
+        &settings,
+        &transcript(rows),
+        P,
+        fault,
+    ) {
+        Err(CheckError::Violation(v)) => Some(v.kind),
+        Err(e) => panic!("{e:?}"),
+        Ok(_) => None,
+    };
+    let mj = |frame| {
+        (
+            frame,
+            "MJ 0,1,0,0,0",
+            Some(u64::from(frame) * P),
+            Outcome::Moved {
+                end_us: u64::from(frame) * P + 30_000,
+            },
+        )
+    };
+
+    assert_eq!(kind(&rows, None), None, "the clean transcript passes");
+    rows.push(mj(5));
+    assert_eq!(
+        kind(&rows, None),
+        None,
+        "a move on the reply's frame is allowed"
+    );
+    rows.pop();
+    rows.push(mj(4));
+    assert_eq!(
+        kind(&rows, None),
+        Some(ViolationKind::CommandWhileAwaitingReply),
+        "a move before the reply landed"
+    );
+    rows.pop();
+    rows.push(mj(5));
+    assert_eq!(
+        kind(&rows, Some(FaultAt::Before(5))),
+        Some(ViolationKind::CommandAfterFault),
+        "a move on the frame that faulted"
+    );
+    assert_eq!(kind(&rows, Some(FaultAt::After(5))), None);
+    rows.pop();
+    let mut same_frame = rows[..3].to_vec();
+    same_frame.push(mj(1));
+    assert_eq!(
+        kind(&same_frame, None),
+        Some(ViolationKind::CommandWhileAwaitingReply),
+        "a move in the same frame as an ER answered on reception"
+    );
+    rows.push((
+        5,
+        "MJ 0,5.01,0,0,0",
+        Some(5 * P),
+        Outcome::Moved { end_us: 200_000 },
+    ));
+    assert!(matches!(
+        kind(&rows, None),
+        Some(ViolationKind::StepBound { joint: 1, .. })
+    ));
+}

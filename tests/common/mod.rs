@@ -26,7 +26,9 @@ use std::time::{Duration, Instant};
 
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
-use servo::control::invariants::{check_transcript, TranscriptEvent, TranscriptSummary};
+use servo::control::invariants::{
+    check_transcript, CheckError, TranscriptEvent, TranscriptSummary,
+};
 use servo::control::{ControlSettings, PlaneNetVariant};
 use servo_hal::sim::config::{ClockMode, RigConfig};
 use servo_hal::sim::controller::{Outcome, TranscriptEntry};
@@ -441,25 +443,17 @@ pub fn run_with(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Run {
     );
 
     // DESIGN.md §4, invariants 1–5, by the shared checker over what the controller received.
-    let bytes: Vec<Vec<u8>> = transcript
-        .iter()
-        .map(|e| {
-            let mut b = e.line.clone().into_bytes();
-            b.push(b'\r');
-            b
-        })
-        .collect();
-    let events = events(&transcript, &bytes, &deliveries, fault_frame);
-    let checked = check_transcript(&scenario.control, &events).unwrap_or_else(|e| {
-        ctx.fail(&format!(
-            "invariant violated: {e:?}\ntranscript:\n{}",
-            transcript
-                .iter()
-                .map(|e| e.to_string())
-                .collect::<Vec<_>>()
-                .join("\n")
-        ))
-    });
+    let checked = check_received(&scenario.control, &transcript, period, fault_frame)
+        .unwrap_or_else(|e| {
+            ctx.fail(&format!(
+                "invariant violated: {e:?}\ntranscript:\n{}",
+                transcript
+                    .iter()
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            ))
+        });
 
     // The rig's own view: the arm inside its limits and inside the firmware's window, where
     // the firmware's dead reckoning says it is (when every motion was accepted).
@@ -570,12 +564,37 @@ impl Context<'_> {
     }
 }
 
+/// Where the firmware entered Fault, as the checker is told.
 #[derive(Clone, Copy, Debug)]
-enum FaultAt {
+pub enum FaultAt {
     /// Entered while stepping this frame: nothing of this frame may be sent.
     Before(u32),
     /// Reported by the binary while handling this frame or the next (its batch may be out).
     After(u32),
+}
+
+/// DESIGN.md §4 invariants 1–5 over the controller-side transcript, by the shared checker:
+/// every received line in order, a Reply event where the firmware could first have read the
+/// outstanding ER's reply (from the rig's delivery frames), Fault where it entered Fault.
+pub fn check_received(
+    control: &ControlSettings,
+    transcript: &[TranscriptEntry],
+    period_us: u64,
+    fault: Option<FaultAt>,
+) -> Result<TranscriptSummary, CheckError> {
+    let deliveries: Vec<Delivery> = transcript
+        .iter()
+        .filter_map(|e| delivery(e, period_us))
+        .collect();
+    let bytes: Vec<Vec<u8>> = transcript
+        .iter()
+        .map(|e| {
+            let mut b = e.line.clone().into_bytes();
+            b.push(b'\r');
+            b
+        })
+        .collect();
+    check_transcript(control, &events(transcript, &bytes, &deliveries, fault))
 }
 
 /// When the rig delivered the reply of ER entry `e` to the firmware (see [`Delivery`]).
