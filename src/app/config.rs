@@ -181,6 +181,7 @@ pub struct ControlConfig {
     pub reply_timeout_base_us: u64,
     pub reply_timeout_per_degree_us: u64,
     pub marker_loss_timeout_us: u64,
+    pub max_iterations: u32,
 }
 
 impl Default for ControlConfig {
@@ -205,6 +206,7 @@ impl Default for ControlConfig {
             reply_timeout_base_us: d.reply_timeout.base_us,
             reply_timeout_per_degree_us: d.reply_timeout.per_degree_us,
             marker_loss_timeout_us: d.marker_loss_timeout_us,
+            max_iterations: d.max_iterations,
         }
     }
 }
@@ -488,6 +490,7 @@ impl Config {
                 per_degree_us: c.reply_timeout_per_degree_us,
             },
             marker_loss_timeout_us: c.marker_loss_timeout_us,
+            max_iterations: c.max_iterations,
         }
     }
 

@@ -466,6 +466,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         batch: &mut Batch,
     ) {
         tel.requested_deg = Some(requested);
+        if self.iteration >= self.settings.max_iterations {
+            return self.fault(FaultReason::IterationLimit);
+        }
         let released: Released = match self.guards.guard_move(&requested, &mut tel.guards) {
             Ok(Some(r)) => r,
             Ok(None) => return,

@@ -566,3 +566,29 @@ fn the_compiled_in_model_is_accepted() {
     );
     assert_eq!(out.batch.as_slice(), b"SP 4\rER\r");
 }
+
+#[test]
+fn iteration_limit_faults_instead_of_moving_forever() {
+    let s = ControlSettings {
+        max_iterations: 3,
+        ..settings()
+    };
+    let mut k = Fake::with(Controller::new(&s, &model()).unwrap(), &s);
+    // The same frames as `to_first_approach_move`: two plane moves, one approach move.
+    k.frame(NONE, NONE, NONE, None);
+    k.frame(G0, OBJ, FIX, None);
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    let mut moves = 0;
+    for _ in 0..12 {
+        let reply = k.tel().awaiting_reply.then_some(0);
+        if k.frame(G0, OBJ, FIX, reply).starts_with("MJ") {
+            moves += 1;
+        }
+    }
+    assert_eq!(moves, 3);
+    assert_eq!(k.ctl.iteration(), 3);
+    assert_eq!(k.ctl.fault_reason(), Some(FaultReason::IterationLimit));
+    assert_eq!(FaultReason::IterationLimit.as_str(), "iteration_limit");
+    k.checker.finish().unwrap();
+}

@@ -75,6 +75,9 @@ pub struct ControlSettings {
     pub reply_timeout: ReplyTimeout,
     /// How long a needed marker may stay lost (Hold) before Fault.
     pub marker_loss_timeout_us: u64,
+    /// Look-and-move iterations allowed in one episode; one more is a Fault
+    /// (`iteration_limit`): an episode that does not converge must not move forever.
+    pub max_iterations: u32,
 }
 
 impl Default for ControlSettings {
@@ -107,6 +110,7 @@ impl Default for ControlSettings {
                 per_degree_us: 200_000,
             },
             marker_loss_timeout_us: 3_000_000,
+            max_iterations: 200,
         }
     }
 }
@@ -282,6 +286,7 @@ impl ControlSettings {
         positive_us("frame_timeout_us", self.frame_timeout_us)?;
         positive_us("reply_timeout.base_us", self.reply_timeout.base_us)?;
         positive_us("marker_loss_timeout_us", self.marker_loss_timeout_us)?;
+        positive_us("max_iterations", u64::from(self.max_iterations))?;
         Ok(())
     }
 

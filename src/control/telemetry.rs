@@ -65,6 +65,8 @@ pub enum FaultReason {
     Camera,
     /// Invalid settings or model (reported by the binary).
     Settings,
+    /// `max_iterations` look-and-move iterations without converging.
+    IterationLimit,
 }
 
 impl FaultReason {
@@ -81,6 +83,7 @@ impl FaultReason {
             FaultReason::Link => "link",
             FaultReason::Camera => "camera",
             FaultReason::Settings => "settings",
+            FaultReason::IterationLimit => "iteration_limit",
         }
     }
 }
