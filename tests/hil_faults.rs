@@ -200,7 +200,9 @@ fn er_answering_an_error_code_faults_arm_error() {
 fn camera_stall_trips_the_camera_watchdog() {
     let mut s = Scenario::thesis("camera stall");
     s.rig.faults.camera.stall_at_frame = Some(40);
-    s.camera_timeout_ms = 300;
+    // The default watchdog (1 s of wall time): shorter would risk tripping on a loaded
+    // machine in the frames before the stall.
+    s.camera_timeout_ms = 1000;
     let r = run(&s);
     expect_ending(&r, "frame_timeout", 1);
     check(&r, r.result.frames() == 39, "39 frames, then none");
@@ -211,11 +213,11 @@ fn camera_stall_trips_the_camera_watchdog() {
     );
     check(
         &r,
-        r.stderr.contains("no frame within 300000 µs"),
+        r.stderr.contains("no frame within 1000000 µs"),
         "stderr names the watchdog",
     );
     eprintln!(
-        "detect: camera stalled from frame 40: frame_timeout after camera.timeout_ms = 300 ms of wall time, 0 frames"
+        "detect: camera stalled from frame 40: frame_timeout after camera.timeout_ms = 1000 ms of wall time, 0 frames"
     );
 }
 
