@@ -167,20 +167,28 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
             .map_err(|e| failed(e.to_string()))?;
         let data = frame.data.to_vec();
         let title = format!(
-            "{}: cube ({}, {}, {}) mm, start {:?} — {}",
+            "{}: cube ({}, {}, {}) mm, start {} — {}",
             args.controller.as_str(),
             setup.cube[0],
             setup.cube[1],
             setup.cube[2],
             if setup.start_rounded() == START_POSE {
-                "thesis start 0,30,90,0,0".to_string()
+                "0,30,90,0,0 (thesis)".to_string()
             } else {
-                format!("{:?}", setup.start_rounded())
+                setup.start_rounded().map(|v| v.to_string()).join(",")
             },
             r.result_line().trim_start_matches("result: ")
         );
-        trajectory_plot::write_png(png, &title, &data, cam.width, cam.height, &r)
-            .map_err(failed)?;
+        trajectory_plot::write_png(
+            png,
+            &title,
+            &data,
+            cam.width,
+            cam.height,
+            &r,
+            Some(f64::from(settings.tolerance_px)),
+        )
+        .map_err(failed)?;
         println!("wrote {}", png.display());
     }
     Ok(r.converged())

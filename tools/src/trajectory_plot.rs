@@ -69,7 +69,7 @@ fn resize(rgb: &[u8], w: usize, h: usize, nw: usize, nh: usize) -> Vec<u8> {
 }
 
 /// Writes the two-panel PNG. `frame` is a YUYV frame of `width`×`height` (the scene at the
-/// start pose).
+/// start pose); `tolerance_px` is drawn as a line on the error panel.
 pub fn write_png(
     path: &Path,
     title: &str,
@@ -77,6 +77,7 @@ pub fn write_png(
     width: u16,
     height: u16,
     result: &EpisodeResult,
+    tolerance_px: Option<f64>,
 ) -> Result<(), String> {
     register_font()?;
     let (w, h) = (usize::from(width), usize::from(height));
@@ -106,6 +107,8 @@ pub fn write_png(
         .x_desc("u (px)")
         .y_desc("v (px)")
         .label_style((FONT, 12))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(|x| e(&x))?;
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
@@ -204,6 +207,8 @@ pub fn write_png(
         .x_desc("iteration (moves made)")
         .y_desc("error (px)")
         .label_style((FONT, 12))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(|x| e(&x))?;
     let series: [(&str, RGBColor, Box<dyn Fn(&[f64; 2]) -> f64>); 3] = [
@@ -221,8 +226,19 @@ pub fn write_png(
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
     }
+    if let Some(tol) = tolerance_px {
+        chart
+            .draw_series(LineSeries::new(
+                [(0.0, tol), (last, tol)],
+                BLACK.mix(0.35).stroke_width(1),
+            ))
+            .map_err(|x| e(&x))?
+            .label(format!("tolerance {tol} px"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.35)));
+    }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font((FONT, 13))

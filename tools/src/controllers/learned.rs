@@ -99,11 +99,11 @@ pub struct BabbleSpec {
 impl Default for BabbleSpec {
     fn default() -> Self {
         BabbleSpec {
-            poses_per_zone: 120,
+            poses_per_zone: 240,
             perturbations: 10,
             perturbation_deg: 4.0,
             hidden: 10,
-            inputs: InputSet::WaistImage,
+            inputs: InputSet::Image,
             reverse_samples: true,
             debias: true,
             seed: 1,
@@ -134,10 +134,26 @@ fn round_centi(v: f64) -> f64 {
 
 /// The babbling plan: per zone, random poses whose effector the camera sees (and that stay
 /// above the table with their perturbations inside the joint windows), visited in a
-/// nearest-neighbour order; seeded perturbations at 0.01°.
-pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Vec<Plan> {
+/// nearest-neighbour order; seeded perturbations at 0.01°. The S, E, P ranges are narrowed
+/// so that every perturbation stays inside collect's joint windows (limits minus margin).
+pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Result<Vec<Plan>, String> {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let r = spec.perturbation_deg;
+    let motion = MotionConfig::default();
+    let mut ranges = [S_RANGE, E_RANGE, P_RANGE];
+    for (k, range) in ranges.iter_mut().enumerate() {
+        let lo = motion.joint_limits.min[k + 1] + motion.joint_margin_deg + r;
+        let hi = motion.joint_limits.max[k + 1] - motion.joint_margin_deg - r;
+        *range = (range.0.max(lo), range.1.min(hi));
+        if range.0 >= range.1 {
+            return Err(format!(
+                "learned nets: perturbations of ±{r}° leave no room for joint {} inside its \
+                 window",
+                k + 2
+            ));
+        }
+    }
+    let [s_range, e_range, p_range] = ranges;
     let mut plans = Vec::new();
     for (z, &(w_lo, w_hi)) in ZONE_WAIST_DEG.iter().enumerate() {
         let mut poses: Vec<[f64; 4]> = Vec::new();
@@ -146,9 +162,9 @@ pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Vec<Plan> {
             tries += 1;
             let p = [
                 round_centi(rng.gen_range(w_lo..=w_hi)),
-                round_centi(rng.gen_range(S_RANGE.0..=S_RANGE.1)),
-                round_centi(rng.gen_range(E_RANGE.0..=E_RANGE.1)),
-                round_centi(rng.gen_range(P_RANGE.0..=P_RANGE.1)),
+                round_centi(rng.gen_range(s_range.0..=s_range.1)),
+                round_centi(rng.gen_range(e_range.0..=e_range.1)),
+                round_centi(rng.gen_range(p_range.0..=p_range.1)),
             ];
             if visible(camera, &p, r) {
                 poses.push(p);
@@ -183,7 +199,7 @@ pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Vec<Plan> {
             sweeps: Vec::new(),
         });
     }
-    plans
+    Ok(plans)
 }
 
 /// The marker is in view with a margin, at the pose and at its extreme perturbations, and
@@ -356,7 +372,7 @@ pub fn train(
         ));
     }
     let camera = Camera::thesis();
-    let plans = plan(spec, &camera);
+    let plans = plan(spec, &camera)?;
     for (z, p) in plans.iter().enumerate() {
         if p.poses.len() < spec.poses_per_zone {
             return Err(format!(
@@ -724,8 +740,8 @@ mod tests {
             ..BabbleSpec::default()
         };
         let cam = Camera::thesis();
-        let a = plan(&spec, &cam);
-        assert_eq!(a, plan(&spec, &cam));
+        let a = plan(&spec, &cam).unwrap();
+        assert_eq!(a, plan(&spec, &cam).unwrap());
         assert_eq!(a.len(), 3);
         for (z, p) in a.iter().enumerate() {
             assert_eq!(p.poses.len(), 8);
@@ -741,6 +757,20 @@ mod tests {
                     .all(|d| d.abs() <= spec.perturbation_deg));
             }
         }
+        // Large perturbations narrow the pose ranges to collect's windows (E ≤ 133°) ...
+        let wide = BabbleSpec {
+            perturbation_deg: 6.0,
+            ..spec
+        };
+        for p in plan(&wide, &cam).unwrap() {
+            assert!(p.poses.iter().all(|p| p.pose[2] + 6.0 <= 133.0));
+        }
+        // ... and too large ones are refused by name.
+        let huge = BabbleSpec {
+            perturbation_deg: 80.0,
+            ..spec
+        };
+        assert!(plan(&huge, &cam).unwrap_err().contains("joint 3"));
     }
 
     #[test]

@@ -1,0 +1,121 @@
+//! `servo-tools eval` and `servo-tools sim` end to end: the real binary, its files.
+//!
+//! The `learned` nets are trained by every eval run; the tests ask for a small babbling set
+//! (`--learned-poses`) so that the suite stays quick — the code path is the same.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const CONTROLLERS: [&str; 5] = ["learned-thesis", "learned", "ibvs", "broyden", "hybrid"];
+
+fn tools(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_servo-tools"))
+        .args(args)
+        .output()
+        .expect("servo-tools runs")
+}
+
+fn eval_markdown(dir: &Path, name: &str) -> String {
+    let md = dir.join(name);
+    let csv = dir.join(format!("{name}.csv"));
+    let out = tools(&[
+        "eval",
+        "--episodes",
+        "6",
+        "--seed",
+        "1",
+        "--learned-poses",
+        "20",
+        "--markdown",
+        md.to_str().expect("utf-8 path"),
+        "--csv",
+        csv.to_str().expect("utf-8 path"),
+    ]);
+    assert!(
+        out.status.success(),
+        "eval failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(&csv).expect("csv written");
+    // Header + 6 episodes × 5 controllers.
+    assert_eq!(csv.lines().count(), 1 + 6 * CONTROLLERS.len(), "{csv}");
+    std::fs::read_to_string(&md).expect("markdown written")
+}
+
+#[test]
+fn eval_table_has_every_controller_and_is_reproducible() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let first = eval_markdown(dir.path(), "a.md");
+    for c in CONTROLLERS {
+        let row = format!("| {c} | ");
+        let line = first
+            .lines()
+            .find(|l| l.starts_with(&row))
+            .unwrap_or_else(|| panic!("no row for {c} in\n{first}"));
+        // success cell "k/6 (...)"
+        assert!(line.contains("/6 ("), "{line}");
+        // Both thesis experiments, for every controller.
+        for exp in ["(a) cube (390, 0, -126)", "(b) cube (500, 0, -126)"] {
+            assert!(
+                first
+                    .lines()
+                    .any(|l| l.starts_with(&format!("| {exp} | {c} | "))),
+                "no thesis row {exp} for {c}"
+            );
+        }
+    }
+    assert!(first.contains("#### The `learned` nets"), "{first}");
+    let second = eval_markdown(dir.path(), "b.md");
+    assert_eq!(first, second, "same seed, different table");
+}
+
+#[test]
+fn sim_writes_a_png_and_prints_each_iteration() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let png = dir.path().join("a.png");
+    let out = tools(&[
+        "sim",
+        "--controller",
+        "ibvs",
+        "--png",
+        png.to_str().expect("utf-8 path"),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("iteration 1: plane"), "{stdout}");
+    let result = stdout
+        .lines()
+        .find(|l| l.starts_with("result: "))
+        .expect("result line");
+    assert!(
+        result.starts_with("result: converged iterations="),
+        "{result}"
+    );
+    let bytes = std::fs::read(&png).expect("png written");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height (big endian) of the two-panel picture.
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let w = u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
+    let h = u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
+    assert_eq!((w, h), (1400, 620));
+    assert!(
+        bytes.len() > 50_000,
+        "an image with content, {} bytes",
+        bytes.len()
+    );
+}
+
+#[test]
+fn bad_usage_is_exit_code_2_naming_the_option() {
+    let out = tools(&["sim", "--cube", "1,2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--cube"));
+    let out = tools(&["eval", "--episodes", "1", "--learned-hidden", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--learned-hidden"));
+}
