@@ -815,6 +815,7 @@ fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
         "reply_timeout_per_degree_us".into(),
         us(c.reply_timeout.per_degree_us),
     );
+    control.insert("max_iterations".into(), i(c.max_iterations));
     control.insert(
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),
