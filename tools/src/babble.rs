@@ -46,6 +46,10 @@ pub struct ProtocolConfig {
     pub perturbations: usize,
     /// Perturbations of joints 2, 3, 4 are uniform in ±this (degrees).
     pub perturbation_deg: f64,
+    /// Per-joint factor on `perturbation_deg` for joints 2, 3, 4 (default 1, 1, 1). The wanted
+    /// image displacement has 2 degrees of freedom and joints 2–4 are 3: perturbing the
+    /// wrist less makes its net learn small corrections instead of the mean of a null space.
+    pub perturbation_joint_scale: [f64; 3],
     /// Seed of the perturbations.
     pub seed: u64,
     /// The joint-1 sweep.
@@ -76,6 +80,7 @@ impl Default for ProtocolConfig {
             p_deg: vec![-15.0, 0.0, 15.0],
             perturbations: 10,
             perturbation_deg: 3.0,
+            perturbation_joint_scale: [1.0; 3],
             seed: 1,
             plane: PlaneSweepConfig::default(),
         }
@@ -169,6 +174,16 @@ pub fn plan(cfg: &ProtocolConfig, windows: &Windows) -> Result<Plan, String> {
             cfg.perturbation_deg
         ));
     }
+    if let Some(j) = cfg
+        .perturbation_joint_scale
+        .iter()
+        .position(|k| !(k.is_finite() && (0.0..=1.0).contains(k)))
+    {
+        return Err(format!(
+            "protocol.perturbation_joint_scale[{j}]: must be in 0..=1, got {}",
+            cfg.perturbation_joint_scale[j]
+        ));
+    }
     if cfg.perturbations == 0 || cfg.perturbations > 10_000 {
         return Err(format!(
             "protocol.perturbations: must be 1..=10000, got {}",
@@ -226,7 +241,12 @@ pub fn plan(cfg: &ProtocolConfig, windows: &Windows) -> Result<Plan, String> {
                 for &p in &cfg.p_deg {
                     inside("protocol.p_deg".into(), 3, p, r)?;
                     let perturbations = (0..cfg.perturbations)
-                        .map(|_| [0; 3].map(|_: i32| round_centi(rng.gen_range(-r..=r))))
+                        .map(|_| {
+                            core::array::from_fn(|j| {
+                                let rj = r * cfg.perturbation_joint_scale[j];
+                                round_centi(rng.gen_range(-rj..=rj))
+                            })
+                        })
                         .collect();
                     poses.push(PosePlan {
                         zone,
@@ -319,6 +339,18 @@ mod tests {
         .unwrap();
         assert_eq!(a, b);
         assert_ne!(a.poses[0].perturbations, c.poses[0].perturbations);
+        // The per-joint scale bounds each joint's perturbations.
+        let wrist = plan(
+            &ProtocolConfig {
+                perturbation_joint_scale: [1.0, 1.0, 0.2],
+                ..ProtocolConfig::default()
+            },
+            &WIDE,
+        )
+        .unwrap();
+        let all = wrist.poses.iter().flat_map(|p| p.perturbations.iter());
+        assert!(all.clone().all(|d| d[2].abs() <= 0.6 + 1e-9));
+        assert!(all.clone().any(|d| d[0].abs() > 1.0));
     }
 
     #[test]
@@ -345,6 +377,11 @@ mod tests {
             ..d()
         })
         .starts_with("protocol.perturbation_deg"));
+        assert!(bad(ProtocolConfig {
+            perturbation_joint_scale: [1.0, 1.5, 0.2],
+            ..d()
+        })
+        .starts_with("protocol.perturbation_joint_scale[1]"));
         let e = bad(ProtocolConfig {
             e_deg: vec![134.0],
             ..d()

@@ -682,7 +682,7 @@ pub fn data_file_text(source: &str, cfg: &CollectConfig, samples: &[Sample]) -> 
     s.push_str(&format!("# source: {source}\n"));
     s.push_str(&format!(
         "# protocol {}: zones {:?} at W {:?} deg; grid S {:?} x E {:?} x P {:?} deg; {} \
-         perturbations of joints 2-4 uniform in +-{} deg per pose; seed {}\n",
+         perturbations of joints 2-4 uniform in +-{} deg x {:?} per pose; seed {}\n",
         p.name,
         p.zones,
         p.zone_w_deg,
@@ -691,6 +691,7 @@ pub fn data_file_text(source: &str, cfg: &CollectConfig, samples: &[Sample]) -> 
         p.p_deg,
         p.perturbations,
         p.perturbation_deg,
+        p.perturbation_joint_scale,
         p.seed
     ));
     if p.plane.enabled {

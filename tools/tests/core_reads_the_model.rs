@@ -116,9 +116,14 @@ fn core_inference_reproduces_the_recorded_test_errors() {
                 (got - want).abs() < 1e-3,
                 "{name}: core {got} vs recorded {want}"
             );
-            // And the nets learned something: joint 2 well below the spread of its data.
+            // And the nets learned something: joint 2's error well below the mean |dθ2| of
+            // its data (what always answering 0 would score), whatever the babbling range.
             if j == 0 {
-                assert!(got < 0.5, "{name}: mean |error| {got}° (perturbations ±3°)");
+                let spread = test.iter().map(|r| r[dtheta2].abs()).sum::<f64>() / test.len() as f64;
+                assert!(
+                    got < 0.35 * spread,
+                    "{name}: mean |error| {got}° vs mean |dθ2| {spread}°"
+                );
             }
         }
     }
