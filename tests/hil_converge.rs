@@ -2,9 +2,10 @@
 //! (start W,S,E,P,R = 0,30,90,0,0) and one target in each outer zone.
 //!
 //! Bounds: iterations and final error are asserted tightly around what was measured with the
-//! compiled-in model (`models/src/default_model.rs` of commit d17ce0a), and never looser than
-//! the thesis (DIGEST.md: 11 iterations / 21 px at B(390, 0, −126), 16 iterations / 14 px at
-//! B(500, 0, −126)). Re-measure when the model is regenerated.
+//! compiled-in model (`models/src/default_model.rs` of commit 57ef3af) and the firmware's
+//! default settings, and never looser than the thesis (DIGEST.md: 11 iterations / 21 px at
+//! B(390, 0, −126), 16 iterations / 14 px at B(500, 0, −126)). Re-measure when the model is
+//! regenerated.
 mod common;
 
 use common::{check, expect_ending, run, Run, Scenario};
@@ -18,8 +19,8 @@ struct Expect {
     min_iterations: u32,
     measured_error_px: f32,
     max_error_px: f32,
-    /// Zone (1..=3) the approach runs in.
-    zone: u8,
+    /// Zone (1..=3) the approach must run in (`None`: checked by `..._in_their_plane`).
+    zone: Option<u8>,
 }
 
 fn assert_converged(r: &Run, e: &Expect) {
@@ -104,20 +105,18 @@ fn assert_converged(r: &Run, e: &Expect) {
     );
 
     // The zone follows the dead-reckoned θ1 and shows on the iteration lines.
-    let theta1 = r.checked.theta_deg[0];
-    let zone = if theta1 < -5.0 {
-        1
-    } else if theta1 > 5.0 {
-        3
-    } else {
-        2
-    };
-    check(
-        r,
-        zone == e.zone,
-        &format!("θ1 = {theta1}° is zone {zone}, expected {}", e.zone),
-    );
-    let tag = format!(" zone={} ", e.zone);
+    let zone = zone_of(r.checked.theta_deg[0]);
+    if let Some(expected) = e.zone {
+        check(
+            r,
+            zone == expected,
+            &format!(
+                "θ1 = {}° is zone {zone}, expected {expected}",
+                r.checked.theta_deg[0]
+            ),
+        );
+    }
+    let tag = format!(" zone={zone} ");
     check(
         r,
         r.iteration_lines[plane..].iter().all(|l| l.contains(&tag)),
@@ -137,9 +136,19 @@ fn assert_converged(r: &Run, e: &Expect) {
     );
     let p = tool_point(&r.final_joints);
     eprintln!(
-        "[{}] final joints {:?}, tool point ({:.0}, {:.0}, {:.0}) mm",
+        "[{}] final joints {:?}, tool point ({:.0}, {:.0}, {:.0}) mm, zone {zone}",
         r.name, r.final_joints, p[0], p[1], p[2]
     );
+}
+
+fn zone_of(theta1_deg: f64) -> u8 {
+    if theta1_deg < -5.0 {
+        1
+    } else if theta1_deg > 5.0 {
+        3
+    } else {
+        2
+    }
 }
 
 #[test]
@@ -148,15 +157,12 @@ fn thesis_cube_at_390_converges() {
     assert_converged(
         &r,
         &Expect {
-            measured_iterations: 23,
-            // Thesis: 11. Measured 23: the approach nets' trained displacement range (about
-            // ±24 px in zone 2) caps every step while |e| ≈ 300 px.
-            max_iterations: 11,
-            // (A band around the measurement once it is within the thesis's bound.)
-            min_iterations: 2,
-            measured_error_px: 1.7,
-            max_error_px: 2.5,
-            zone: 2,
+            measured_iterations: 10,
+            max_iterations: 11, // thesis: 11
+            min_iterations: 8,
+            measured_error_px: 3.4,
+            max_error_px: 4.0, // thesis: 21 px
+            zone: None,
         },
     );
 }
@@ -167,17 +173,37 @@ fn thesis_cube_at_500_converges() {
     assert_converged(
         &r,
         &Expect {
-            measured_iterations: 23,
-            // Thesis: 16.
-            max_iterations: 16,
-            min_iterations: 2,
-            measured_error_px: 2.9,
-            max_error_px: 3.5,
-            // The cube is on the Y = 0 plane: zone 2. (Measured: the plane net answers
-            // θ1 = 6.9°, so the approach runs in zone 3, in the wrong plane.)
-            zone: 2,
+            measured_iterations: 11,
+            max_iterations: 12, // thesis: 16
+            min_iterations: 9,
+            measured_error_px: 4.9,
+            max_error_px: 5.0, // thesis: 14 px; the Done tolerance is 5 px
+            zone: None,
         },
     );
+}
+
+/// Both thesis cubes lie on the Y = 0 plane: the plane step must put joint 1 in zone 2
+/// (|θ1| ≤ 5°), else the approach servos the image error to zero in the wrong plane, with the
+/// tool off the cube in depth (the thesis's Fig. 5.19 failure). Measured: θ1 = 1.48° at
+/// 390 mm, but 6.90° at 500 mm (the plane net's answer), i.e. zone 3.
+#[test]
+fn thesis_cubes_are_approached_in_their_plane() {
+    for x in [390.0, 500.0] {
+        let r = run(&Scenario::thesis(&format!("plane {x}")).with_cube([x, 0.0, -126.0]));
+        expect_ending(&r, "converged", 0);
+        let theta1 = r.checked.theta_deg[0];
+        let p = tool_point(&r.final_joints);
+        check(
+            &r,
+            zone_of(theta1) == 2,
+            &format!(
+                "cube at B({x}, 0, -126): θ1 = {theta1}° (zone {}), tool ends at Y = {:.0} mm",
+                zone_of(theta1),
+                p[1]
+            ),
+        );
+    }
 }
 
 #[test]
@@ -187,12 +213,12 @@ fn zone_1_target_converges() {
     assert_converged(
         &r,
         &Expect {
-            measured_iterations: 20,
-            max_iterations: 21,
-            min_iterations: 18,
-            measured_error_px: 1.8,
-            max_error_px: 2.8,
-            zone: 1,
+            measured_iterations: 13,
+            max_iterations: 14,
+            min_iterations: 11,
+            measured_error_px: 2.0,
+            max_error_px: 3.0,
+            zone: Some(1),
         },
     );
 }
@@ -204,12 +230,12 @@ fn zone_3_target_converges() {
     assert_converged(
         &r,
         &Expect {
-            measured_iterations: 25,
-            max_iterations: 26,
-            min_iterations: 23,
-            measured_error_px: 4.8,
-            max_error_px: 5.0,
-            zone: 3,
+            measured_iterations: 12,
+            max_iterations: 13,
+            min_iterations: 10,
+            measured_error_px: 2.3,
+            max_error_px: 3.0,
+            zone: Some(3),
         },
     );
 }

@@ -299,8 +299,8 @@ fn marker_occluded_for_some_frames_holds_then_converges() {
     );
     check(
         &r,
-        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
-        "converges as without the occlusion (measured: 23 iterations, 1.7 px)",
+        r.result.iterations() <= 11 && r.result.error_px() <= 4.0,
+        "converges as without the occlusion (measured: 10 iterations, 3.4 px)",
     );
     eprintln!(
         "detect: object hidden on frames {from}..={to}: Hold on frames {first}..={last} ({} frame(s) after it vanished), resumed on frame {}; converged iterations={} error_px={}",
@@ -366,8 +366,8 @@ fn dim_lighting_still_converges() {
     expect_ending(&r, "converged", 0);
     check(
         &r,
-        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
-        "converges as in normal light (measured: 23 iterations, 1.8 px)",
+        r.result.iterations() <= 11 && r.result.error_px() <= 4.0,
+        "converges as in normal light (measured: 10 iterations, 3.3/3.4 px; normal light 10, 3.4 px)",
     );
     eprintln!(
         "lighting x0.6: converged iterations={} error_px={}",
@@ -382,8 +382,8 @@ fn bright_lighting_still_converges() {
     expect_ending(&r, "converged", 0);
     check(
         &r,
-        r.result.iterations() <= 24 && r.result.error_px() <= 2.5,
-        "converges as in normal light (measured: 23 iterations, 1.8 px)",
+        r.result.iterations() <= 11 && r.result.error_px() <= 4.0,
+        "converges as in normal light (measured: 10 iterations, 3.3/3.4 px; normal light 10, 3.4 px)",
     );
     eprintln!(
         "lighting x1.4: converged iterations={} error_px={}",
@@ -394,11 +394,19 @@ fn bright_lighting_still_converges() {
 
 #[test]
 fn target_out_of_reach_stops_at_the_joint_limits() {
-    // 174 mm below the table: out of reach within the joint limits.
-    let mut s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -300.0]);
-    s.max_frames = Some(600);
+    // 254 mm below the table top: the approach drives the elbow into its lower limit.
+    let s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -400.0]);
     let r = run(&s);
-    expect_ending(&r, "max_frames", 0);
+    // Never converges: the firmware's iteration limit ends it.
+    expect_ending(&r, "iteration_limit", 1);
+    check(
+        &r,
+        r.result.iterations() == s.control.max_iterations,
+        "ended by control.max_iterations",
+    );
+    let (lo, _) = s.control.joint_limits_deg[2];
+    let elbow_floor = f64::from(lo) + f64::from(s.control.joint_margin_deg);
+    // Moves clamped at the elbow's limit, reported in telemetry and on the iteration lines.
     let clamped: Vec<&serde_json::Value> = r
         .telemetry
         .iter()
@@ -411,41 +419,51 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
         .collect();
     check(
         &r,
-        !clamped.is_empty(),
-        "the joint-limit clamp fired on sent moves",
+        !clamped.is_empty()
+            && clamped.iter().all(|t| {
+                t["joint_limit_joints"]
+                    .as_u64()
+                    .is_some_and(|b| b & 0b100 != 0)
+            }),
+        "the joint-limit clamp fired on sent moves, on the elbow",
     );
     check(
         &r,
-        r.iteration_lines.iter().any(|l| l.contains("guard=0x03")),
-        "iteration lines report the clamp",
+        r.iteration_lines
+            .iter()
+            .filter(|l| l.contains("guard=0x02") || l.contains("guard=0x03"))
+            .count()
+            == clamped.len(),
+        "each clamped move's iteration line reports the clamp",
     );
-    // Some joint ends exactly at its limit minus margin; none beyond (the checker would have
-    // failed the run).
-    let c = &s.control;
-    let at_limit: Vec<usize> = (0..5)
-        .filter(|&j| {
-            let (lo, hi) = c.joint_limits_deg[j];
-            let m = f64::from(c.joint_margin_deg);
-            let t = r.checked.theta_deg[j];
-            (t - (f64::from(lo) + m)).abs() < 1e-6 || (t - (f64::from(hi) - m)).abs() < 1e-6
-        })
-        .collect();
+    // At the limit (minus margin), never beyond: in the firmware's dead reckoning (the checker
+    // also failed the run otherwise), in every telemetry record and in the rig.
     check(
         &r,
-        !at_limit.is_empty(),
-        &format!("no joint at its limit: {:?}", r.checked.theta_deg),
+        (r.checked.theta_deg[2] - elbow_floor).abs() < 1e-6,
+        &format!(
+            "elbow ends at {}°, not at {elbow_floor}°",
+            r.checked.theta_deg[2]
+        ),
     );
-    // Pinned: after the last move, nothing more is sent for the rest of the run.
-    let last_mj = r.motions().last().map(|m| m.frame).unwrap_or(0);
     check(
         &r,
-        last_mj + 100 < r.result.frames(),
-        "the arm stays pinned (no more moves)",
+        r.telemetry
+            .iter()
+            .filter_map(|t| t["theta_deg"][2].as_f64())
+            .all(|e| e >= elbow_floor - 1e-6),
+        "the elbow never went below its limit minus margin",
     );
+    check(
+        &r,
+        (r.final_target_joints[2] - elbow_floor).abs() < 1e-3,
+        "the rig's elbow is at the limit minus margin",
+    );
+    let first = clamped[0]["iteration"].as_u64().unwrap_or(0);
     eprintln!(
-        "out of reach: joints {:?} end at limit − margin; {} clamped moves; last MJ on frame {last_mj} of {}",
-        at_limit.iter().map(|j| j + 1).collect::<Vec<_>>(),
+        "out of reach: elbow pinned at {elbow_floor}° from iteration {first}; {} of {} moves clamped; iteration_limit on frame {}",
         clamped.len(),
+        r.result.iterations(),
         r.result.frames()
     );
 }

@@ -21,7 +21,7 @@ use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command as Process, Stdio};
-use std::sync::mpsc;
+use std::sync::{mpsc, OnceLock};
 use std::time::{Duration, Instant};
 
 use nix::sys::signal::{kill, Signal};
@@ -58,9 +58,102 @@ pub struct Scenario {
     pub max_frames: Option<u64>,
 }
 
-/// Control settings of the scenarios: the firmware's defaults.
+/// Control settings of the scenarios: the firmware's defaults, as `servo --print-config`
+/// states them (the binary's config defaults, e.g. its step bound, are not the core's
+/// `ControlSettings::default()`), read once per test binary.
 pub fn scenario_control() -> ControlSettings {
-    ControlSettings::default()
+    static DEFAULTS: OnceLock<ControlSettings> = OnceLock::new();
+    *DEFAULTS.get_or_init(firmware_defaults)
+}
+
+/// Parses the `[control]` table of `servo --print-config` into the core's settings, key for
+/// key; a key the harness does not know, or one missing, fails (the harness must follow the
+/// firmware's schema, else the checker would judge with other settings than the firmware's).
+fn firmware_defaults() -> ControlSettings {
+    let out = Process::new(env!("CARGO_BIN_EXE_servo"))
+        .arg("--print-config")
+        .output()
+        .unwrap_or_else(|e| panic!("servo --print-config: {e}"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "servo --print-config failed: {text}");
+    let doc: Table = toml::from_str(&text)
+        .unwrap_or_else(|e| panic!("servo --print-config is not TOML: {e}\n{text}"));
+    let control = doc
+        .get("control")
+        .and_then(Value::as_table)
+        .unwrap_or_else(|| panic!("servo --print-config has no [control]:\n{text}"));
+    let core = ControlSettings::default();
+    let mut c = core;
+    let num = |v: &Value| -> f64 {
+        v.as_float()
+            .or_else(|| v.as_integer().map(|i| i as f64))
+            .unwrap_or_else(|| panic!("control value {v} is not a number"))
+    };
+    let int = |v: &Value| -> u64 {
+        v.as_integer()
+            .and_then(|i| u64::try_from(i).ok())
+            .unwrap_or_else(|| panic!("control value {v} is not a count"))
+    };
+    let five = |v: &Value| -> [f32; 5] {
+        let a = v
+            .as_array()
+            .unwrap_or_else(|| panic!("{v} is not an array"));
+        assert_eq!(a.len(), 5, "{v}: 5 joints");
+        std::array::from_fn(|j| num(&a[j]) as f32)
+    };
+    let mut speed_seen = false;
+    let mut limits_seen = false;
+    for (key, v) in control {
+        match key.as_str() {
+            "gain" => c.gain = num(v) as f32,
+            "tolerance_px" => c.tolerance_px = num(v) as f32,
+            "done_frames" => c.done_frames = int(v) as u16,
+            "settle_frames" => c.settle_frames = int(v) as u16,
+            "zone_thresholds_deg" => {
+                let a = v.as_array().unwrap_or_else(|| panic!("{key}"));
+                c.zone_thresholds_deg = (num(&a[0]) as f32, num(&a[1]) as f32);
+            }
+            "step_bound_deg" => c.step_bound_deg = five(v),
+            "joint_limits_deg" => {
+                limits_seen = true;
+                let a = v.as_array().unwrap_or_else(|| panic!("{key}"));
+                c.joint_limits_deg = std::array::from_fn(|j| {
+                    let p = a[j].as_array().unwrap_or_else(|| panic!("{key}[{j}]"));
+                    (num(&p[0]) as f32, num(&p[1]) as f32)
+                });
+            }
+            "joint_margin_deg" => c.joint_margin_deg = num(v) as f32,
+            "start_pose_deg" => c.start_pose_deg = five(v),
+            "plane_tolerance_deg" => c.plane_tolerance_deg = num(v) as f32,
+            "plane_step_bound_deg" => c.plane_step_bound_deg = num(v) as f32,
+            "plane_net" => {
+                c.plane_net = match v.as_str() {
+                    Some("ratio") => PlaneNetVariant::Ratio,
+                    Some("image") => PlaneNetVariant::Image,
+                    other => panic!("plane_net {other:?}"),
+                }
+            }
+            "mj_fields" => c.mj_fields = int(v) as u8,
+            "speed" => {
+                speed_seen = true;
+                c.speed = Some(int(v) as u8);
+            }
+            "frame_timeout_us" => c.frame_timeout_us = int(v),
+            "reply_timeout_base_us" => c.reply_timeout.base_us = int(v),
+            "reply_timeout_per_degree_us" => c.reply_timeout.per_degree_us = int(v),
+            "marker_loss_timeout_us" => c.marker_loss_timeout_us = int(v),
+            "max_iterations" => c.max_iterations = int(v) as u32,
+            other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
+        }
+    }
+    if !speed_seen {
+        c.speed = None;
+    }
+    // No joint_limits_deg in the sim config: the firmware uses the core's defaults.
+    if !limits_seen {
+        c.joint_limits_deg = core.joint_limits_deg;
+    }
+    c
 }
 
 impl Scenario {
