@@ -7,7 +7,8 @@
 //! period, lets the fake controller reach that time, and renders the scene at
 //! [`FakeController::joints_at`]) — and [`run_episode`], the firmware's per-frame loop
 //! (camera → perception → replies → `Controller::step` → bytes) on them, with its per-iteration
-//! records and outcome.
+//! records and outcome, every byte checked against the safety invariants of DESIGN.md §4
+//! (1–5) by the core's own `InvariantChecker` as it goes out.
 //! Never: uses a PTY, a socket, threads or the wall clock (same inputs → same bytes, same
 //! result), or lets anything reach the fake controller that the core's guards did not release.
 //!
@@ -16,7 +17,8 @@
 //! readable before frame k+1 is returned; replies that need no motion are readable at once.
 
 use servo::control::{
-    ApproachPolicy, ControlSettings, Controller, FaultReason, GuardReport, PlanePolicy, State,
+    ApproachPolicy, ControlSettings, Controller, FaultReason, GuardReport, InvariantChecker,
+    PlanePolicy, State, Violation,
 };
 use servo::perception::{Marker, Perception, PerceptionSettings};
 use servo_hal::link::{ByteLink, Frame, FrameSource, PixelFormat};
@@ -178,7 +180,6 @@ impl SimCamera {
     }
 
     /// Every received command line, in order.
-    #[cfg(test)]
     pub fn transcript_lines(&self) -> Vec<String> {
         self.arm
             .borrow()
@@ -341,6 +342,10 @@ pub struct EpisodeResult {
     pub miss_mm: f64,
     /// Simulated time at the end, µs.
     pub t_us: u64,
+    /// Every command line the fake controller received, in order.
+    pub transcript: Vec<String>,
+    /// The first breach of the safety invariants in what was sent (none expected).
+    pub violation: Option<Violation>,
 }
 
 impl EpisodeResult {
@@ -399,6 +404,9 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
 ) -> Result<EpisodeResult, SimError> {
     let mut controller = Controller::with_policies(settings, approach, plane)
         .map_err(|e| SimError::Setup(format!("control.{e}")))?;
+    let mut checker =
+        InvariantChecker::new(settings).map_err(|e| SimError::Setup(format!("control.{e}")))?;
+    let mut violation: Option<Violation> = None;
     let SimRig {
         mut link,
         mut camera,
@@ -435,7 +443,11 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         if garbage {
             // As the firmware does: a reply it cannot place puts it out of step with the arm.
             controller.fault(FaultReason::Link);
+            checker.fault();
             break Outcome::Failed(Failure::Fault(FaultReason::Link));
+        }
+        if reply.is_some() {
+            checker.reply();
         }
         let phase = controller.state();
         let out = controller.step(&features, reply);
@@ -466,7 +478,13 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
             });
         }
         if !out.batch.is_empty() {
+            if let Err(v) = checker.sent(&out.batch) {
+                violation.get_or_insert(v);
+            }
             link.write_all(&out.batch)?;
+        }
+        if controller.state() == State::Fault {
+            checker.fault();
         }
         match controller.state() {
             State::Done => break Outcome::Converged,
@@ -491,6 +509,9 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
             .sum::<f64>(),
     );
     let t_us = camera.arm.borrow().t_us;
+    if let Err(v) = checker.finish() {
+        violation.get_or_insert(v);
+    }
     Ok(EpisodeResult {
         outcome,
         iterations: controller.iteration(),
@@ -505,6 +526,8 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         final_joints,
         miss_mm,
         t_us,
+        transcript: camera.transcript_lines(),
+        violation,
     })
 }
 
@@ -570,6 +593,11 @@ mod tests {
         let (a, p) = thesis_policies(&settings);
         let r2 = run_episode(&setup, &settings, &limits, &mut perception, a, p).unwrap();
         assert_eq!(r1, r2);
+        assert_eq!(r1.violation, None);
+        // Start handshake, then one MJ + ER per iteration.
+        assert_eq!(r1.transcript[..2], ["SP 4", "ER"]);
+        assert_eq!(r1.transcript.len(), 2 + 2 * 6);
+        assert!(r1.transcript[2].starts_with("MJ "), "{:?}", r1.transcript);
         assert_eq!(r1.outcome, Outcome::Failed(Failure::MaxIterations));
         assert_eq!(r1.iterations, 6);
         assert_eq!(r1.records.len(), 6);

@@ -370,6 +370,8 @@ pub struct Summary {
     pub joint_limit_moves: u32,
     pub joint_limit_episodes: usize,
     pub faults: usize,
+    /// Episodes whose transcript breaks a safety invariant (DESIGN.md §4, 1–5).
+    pub invariant_breaches: usize,
     /// Non-converged episodes by reason word, sorted.
     pub failures: Vec<(&'static str, usize)>,
 }
@@ -424,8 +426,24 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
             .iter()
             .filter(|r| matches!(r.outcome, Outcome::Failed(Failure::Fault(_))))
             .count(),
+        invariant_breaches: results.iter().filter(|r| r.violation.is_some()).count(),
         failures,
     }
+}
+
+/// Moves made before the first decision frame with |e| ≤ `px` (or all moves, if only the
+/// final frame gets there).
+pub fn moves_until(r: &EpisodeResult, px: f32) -> Option<u32> {
+    let within = |e: [f32; 2]| libm::hypotf(e[0], e[1]) <= px;
+    r.records
+        .iter()
+        .find(|rec| rec.error_px.is_some_and(within))
+        .map(|rec| rec.iteration - 1)
+        .or_else(|| {
+            r.final_error_px
+                .filter(|e| within(*e))
+                .map(|_| r.iterations)
+        })
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -472,9 +490,9 @@ pub fn markdown(
         s,
         "| controller | success | iterations median | iterations p90 | final \\|e\\| median (px) \
          | final \\|e\\| p90 (px) | miss median (mm) | joint-limit clamps (moves / episodes) \
-         | faults | not converged, by reason |"
+         | faults | not converged, by reason | safety-invariant breaches |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for m in summaries {
         let reasons = if m.failures.is_empty() {
             "—".to_string()
@@ -487,7 +505,7 @@ pub fn markdown(
         };
         let _ = writeln!(
             s,
-            "| {} | {}/{} ({:.1} %) | {} | {} | {} | {} | {} | {} / {} | {} | {} |",
+            "| {} | {}/{} ({:.1} %) | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} |",
             m.name.as_str(),
             m.converged,
             m.episodes,
@@ -504,7 +522,8 @@ pub fn markdown(
             m.joint_limit_moves,
             m.joint_limit_episodes,
             m.faults,
-            reasons
+            reasons,
+            m.invariant_breaches
         );
     }
     let _ = writeln!(
@@ -512,7 +531,9 @@ pub fn markdown(
         "\nIterations: look-and-move moves (joint-1 plane moves included) of the converged \
          episodes. Final |e|: image error on the last frame, all episodes. Miss: distance from \
          the tool point to the cube centre at convergence. Converged: |e| ≤ {} px on {} \
-         consecutive decision frames. Settings: the firmware's defaults (gain {}, step bound {} \
+         consecutive decision frames. Safety invariants: every byte sent is checked by the \
+         core's `InvariantChecker` (step bound, joint limits minus margin, finite and \
+         re-parsable lines, one motion outstanding, nothing after Fault). Settings: the firmware's defaults (gain {}, step bound {} \
          deg, joint margin {} deg, SP {}, {} settle frames).\n",
         settings.tolerance_px,
         settings.done_frames,
@@ -529,9 +550,10 @@ pub fn markdown(
     );
     let _ = writeln!(
         s,
-        "| experiment | controller | result | iterations | final e (u, v) px | \\|e\\| px | miss (mm) | thesis |"
+        "| experiment | controller | result | iterations | final e (u, v) px | \\|e\\| px | miss (mm) \
+         | moves until \\|e\\| ≤ the thesis's final \\|e\\| | thesis |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for (exp, name, r) in thesis {
         let (cube, (ti, te)) = if *exp == 'a' {
             (THESIS_CUBE_A, THESIS_A_ERROR)
@@ -542,9 +564,11 @@ pub fn markdown(
             Outcome::Converged => "converged".to_string(),
             Outcome::Failed(f) => format!("failed: {}", f.word()),
         };
+        let thesis_norm = libm::hypotf(te[0], te[1]);
         let _ = writeln!(
             s,
-            "| ({exp}) cube ({}, {}, {}) | {} | {} | {} | {} | {} | {:.1} | {} iterations, ({}, {}) px |",
+            "| ({exp}) cube ({}, {}, {}) | {} | {} | {} | {} | {} | {:.1} | {} ({:.1} px) | {} \
+             iterations, ({}, {}) px |",
             cube[0],
             cube[1],
             cube[2],
@@ -554,6 +578,8 @@ pub fn markdown(
             uv(r.final_error_px),
             opt(r.final_error_norm().map(f64::from), 1),
             r.miss_mm,
+            moves_until(r, thesis_norm).map_or("—".into(), |m| m.to_string()),
+            thesis_norm,
             ti,
             te[0],
             te[1]

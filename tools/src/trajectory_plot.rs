@@ -211,10 +211,11 @@ pub fn write_png(
         .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(|x| e(&x))?;
-    let series: [(&str, RGBColor, Box<dyn Fn(&[f64; 2]) -> f64>); 3] = [
-        ("|e|", BLACK, Box::new(norm)),
-        ("e_u", BLUE, Box::new(|p: &[f64; 2]| p[0])),
-        ("e_v", RED, Box::new(|p: &[f64; 2]| p[1])),
+    type Component = fn(&[f64; 2]) -> f64;
+    let series: [(&str, RGBColor, Component); 3] = [
+        ("|e|", BLACK, |p| libm::hypot(p[0], p[1])),
+        ("e_u", BLUE, |p| p[0]),
+        ("e_v", RED, |p| p[1]),
     ];
     for (name, colour, f) in series {
         chart

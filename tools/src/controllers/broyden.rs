@@ -191,10 +191,8 @@ mod tests {
             last = Some(m);
         }
         let est = p.estimate().unwrap();
-        for r in 0..2 {
-            for k in 0..3 {
-                assert!((est.jacobian[r][k] - truth[r][k]).abs() < 1e-3, "{est:?}");
-            }
+        for (got, want) in est.jacobian.iter().flatten().zip(truth.iter().flatten()) {
+            assert!((got - want).abs() < 1e-3, "{est:?}");
         }
         let s = image(&truth, q);
         assert!((s[0] - target[0]).abs() < 0.01 && (s[1] - target[1]).abs() < 0.01);

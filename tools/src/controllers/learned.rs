@@ -411,8 +411,8 @@ pub fn train(
     }
     let du = spec.inputs.du_index();
     let mut displacement_ranges = [[(0.0f32, 0.0f32); 2]; 3];
-    for (z, row) in nets.iter().enumerate() {
-        for k in 0..2 {
+    for (row, ranges) in nets.iter().zip(displacement_ranges.iter_mut()) {
+        for (k, range) in ranges.iter_mut().enumerate() {
             let lo = row
                 .iter()
                 .map(|n| n.input_ranges[du + k].min)
@@ -421,7 +421,7 @@ pub fn train(
                 .iter()
                 .map(|n| n.input_ranges[du + k].max)
                 .fold(f64::MAX, f64::min);
-            displacement_ranges[z][k] = (lo as f32, hi as f32);
+            *range = (lo as f32, hi as f32);
         }
     }
     let mut learned = LearnedNets {
