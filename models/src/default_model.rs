@@ -17,34 +17,34 @@ pub const PLANE_HIDDEN: usize = 3;
 pub const APPROACH_HIDDEN: usize = 3;
 
 /// Joint 1, thesis variant: area ratio object / fixed mark → θ1.
-/// Inputs (area_ratio) → theta1_deg. MSE (normalised) train 0.00775, validation 0.01065, test 0.00937;
-/// epochs 7 (best 7); test mean |error| 2.4826.
+/// Inputs (area_ratio) → theta1_deg. MSE (normalised) train 0.01568, validation 0.01492, test 0.01568;
+/// epochs 42 (best 36); test mean |error| 2.8745.
 const PLANE: PlaneNet = MlpWeights {
     w_hidden: [
-        [-13.879052],
-        [-2.3958733],
-        [-1.2036685],
+        [-0.16262268],
+        [21.554895],
+        [-1.5080125],
     ],
-    b_hidden: [1.5175083, -1.62871, 1.5697504],
-    w_out: [[-0.1143479, -0.9188592, -0.34931818]],
-    b_out: [0.05860555],
-    input_range: [(0.839506, 3.607407)],
+    b_hidden: [0.6824316, 2.6585546, -1.9233532],
+    w_out: [[-1.0554044, -0.057185035, -3.2284672]],
+    b_out: [-1.6902252],
+    input_range: [(0.795062, 6.148148)],
     output_range: [(-30.0, 30.0)],
 };
 
 /// Joint 1, image variant: object image position and area ratio → θ1.
-/// Inputs (u_obj_px, v_obj_px, area_ratio) → theta1_deg. MSE (normalised) train 0.00682, validation 0.00599, test 0.00733;
-/// epochs 4 (best 4); test mean |error| 2.0129.
+/// Inputs (u_obj_px, v_obj_px, area_ratio) → theta1_deg. MSE (normalised) train 0.00362, validation 0.00322, test 0.00371;
+/// epochs 5 (best 5); test mean |error| 1.4224.
 const PLANE_IMAGE: PlaneImageNet = MlpWeights {
     w_hidden: [
-        [-0.0017906012, 1.0629729, -0.48841363],
-        [2.1007376, 1.0169102, 6.3132734],
-        [-2.8775604, -3.0983343, 1.2573252],
+        [-3.8237803, -10.621654, -2.5097892],
+        [0.26399288, -1.1854769, 0.25251836],
+        [1.0811151, 0.67753893, -0.5856639],
     ],
-    b_hidden: [-0.6749552, -6.9038644, -0.74157983],
-    w_out: [[-1.004014, 0.09848963, 0.0400474]],
-    b_out: [0.0040273014],
-    input_range: [(270.582, 379.975), (153.886, 196.05), (0.839506, 3.607407)],
+    b_hidden: [2.21444, 0.9543966, 1.0181018],
+    w_out: [[0.11393111, 1.0106428, -0.55830973]],
+    b_out: [0.20840205],
+    input_range: [(271.082, 468.12), (116.555, 188.5), (0.795062, 6.148148)],
     output_range: [(-30.0, 30.0)],
 };
 
