@@ -74,17 +74,28 @@ pub struct LoopOptions {
 /// Bytes of serial input read per frame at most (replies are a few bytes).
 const RX_CHUNK: usize = 256;
 
+/// Where the loop's records and liveness go: the logger's queue (and how to wake it) and
+/// systemd's watchdog.
+pub struct Outlets<'a, 'q> {
+    pub records: &'a mut Producer<'q, Record, QUEUE_LEN>,
+    pub wake_logger: &'a dyn Fn(),
+    pub notifier: &'a mut SystemdNotifier,
+}
+
 /// Runs the loop until Done, Fault, a stop request or max-frames.
 pub fn run<F: FrameSource<Error: CameraTimeout>, L: ByteLink>(
     camera: &mut F,
     link: &mut L,
     perception: &mut Perception,
     controller: &mut Controller,
-    records: &mut Producer<'_, Record, QUEUE_LEN>,
-    wake_logger: &dyn Fn(),
-    notifier: &mut SystemdNotifier,
+    outlets: Outlets<'_, '_>,
     options: &LoopOptions,
 ) -> Summary {
+    let Outlets {
+        records,
+        wake_logger,
+        notifier,
+    } = outlets;
     let mut assembler: LineAssembler<64> = LineAssembler::default();
     let mut rx = [0u8; RX_CHUNK];
     let mut frames: u64 = 0;

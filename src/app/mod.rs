@@ -89,9 +89,11 @@ pub fn run(cli: Cli) -> ExitCode {
             &mut parts.link,
             &mut parts.perception,
             &mut parts.controller,
-            &mut producer,
-            &wake,
-            &mut parts.notifier,
+            episode::Outlets {
+                records: &mut producer,
+                wake_logger: &wake,
+                notifier: &mut parts.notifier,
+            },
             &options,
         );
         parts.notifier.stopping();
