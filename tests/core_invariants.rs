@@ -302,16 +302,21 @@ proptest! {
             .iter()
             .map(|o| [o[0] + bias[0], o[1] + bias[1], o[2] + bias[2]])
             .collect();
-        let s = ControlSettings { tolerance_px: 0.01, ..s };
+        // Never converging and never stopped by the iteration limit: long runs.
+        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, ..s };
         let out = run(
             &s,
             ScriptedApproach { outputs: outputs.clone(), range: [(-40.0, 40.0), (-30.0, 30.0)], i: 0 },
-            ScriptedPlane { targets, i: 0 },
+            ScriptedPlane { targets: targets.clone(), i: 0 },
             &regular_frames(n),
         )?;
-        // With prompt replies and visible markers the run only stops early on a poisoned value.
+        // With prompt replies and visible markers the run only stops early on a poisoned value,
+        // and it moves unless every output and target asks for no motion at all (below the
+        // wire's 0.01° resolution and the plane tolerance).
         let poisoned = outputs.iter().flatten().any(|v| !v.is_finite());
-        prop_assert!(out.motions > 0 || out.faulted);
+        let no_motion_asked = outputs.iter().flatten().all(|v| v.abs() < 0.005)
+            && targets.iter().all(|t| t.abs() <= s.plane_tolerance_deg);
+        prop_assert!(out.motions > 0 || out.faulted || no_motion_asked);
         if !poisoned {
             prop_assert!(!out.faulted);
         }
