@@ -384,10 +384,16 @@ impl EpisodeResult {
     }
 }
 
-/// The control settings of an episode: the firmware's defaults with the setup's start pose.
-pub fn control_settings(setup: &SimSetup) -> ControlSettings {
+/// The `servo` program's default per-step bound (src/app/config.rs: the thesis scenario needs
+/// ~57° of shoulder travel), not the core's conservative `ControlSettings` default of 5°.
+pub const PROGRAM_STEP_BOUND_DEG: f32 = 10.0;
+
+/// The control settings of an episode: the core's defaults with the setup's start pose and
+/// `step_bound_deg` on every joint (the `servo` program's: [`PROGRAM_STEP_BOUND_DEG`]).
+pub fn control_settings(setup: &SimSetup, step_bound_deg: f32) -> ControlSettings {
     ControlSettings {
         start_pose_deg: setup.start_rounded().map(|v| v as f32),
+        step_bound_deg: [step_bound_deg; 5],
         ..ControlSettings::default()
     }
 }
@@ -582,7 +588,7 @@ mod tests {
     #[test]
     fn same_setup_same_episode() {
         let setup = SimSetup::thesis(THESIS_CUBE_A);
-        let settings = control_settings(&setup);
+        let settings = control_settings(&setup, PROGRAM_STEP_BOUND_DEG);
         let limits = EpisodeLimits {
             max_iterations: 6,
             max_frames: 400,

@@ -49,6 +49,9 @@ pub struct Args {
     /// Look-and-move iterations before an episode is stopped.
     #[arg(long, default_value_t = EpisodeLimits::default().max_iterations)]
     pub max_iterations: u32,
+    /// Largest increment per joint and move, degrees (the `servo` program's default).
+    #[arg(long, default_value_t = episode::PROGRAM_STEP_BOUND_DEG)]
+    pub step_bound_deg: f32,
     #[command(flatten)]
     pub learned: learned::LearnedArgs,
 }
@@ -319,10 +322,11 @@ pub fn run_one(
     name: ControllerName,
     res: &Resources,
     setup: &SimSetup,
+    step_bound_deg: f32,
     limits: &EpisodeLimits,
     perception: &mut servo::perception::Perception,
 ) -> Result<EpisodeResult, String> {
-    let settings = episode::control_settings(setup);
+    let settings = episode::control_settings(setup, step_bound_deg);
     let approach = controllers::build(name, res, &settings)?;
     let plane = LearnedPlane::new(&servo_models::DEFAULT, settings.plane_net)
         .map_err(|e| format!("default model: {e}"))?;
@@ -476,7 +480,7 @@ pub fn markdown(
     let _ = writeln!(
         s,
         "Command: `servo-tools eval --episodes {} --seed {}` (controllers: {}; at most {} \
-         iterations).\n",
+         iterations; step bound {} deg).\n",
         args.episodes,
         args.seed,
         names
@@ -484,7 +488,8 @@ pub fn markdown(
             .map(|n| n.as_str())
             .collect::<Vec<_>>()
             .join(", "),
-        args.max_iterations
+        args.max_iterations,
+        args.step_bound_deg
     );
     let _ = writeln!(
         s,
@@ -533,8 +538,8 @@ pub fn markdown(
          the tool point to the cube centre at convergence. Converged: |e| ≤ {} px on {} \
          consecutive decision frames. Safety invariants: every byte sent is checked by the \
          core's `InvariantChecker` (step bound, joint limits minus margin, finite and \
-         re-parsable lines, one motion outstanding, nothing after Fault). Settings: the firmware's defaults (gain {}, step bound {} \
-         deg, joint margin {} deg, SP {}, {} settle frames).\n",
+         re-parsable lines, one motion outstanding, nothing after Fault). Settings: the `servo` program's defaults (gain {}, step \
+         bound {} deg, joint margin {} deg, SP {}, {} settle frames).\n",
         settings.tolerance_px,
         settings.done_frames,
         settings.gain,
@@ -592,7 +597,7 @@ pub fn markdown(
             s,
             "\n#### The `learned` nets\n\n{} babbling samples ({} / {} / {} in zones 1 / 2 / 3): \
              {} random poses per zone where the camera sees the effector, waist spread over the \
-             zone, {} perturbations of joints 2–4 uniform in ±{} deg each{}; one {}-{}-1 tansig \
+             zone, {} perturbations of joints 2–4 uniform in ±{} deg each (the wrist's × {}){}; one {}-{}-1 tansig \
              net per zone and joint (inputs {}{}), Levenberg–Marquardt (`lm::train`, {} restarts, at \
              most {} epochs, early stop after {} rising validation epochs), equal-spacing split \
              (test = the unseen quarter, {} samples). Thesis nets = the compiled-in default \
@@ -604,6 +609,7 @@ pub fn markdown(
             spec.poses_per_zone,
             spec.perturbations,
             spec.perturbation_deg,
+            spec.wrist_scale,
             if spec.reverse_samples {
                 " (training and validation also use each move's way back)"
             } else {
@@ -733,6 +739,12 @@ fn evaluate(args: &Args) -> Result<(), (u8, String)> {
             args.max_iterations
         )));
     }
+    if !(args.step_bound_deg.is_finite() && (0.1..=45.0).contains(&args.step_bound_deg)) {
+        return Err(usage(format!(
+            "--step-bound-deg {}: must be 0.1..=45",
+            args.step_bound_deg
+        )));
+    }
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -752,7 +764,7 @@ fn evaluate(args: &Args) -> Result<(), (u8, String)> {
     };
     args.learned.spec().map_err(usage)?;
     let base = SimSetup::thesis(THESIS_CUBE_A);
-    let settings = episode::control_settings(&base);
+    let settings = episode::control_settings(&base, args.step_bound_deg);
     let limits = EpisodeLimits {
         max_iterations: args.max_iterations,
         ..EpisodeLimits::default()
@@ -810,7 +822,7 @@ fn evaluate(args: &Args) -> Result<(), (u8, String)> {
                 *slot = Some(default_perception().map_err(|e| e.to_string())?);
             }
             match slot.as_mut() {
-                Some(p) => run_one(*name, &res, setup, &limits, p),
+                Some(p) => run_one(*name, &res, setup, args.step_bound_deg, &limits, p),
                 None => Err("perception unavailable".to_string()),
             }
         });
@@ -875,7 +887,7 @@ mod tests {
 
     #[test]
     fn episodes_are_seeded_spread_over_zones_and_prefix_stable() {
-        let s = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A));
+        let s = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A), 10.0);
         let a = episodes(9, 7, &s).unwrap();
         assert_eq!(a, episodes(9, 7, &s).unwrap());
         // Episode i does not depend on how many are drawn.
@@ -894,7 +906,7 @@ mod tests {
 
     #[test]
     fn reachability() {
-        let s = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A));
+        let s = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A), 10.0);
         let w = windows(&s);
         assert!(reachable(THESIS_CUBE_A, &w));
         assert!(reachable(THESIS_CUBE_B, &w));

@@ -63,6 +63,9 @@ pub struct Args {
     /// Look-and-move iterations before the episode is stopped.
     #[arg(long, default_value_t = EpisodeLimits::default().max_iterations)]
     pub max_iterations: u32,
+    /// Largest increment per joint and move, degrees (the `servo` program's default).
+    #[arg(long, default_value_t = episode::PROGRAM_STEP_BOUND_DEG)]
+    pub step_bound_deg: f32,
     #[command(flatten)]
     pub learned: learned::LearnedArgs,
 }
@@ -99,10 +102,10 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         seed: args.seed,
         ..SimSetup::thesis(THESIS_CUBE_A)
     };
-    let settings = episode::control_settings(&setup);
+    let settings = episode::control_settings(&setup, args.step_bound_deg);
     settings
         .validate()
-        .map_err(|e| usage(format!("--start: control.{e}")))?;
+        .map_err(|e| usage(format!("--start / --step-bound-deg: control.{e}")))?;
     let limits = EpisodeLimits {
         max_iterations: args.max_iterations,
         ..EpisodeLimits::default()
@@ -110,8 +113,15 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let res = eval::resources(&[args.controller], &args.learned, threads).map_err(failed)?;
     let mut perception = default_perception().map_err(|e| failed(e.to_string()))?;
-    let r =
-        eval::run_one(args.controller, &res, &setup, &limits, &mut perception).map_err(failed)?;
+    let r = eval::run_one(
+        args.controller,
+        &res,
+        &setup,
+        args.step_bound_deg,
+        &limits,
+        &mut perception,
+    )
+    .map_err(failed)?;
     println!(
         "controller {} cube ({}, {}, {}) start {:?}",
         args.controller.as_str(),

@@ -13,6 +13,20 @@
 //! Never: uses the simulator's kinematics or camera to make training data (only to choose
 //! babbling poses where the camera sees the effector, as an operator would, and to score the
 //! predicted moves in the report), or edits the compiled-in model.
+//!
+//! # Why these defaults ([`BabbleSpec::default`])
+//! Measured with `servo-tools eval --episodes 150 --seed 2 --controllers learned` (the
+//! `servo` program's 10° step bound), one option changed at a time (success, iterations
+//! median / p90, final |e| median): defaults — the thesis's inputs (u, v, du, dv), 10 hidden
+//! units, 240 poses × 10 perturbations per zone of ±8° for shoulder and elbow and ±1.6° for the
+//! wrist, way-back samples, no bias removal — 100 %, 10 / 13, 2.1 px. With the bias removal
+//! 100 %, 10 / 13, 2.8 px. The thesis's isotropic perturbations (±4° on all three joints)
+//! 91 %, 13 / 17 (14 episodes stall a few px off the goal: a fully perturbed wrist makes the
+//! nets average over the null space and their output at du = dv = 0 is not 0; with the bias
+//! removal 100 %, 14 / 17). 3 hidden units 98 %, 11 / 17, 3.8 px; 120 poses 85 %, 11 / 20;
+//! the waist angle as a fifth input 73 % (better one-step image error, 1.77 vs 2.35 px, but
+//! stalls); no way-back samples 100 %, 11 / 13, 2.8 px. Babbling + training take about 20 s
+//! on the 2 shared cores.
 
 use crate::babble::{Plan, PosePlan};
 use crate::collect::{self, LinkArm, MotionConfig};
@@ -82,8 +96,12 @@ pub struct BabbleSpec {
     pub poses_per_zone: usize,
     /// Perturbations per pose.
     pub perturbations: usize,
-    /// Perturbations of joints 2–4 uniform in ±this, degrees.
+    /// Perturbations of joints 2–4 uniform in ±this, degrees ...
     pub perturbation_deg: f64,
+    /// ... times this for the wrist (joint 4): the wanted displacement has 2 degrees of
+    /// freedom and joints 2–4 are 3; a less perturbed wrist leaves less of a null space for
+    /// the nets to average over.
+    pub wrist_scale: f64,
     pub hidden: usize,
     pub inputs: InputSet,
     /// Also train on each perturbation's way back (from the perturbed pose, −Δs → −Δθ):
@@ -101,11 +119,12 @@ impl Default for BabbleSpec {
         BabbleSpec {
             poses_per_zone: 240,
             perturbations: 10,
-            perturbation_deg: 4.0,
+            perturbation_deg: 8.0,
+            wrist_scale: 0.2,
             hidden: 10,
             inputs: InputSet::Image,
             reverse_samples: true,
-            debias: true,
+            debias: false,
             seed: 1,
             training: TrainSettings {
                 max_epochs: 300,
@@ -190,7 +209,10 @@ pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Result<Vec<Plan>, String> {
                 zone: z as u8 + 1,
                 pose,
                 perturbations: (0..spec.perturbations)
-                    .map(|_| [0; 3].map(|_: i32| round_centi(rng.gen_range(-r..=r))))
+                    .map(|_| {
+                        [1.0, 1.0, spec.wrist_scale]
+                            .map(|k: f64| round_centi(k * rng.gen_range(-r..=r)))
+                    })
                     .collect(),
             })
             .collect();
@@ -641,6 +663,9 @@ pub struct LearnedArgs {
     /// Perturbations of joints 2-4 uniform in +-this (degrees).
     #[arg(long, default_value_t = BabbleSpec::default().perturbation_deg)]
     pub learned_perturbation_deg: f64,
+    /// Factor on the wrist's (joint 4) perturbations.
+    #[arg(long, default_value_t = BabbleSpec::default().wrist_scale)]
+    pub learned_wrist_scale: f64,
     /// Hidden units of each `learned` net.
     #[arg(long, default_value_t = BabbleSpec::default().hidden)]
     pub learned_hidden: usize,
@@ -653,9 +678,10 @@ pub struct LearnedArgs {
     /// Do not train on the perturbations' way back.
     #[arg(long)]
     pub learned_no_reverse: bool,
-    /// Keep the nets' output for a zero displacement (no bias removal).
+    /// Subtract the nets' output for a zero displacement (a bias removal: needed when the
+    /// wrist is perturbed as much as the other joints).
     #[arg(long)]
-    pub learned_no_debias: bool,
+    pub learned_debias: bool,
 }
 
 impl LearnedArgs {
@@ -676,6 +702,10 @@ impl LearnedArgs {
         if !(r.is_finite() && (0.1..=10.0).contains(&r)) {
             return Err(format!("--learned-perturbation-deg {r}: must be 0.1..=10"));
         }
+        let k = self.learned_wrist_scale;
+        if !(k.is_finite() && (0.0..=1.0).contains(&k)) {
+            return Err(format!("--learned-wrist-scale {k}: must be 0..=1"));
+        }
         if !(1..=64).contains(&self.learned_hidden) {
             return Err(format!(
                 "--learned-hidden {}: must be 1..=64",
@@ -686,11 +716,12 @@ impl LearnedArgs {
             poses_per_zone: self.learned_poses,
             perturbations: self.learned_perturbations,
             perturbation_deg: r,
+            wrist_scale: k,
             hidden: self.learned_hidden,
             inputs: self.learned_inputs,
             seed: self.learned_seed,
             reverse_samples: !self.learned_no_reverse,
-            debias: !self.learned_no_debias,
+            debias: self.learned_debias,
             ..BabbleSpec::default()
         })
     }
