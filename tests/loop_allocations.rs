@@ -44,7 +44,8 @@ fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
         &config,
         "# Never within tolerance: the loop keeps looking and moving for every frame.\n\
          [control]\n\
-         tolerance_px = 0.01\n",
+         tolerance_px = 0.01\n\
+         max_iterations = 100000\n",
     )
     .expect("write config");
     let transcript = dir.path().join("transcript.txt");
