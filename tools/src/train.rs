@@ -315,8 +315,9 @@ fn gather(p: &Prepared, inputs: usize, idx: &[usize]) -> (Vec<f64>, Vec<f64>) {
     (x, t)
 }
 
-/// Mean absolute value and sample variance of `e`.
-fn mae_and_variance(e: &[f64]) -> (f64, f64) {
+/// Mean absolute value and sample variance of `e` (the Table-1 statistics; the evaluation
+/// reports its nets' errors with the same function).
+pub(crate) fn mae_and_variance(e: &[f64]) -> (f64, f64) {
     if e.is_empty() {
         return (0.0, 0.0);
     }

@@ -555,17 +555,6 @@ fn reversed(s: &ApproachSample) -> ApproachSample {
     }
 }
 
-fn mae_var(errors: &[f64]) -> (f64, f64) {
-    if errors.is_empty() {
-        return (0.0, 0.0);
-    }
-    let n = errors.len() as f64;
-    let mae = errors.iter().map(|e| e.abs()).sum::<f64>() / n;
-    let mean = errors.iter().sum::<f64>() / n;
-    let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
-    (mae, var)
-}
-
 fn mean_median_p90(v: &mut [f64]) -> (f64, f64, f64) {
     if v.is_empty() {
         return (0.0, 0.0, 0.0);
@@ -628,7 +617,7 @@ fn report(
     let table = |e: &[Vec<f64>]| {
         (0..3)
             .map(|j| {
-                let (m, v) = mae_var(&e[j]);
+                let (m, v) = crate::train::mae_and_variance(&e[j]);
                 (j as u8 + 2, m, v)
             })
             .collect()
