@@ -55,7 +55,68 @@ fn trusting_an_early_er_alone_is_caught_by_the_motion_check() {
     let mut s = Scenario::thesis("ER answered at once, ER trusted");
     s.rig.controller.er_answers_at_once = true;
     s.control.stop_still_frames = 0;
-    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&s)));
+    expect_invariant_9_caught(&s);
+}
+
+/// A trapezoidal speed profile with a settling overshoot (acceleration 100 °/s², 5 % of the
+/// travel past the target, 150 ms of settling; ER held until the settling ends): the moves
+/// take longer, the firmware's decisions stay off moving frames (the harness checks invariant
+/// 9), and it converges. Measured with `cargo test -p servo --test hil_controller_modes --
+/// --nocapture`: 10 iterations, 3.7 px, 239 frames (115 at constant speed).
+///
+#[test]
+fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
+    let mut s = Scenario::thesis("trapezoid + overshoot");
+    let m = &mut s.rig.controller.speed_model;
+    m.accel_deg_per_s2 = 100.0;
+    m.overshoot = 0.05;
+    m.settle_us = 150_000;
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    expect_converged_as_measured(&r, 10, 239, 3.7);
+}
+
+/// The hard case: the trapezoid with overshoot AND ER answered at once. The reply comes while
+/// the arm is still accelerating out of rest, and the settling at the end moves the effector
+/// by less than `stop_still_px`: the image cannot see either. The shortest-move-time rule
+/// covers them, with values a lab would measure on its arm: for this rig's motion,
+/// `T(d) = 1 ms + 2·sqrt(d / 100 °/s²) s + 150 ms` for a step of d ≤ 10° (triangular at SP 10),
+/// and its tangent at d = 4° bounds it from above (sqrt is concave): `351 ms + 50 ms/°`.
+/// Measured with `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10
+/// iterations, 3.7 px, 224 frames, no decision inside a move.
+#[test]
+fn an_early_er_with_a_trapezoidal_motion_waits_the_measured_shortest_move_time() {
+    let mut s = trapezoid_with_early_er("trapezoid + overshoot, ER at once, move time set");
+    s.control.motion_base_us = 360_000;
+    s.control.motion_us_per_degree = 50_000;
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    expect_converged_as_measured(&r, 10, 224, 3.7);
+}
+
+/// Its negative control, the known limit of the image check: without the move time set, a
+/// frame of the sub-pixel settling looks still and a decision falls inside the move; the
+/// harness's invariant-9 check catches it. (This is why the lab config says to measure
+/// `motion_base_us` and `motion_us_per_degree` if the arm answers ER before it has stopped.)
+#[test]
+fn an_early_er_with_a_trapezoidal_motion_and_no_move_time_is_caught() {
+    let s = trapezoid_with_early_er("trapezoid + overshoot, ER at once, image only");
+    expect_invariant_9_caught(&s);
+}
+
+fn trapezoid_with_early_er(name: &str) -> Scenario {
+    let mut s = Scenario::thesis(name);
+    let m = &mut s.rig.controller.speed_model;
+    m.accel_deg_per_s2 = 100.0;
+    m.overshoot = 0.05;
+    m.settle_us = 150_000;
+    s.rig.controller.er_answers_at_once = true;
+    s
+}
+
+/// Runs `s` and expects the harness to stop it with an invariant-9 breach.
+fn expect_invariant_9_caught(s: &Scenario) {
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(s)));
     let message = match caught {
         Ok(r) => panic!("not caught: {}", r.report()),
         Err(p) => p
@@ -68,26 +129,4 @@ fn trusting_an_early_er_alone_is_caught_by_the_motion_check() {
         message.contains("invariant 9") && message.contains("while the arm moved"),
         "{message}"
     );
-}
-
-/// A trapezoidal speed profile with a settling overshoot (acceleration 100 °/s², 5 % of the
-/// travel past the target, 150 ms of settling; ER held until the settling ends): the moves
-/// take longer, the firmware's decisions stay off moving frames (the harness checks invariant
-/// 9), and it converges. Measured with `cargo test -p servo --test hil_controller_modes --
-/// --nocapture`: 10 iterations, 3.7 px, 239 frames (115 at constant speed).
-///
-/// Not covered yet: the same profile with ER answered at once. The stop check then took a
-/// frame of the settling overshoot for "still" (the effector moved less than `stop_still_px`
-/// per frame) and decided at frame 15 inside a move (166..629 ms): a known limit of the image
-/// check, for the next step of issue 11 (a settle-time rule).
-#[test]
-fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
-    let mut s = Scenario::thesis("trapezoid + overshoot");
-    let m = &mut s.rig.controller.speed_model;
-    m.accel_deg_per_s2 = 100.0;
-    m.overshoot = 0.05;
-    m.settle_us = 150_000;
-    let r = run(&s);
-    eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 239, 3.7);
 }

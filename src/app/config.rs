@@ -219,7 +219,9 @@ pub struct ControlConfig {
     pub stop_still_px: f32,
     /// ... on this many frames in a row (0: trust ER alone).
     pub stop_still_frames: u16,
-    /// Shortest move time per degree at the configured speed (µs/°; 0 = not used).
+    /// Shortest move time: this (µs) plus `motion_us_per_degree` per degree of the largest
+    /// increment, at the configured speed (both 0 = not used).
+    pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
 }
 
@@ -248,6 +250,7 @@ impl Default for ControlConfig {
             max_iterations: d.max_iterations,
             stop_still_px: d.stop_still_px,
             stop_still_frames: d.stop_still_frames,
+            motion_base_us: d.motion_base_us,
             motion_us_per_degree: d.motion_us_per_degree,
         }
     }
@@ -558,6 +561,7 @@ impl Config {
             max_iterations: c.max_iterations,
             stop_still_px: c.stop_still_px,
             stop_still_frames: c.stop_still_frames,
+            motion_base_us: c.motion_base_us,
             motion_us_per_degree: c.motion_us_per_degree,
         }
     }

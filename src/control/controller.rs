@@ -21,7 +21,7 @@
 //! 4. The reply's own frame and the next `settle_frames` frames are not decision frames, nor
 //!    are the frames after them until the image agrees that the arm stopped (the effector
 //!    still within `stop_still_px` on `stop_still_frames` frames in a row, where it is seen)
-//!    and the move's shortest travel time (`motion_us_per_degree`) has passed; not so by the
+//!    and the move's shortest time (`motion_base_us` + `motion_us_per_degree`) has passed; not so by the
 //!    move's reply deadline → Fault(`no_stop`).
 //! 5. After [`Controller::request_stop`] there are no decision frames either.
 //! 6. Decision, by state (transitions may chain on one frame, e.g. Acquire → Plane):
@@ -471,11 +471,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         }
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
-        let min_motion_us = self
-            .settings
-            .motion_us_per_degree
-            .saturating_mul(u64::from(released.max_centideg))
-            / 100;
+        let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);
         self.exchange.sent(t_us, span, min_motion_us);
     }
 }

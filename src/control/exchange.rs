@@ -36,9 +36,12 @@ pub enum Phase {
 pub struct StopRule {
     /// Frames skipped after the reply.
     pub settle_frames: u16,
-    /// Largest effector centroid motion between consecutive frames that counts as still (px).
+    /// How far the effector's centroid may be from where a still run began and still count as
+    /// still (px). Measured from the run's first frame, not frame to frame, so a slow creep
+    /// (less than this per frame) still ends the run.
     pub still_px: f32,
-    /// Consecutive still frames needed (0: the reply and the settle frames suffice).
+    /// Frames in a row that must stay within `still_px` of the run's first frame (0: the reply
+    /// and the settle frames suffice).
     pub still_frames: u16,
 }
 
@@ -62,9 +65,9 @@ pub struct Exchange {
     settle_left: u16,
     /// A reply arrived; the stop is not yet confirmed.
     stopping: Option<Stopping>,
-    /// The effector's centroid on the previous frame, and how many frames in a row it has
-    /// been still.
-    last_effector: Option<[f32; 2]>,
+    /// Where the effector's centroid was on the first frame of the current still run, and how
+    /// many frames since then it has stayed within `still_px` of it.
+    anchor: Option<[f32; 2]>,
     still: u16,
 }
 
@@ -84,7 +87,7 @@ impl Exchange {
             deadline_us: None,
             settle_left: 0,
             stopping: None,
-            last_effector: None,
+            anchor: None,
             still: 0,
         }
     }
@@ -107,9 +110,9 @@ impl Exchange {
     ///   a zero code → [`Phase::Replied`], then `settle_frames` frames of [`Phase::Settling`];
     /// - no reply and the deadline passed → `ReplyTimeout` (a reply on the deadline's frame
     ///   wins);
-    /// - after the settle frames, [`Phase::Settling`] until the move's shortest travel time
-    ///   has passed and, on frames that show the effector, it has been still on
-    ///   `still_frames` frames in a row; not so by the deadline → `NoStop`;
+    /// - after the settle frames, [`Phase::Settling`] until the move's shortest time has
+    ///   passed and, on frames that show the effector, it has stayed within `still_px` of one
+    ///   place for `still_frames` frames in a row; not so by the deadline → `NoStop`;
     /// - else [`Phase::Awaiting`], or [`Phase::Ready`].
     ///
     /// After an `Err` the exchange is abandoned (nothing outstanding).
@@ -120,13 +123,16 @@ impl Exchange {
         effector: Option<[f32; 2]>,
         rule: &StopRule,
     ) -> Result<Phase, FaultReason> {
-        self.still = match (effector, self.last_effector) {
-            (Some([u, v]), Some([pu, pv])) if libm::hypotf(u - pu, v - pv) <= rule.still_px => {
-                self.still.saturating_add(1)
+        match (effector, self.anchor) {
+            (Some([u, v]), Some([au, av])) if libm::hypotf(u - au, v - av) <= rule.still_px => {
+                self.still = self.still.saturating_add(1);
             }
-            _ => 0,
-        };
-        self.last_effector = effector;
+            _ => {
+                // A new run starts here (or nothing is seen: nothing to compare with).
+                self.anchor = effector;
+                self.still = 0;
+            }
+        }
         if let Some(r) = reply {
             if self.deadline_us.take().is_none() {
                 self.abandon();
@@ -296,6 +302,35 @@ mod tests {
             Err(FaultReason::NoStop)
         );
         assert!(x.is_idle() && !x.confirming_stop());
+    }
+
+    /// A creep of less than `still_px` per frame is not still: the run is measured from its
+    /// first frame, not frame to frame.
+    #[test]
+    fn a_slow_creep_is_not_taken_for_still() {
+        let rule = StopRule {
+            settle_frames: 0,
+            still_px: 0.5,
+            still_frames: 2,
+        };
+        let mut x = Exchange::new();
+        x.sent(0, 1000, 0);
+        let at = |u: f32| Some([u, 100.0]);
+        assert_eq!(x.frame(10, OK, at(0.0), &rule), Ok(Phase::Replied));
+        // 0.3 px a frame: each step is below still_px, two steps are not.
+        for (t, u) in [
+            (20, 0.3),
+            (30, 0.6),
+            (40, 0.9),
+            (50, 1.2),
+            (60, 1.5),
+            (70, 1.8),
+        ] {
+            assert_eq!(x.frame(t, None, at(u), &rule), Ok(Phase::Settling), "t={t}");
+        }
+        // It stops: two frames within still_px of the first still one.
+        assert_eq!(x.frame(80, None, at(1.8), &rule), Ok(Phase::Settling));
+        assert_eq!(x.frame(90, None, at(1.9), &rule), Ok(Phase::Ready));
     }
 
     #[test]

@@ -80,13 +80,16 @@ pub struct ControlSettings {
     pub max_iterations: u32,
     /// The image must agree that a move has ended (no source says the controller holds `ER`
     /// until then): after the reply, the effector's centroid must have moved at most
-    /// `stop_still_px` between consecutive frames on `stop_still_frames` frames in a row
+    /// `stop_still_px` from where it was on the first of `stop_still_frames` frames in a row
     /// before a decision (0 frames = trust `ER` alone). Frames that do not show the effector
     /// cannot be judged and do not hold the decision back.
     pub stop_still_px: f32,
     pub stop_still_frames: u16,
-    /// Shortest time a move can take per degree of its largest increment at the configured
-    /// speed (µs/°): no decision before it has passed since the move went out (0 = off).
+    /// Shortest time a move can take, `motion_base_us + motion_us_per_degree × its largest
+    /// increment (°)`, at the configured speed: no decision before it has passed since the
+    /// move went out (both 0 = off). The base covers what the image cannot see: the start
+    /// delay and acceleration out of rest, and a settling smaller than `stop_still_px`.
+    pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
 }
 
@@ -133,6 +136,7 @@ impl ControlSettings {
         max_iterations: 200,
         stop_still_px: 0.5,
         stop_still_frames: 2,
+        motion_base_us: 0,
         motion_us_per_degree: 0,
     };
 }
@@ -155,6 +159,9 @@ pub enum Problem {
     Unencodable,
     /// A network's weights cannot be used.
     Model(MlpBuildError),
+    /// The shortest move time it implies is not below the reply deadline (`reply_timeout`)
+    /// for some move the step bounds allow: every such move would end in `no_stop`.
+    NotBelowReplyDeadline,
 }
 
 impl core::fmt::Display for Problem {
@@ -170,6 +177,10 @@ impl core::fmt::Display for Problem {
             Self::OutsideLimits => f.write_str("lies outside the joint limits minus margin"),
             Self::Unencodable => f.write_str("cannot be encoded as a command"),
             Self::Model(e) => write!(f, "{e}"),
+            Self::NotBelowReplyDeadline => f.write_str(
+                "makes the shortest move time reach the reply deadline (reply_timeout) for the \
+                 largest allowed step: every such move would end in no_stop",
+            ),
         }
     }
 }
@@ -310,7 +321,39 @@ impl ControlSettings {
         positive_us("marker_loss_timeout_us", self.marker_loss_timeout_us)?;
         positive_us("max_iterations", u64::from(self.max_iterations))?;
         positive("stop_still_px", self.stop_still_px)?;
+        self.check_shortest_motion()?;
         Ok(())
+    }
+
+    /// The shortest move time ([`ControlSettings::shortest_motion_us`]) must stay below the
+    /// reply deadline for every move the step bounds allow. Both are linear in the travel, so
+    /// checking no travel and the largest bound suffices.
+    fn check_shortest_motion(&self) -> Result<(), SettingsError> {
+        let largest_cd = self
+            .step_bound_centideg()
+            .iter()
+            .map(|&b| b.unsigned_abs())
+            .chain(core::iter::once(
+                libm::floor(f64::from(self.plane_step_bound_deg) * 100.0) as u32,
+            ))
+            .max()
+            .unwrap_or(0);
+        for (cd, field) in [(0, "motion_base_us"), (largest_cd, "motion_us_per_degree")] {
+            if self.shortest_motion_us(cd) >= self.reply_timeout.span_us(cd) {
+                return Err(err(field, Problem::NotBelowReplyDeadline));
+            }
+        }
+        Ok(())
+    }
+
+    /// The shortest time a move whose largest increment is `max_centideg` (0.01°) can take:
+    /// `motion_base_us + motion_us_per_degree × increment`.
+    pub fn shortest_motion_us(&self, max_centideg: u32) -> u64 {
+        self.motion_base_us.saturating_add(
+            self.motion_us_per_degree
+                .saturating_mul(u64::from(max_centideg))
+                / 100,
+        )
     }
 
     /// The allowed window of each joint, `[min+margin, max−margin]`, in whole centidegrees
@@ -388,7 +431,7 @@ mod tests {
 
     #[test]
     fn each_bad_field_is_named() {
-        let cases: [Case; 14] = [
+        let cases: [Case; 16] = [
             (|s| s.gain = f32::NAN, "gain", Problem::NotFinite),
             (|s| s.gain = 0.0, "gain", Problem::NotPositive),
             (
@@ -442,6 +485,19 @@ mod tests {
                 |s| s.marker_loss_timeout_us = 0,
                 "marker_loss_timeout_us",
                 Problem::NotPositive,
+            ),
+            (
+                |s| s.motion_base_us = s.reply_timeout.base_us,
+                "motion_base_us",
+                Problem::NotBelowReplyDeadline,
+            ),
+            (
+                |s| {
+                    s.motion_us_per_degree =
+                        s.reply_timeout.per_degree_us + s.reply_timeout.base_us / 5
+                },
+                "motion_us_per_degree",
+                Problem::NotBelowReplyDeadline,
             ),
         ];
         for (mutate, field, problem) in cases {

@@ -118,6 +118,7 @@ fn firmware_defaults() -> ControlSettings {
             "max_iterations" => c.max_iterations = int(v) as u32,
             "stop_still_px" => c.stop_still_px = num(v) as f32,
             "stop_still_frames" => c.stop_still_frames = int(v) as u16,
+            "motion_base_us" => c.motion_base_us = int(v),
             "motion_us_per_degree" => c.motion_us_per_degree = int(v),
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
@@ -243,6 +244,7 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     control.insert("max_iterations".into(), i(c.max_iterations));
     control.insert("stop_still_px".into(), f(c.stop_still_px));
     control.insert("stop_still_frames".into(), i(c.stop_still_frames));
+    control.insert("motion_base_us".into(), us(c.motion_base_us));
     control.insert("motion_us_per_degree".into(), us(c.motion_us_per_degree));
     control.insert(
         "marker_loss_timeout_us".into(),
