@@ -9,7 +9,7 @@
 mod common;
 
 use common::{check, expect_converged_as_measured, expect_ending, run, Scenario};
-use servo_hal::sim::controller::ReplyTerminator;
+use servo_hal::sim::controller::{ReplyDelivery, ReplyTerminator};
 
 #[test]
 fn the_thesis_scenario_converges_the_same_with_cr_or_cr_lf_replies() {
@@ -129,4 +129,41 @@ fn expect_invariant_9_caught(s: &Scenario) {
         message.contains("invariant 9") && message.contains("while the arm moved"),
         "{message}"
     );
+}
+
+/// Replies that come late and in pieces: 3 ms after the controller made them (processing and
+/// the UART: a byte takes ~1 ms at 9600 baud), split after the first byte with the rest 40 ms
+/// later, more than a frame period (33 ms): the firmware reads a part on one frame and the
+/// line's end on the next but one, through its one reply intake. The harness checks that it
+/// saw each reply on the frame its last byte arrived, and every invariant. Measured with
+/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.9 px,
+/// 128 frames (115 with replies at once: each reply costs about one frame more).
+#[test]
+fn the_thesis_scenario_converges_with_late_replies_split_across_frames() {
+    let mut s = Scenario::thesis("replies 3 ms late, split across frames");
+    s.rig.controller.reply_delivery = ReplyDelivery {
+        latency_us: 3_000,
+        split_after_bytes: 1,
+        split_delay_us: 40_000,
+    };
+    s.rig.controller.reply_terminator = ReplyTerminator::CrLf;
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    let split = r
+        .transcript
+        .iter()
+        .filter(|e| e.line == "ER" && e.frame > 0)
+        .filter(|e| {
+            let (Some(made), Some(out)) = (e.executed_us, e.reply_out_us) else {
+                return false;
+            };
+            made / r.frame_period_us != out / r.frame_period_us
+        })
+        .count();
+    check(
+        &r,
+        split > 0,
+        "some replies' parts arrived on different frames",
+    );
+    expect_converged_as_measured(&r, 10, 128, 3.9);
 }

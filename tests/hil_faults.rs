@@ -567,6 +567,10 @@ fn harness_checker_catches_violations() {
                 frame: *frame,
                 line: (*line).into(),
                 executed_us: *executed_us,
+                reply_out_us: match outcome {
+                    Outcome::Replied { .. } | Outcome::GarbageReplied => *executed_us,
+                    _ => None,
+                },
                 outcome: outcome.clone(),
             })
             .collect()

@@ -346,10 +346,12 @@ fn delivery(e: &TranscriptEntry, period_us: u64) -> Option<Delivery> {
         return None;
     };
     let code = reply.trim().parse().ok()?;
-    let at = e.executed_us?;
+    // When its last byte went out (its execution, unless the rig's `reply_delivery` delays or
+    // splits replies: the firmware reads the whole line only then).
+    let at = e.reply_out_us?;
     let frame = if at > e.t_us {
-        // Queued behind a motion: written when the frame whose time reaches `at` is served,
-        // before that frame's response (sync point 2).
+        // Queued behind a motion, or delayed: written when the frame whose time reaches `at`
+        // is served, before that frame's response (sync point 2).
         Some(at.div_ceil(period_us) as u32)
     } else if e.frame == 0 {
         // Start-up handshake (no frame served yet): read at once.

@@ -59,8 +59,26 @@ pub struct ControllerConfig {
     /// source says whether the real controller holds `ER` until the move ends). Other commands
     /// still wait for the motion.
     pub er_answers_at_once: bool,
+    /// When replies reach the serial line: a latency, and replies split in two parts that
+    /// arrive apart (so that the firmware reads a part on one frame and the rest later).
+    pub reply_delivery: ReplyDelivery,
     /// Fault injection (off by default).
     pub faults: ControllerFaults,
+}
+
+/// When the controller's replies reach the serial line (all 0: at once, whole). Replies made
+/// before the simulated clock has started (t = 0: a lockstep rig's start-up handshake) go out
+/// at once and whole whatever the setting.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplyDelivery {
+    /// Every reply leaves this long after the controller produced it, µs (processing, and the
+    /// UART: one byte takes ~1 ms at 9600 baud).
+    pub latency_us: u64,
+    /// A reply longer than this many bytes is sent in two parts: these first, ...
+    pub split_after_bytes: u8,
+    /// ... the rest this long after them, µs.
+    pub split_delay_us: u64,
 }
 
 /// The line end of the controller's replies.
@@ -107,6 +125,7 @@ impl Default for ControllerConfig {
             reply_terminator: ReplyTerminator::Cr,
             origin_set_at_power_on: true,
             er_answers_at_once: false,
+            reply_delivery: ReplyDelivery::default(),
             faults: ControllerFaults::default(),
         }
     }
@@ -211,6 +230,19 @@ impl ControllerConfig {
         if s.settle_us > 10_000_000 {
             return err(
                 "controller.speed_model.settle_us",
+                "must be at most 10 s".into(),
+            );
+        }
+        let d = &self.reply_delivery;
+        if d.latency_us > 10_000_000 {
+            return err(
+                "controller.reply_delivery.latency_us",
+                "must be at most 10 s".into(),
+            );
+        }
+        if d.split_delay_us > 10_000_000 {
+            return err(
+                "controller.reply_delivery.split_delay_us",
                 "must be at most 10 s".into(),
             );
         }

@@ -67,6 +67,9 @@ pub struct FakeController {
     /// `NT` has run since power-on (or the origin was known at power-on).
     origin_set: bool,
     queue: std::collections::VecDeque<Pending>,
+    /// Reply bytes produced but not yet on the line, with the time they go out
+    /// (`reply_delivery`; non-decreasing: the line keeps their order).
+    outbox: std::collections::VecDeque<(u64, Vec<u8>)>,
     transcript: Vec<TranscriptEntry>,
     garbage_fault_used: bool,
     error_fault_used: bool,
@@ -93,6 +96,7 @@ impl FakeController {
                 .into_iter()
                 .collect(),
             queue: std::collections::VecDeque::new(),
+            outbox: std::collections::VecDeque::new(),
             transcript: Vec::new(),
             garbage_fault_used: false,
             error_fault_used: false,
@@ -130,6 +134,7 @@ impl FakeController {
                 frame,
                 line: String::from_utf8_lossy(&line).into_owned(),
                 executed_us: None,
+                reply_out_us: None,
                 outcome: Outcome::Queued,
             });
             self.queue.push_back(Pending {
@@ -152,14 +157,21 @@ impl FakeController {
                     // received, or when the motion it waited behind started, whichever is later.
                     self.queue.pop_front();
                     let started = self.motion.map_or(p.t_us, |m| m.start_us);
-                    self.execute(p, p.t_us.max(started), out);
+                    self.execute(p, p.t_us.max(started));
                     continue;
                 }
                 break;
             }
             self.queue.pop_front();
             let at = p.t_us.max(self.busy_until_us);
-            self.execute(p, at, out);
+            self.execute(p, at);
+        }
+        while let Some((ready, bytes)) = self.outbox.front() {
+            if *ready > t_us {
+                break;
+            }
+            out.extend_from_slice(bytes);
+            self.outbox.pop_front();
         }
         if let Some(m) = self.motion {
             if m.end_us <= t_us {
@@ -173,9 +185,15 @@ impl FakeController {
         }
     }
 
-    /// When the next queued command will execute (its reply, if any, becomes ready then).
+    /// When the next queued command will execute (its reply, if any, becomes ready then), or
+    /// the next reply bytes go out, whichever is sooner.
     pub fn next_event_us(&self) -> Option<u64> {
-        self.queue.front().map(|p| p.t_us.max(self.busy_until_us))
+        let command = self.queue.front().map(|p| p.t_us.max(self.busy_until_us));
+        let reply = self.outbox.front().map(|(t, _)| *t);
+        match (command, reply) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 
     /// Joint angles at simulated time `t_us` (interpolated during a motion).
@@ -263,16 +281,40 @@ impl FakeController {
         Outcome::Refused { code, reason }
     }
 
-    fn reply(&mut self, index: u32, line: String, out: &mut Vec<u8>) -> Outcome {
+    fn reply(&mut self, index: u32, line: String, at: u64) -> Outcome {
         let garbage = self.cfg.faults.garbage_reply_at_command;
         if !self.garbage_fault_used && garbage.is_some_and(|n| index >= n) {
             self.garbage_fault_used = true;
-            out.extend_from_slice(GARBAGE_REPLY);
+            self.send_reply(GARBAGE_REPLY.to_vec(), at);
             return Outcome::GarbageReplied;
         }
-        out.extend_from_slice(line.as_bytes());
-        out.extend_from_slice(self.cfg.reply_terminator.bytes());
+        let mut bytes = line.clone().into_bytes();
+        bytes.extend_from_slice(self.cfg.reply_terminator.bytes());
+        self.send_reply(bytes, at);
         Outcome::Replied { reply: line }
+    }
+
+    /// Puts a reply produced at `at` in the outbox, as `reply_delivery` says it goes out.
+    /// At `at = 0` (before the simulated clock has started: a lockstep rig's start-up
+    /// handshake, before the first frame) it goes out at once and whole: there is no time to
+    /// delay it in, and the firmware's start-up waits for it on the wall clock.
+    fn send_reply(&mut self, mut bytes: Vec<u8>, at: u64) {
+        let d = if at == 0 {
+            super::ReplyDelivery::default()
+        } else {
+            self.cfg.reply_delivery
+        };
+        let last = self.outbox.back().map_or(0, |(t, _)| *t);
+        let first_at = at.saturating_add(d.latency_us).max(last);
+        let split = usize::from(d.split_after_bytes);
+        if split > 0 && bytes.len() > split {
+            let rest = bytes.split_off(split);
+            self.outbox.push_back((first_at, bytes));
+            self.outbox
+                .push_back((first_at.saturating_add(d.split_delay_us), rest));
+        } else {
+            self.outbox.push_back((first_at, bytes));
+        }
     }
 
     fn start_motion(&mut self, to: Joints, at: u64, duration_us: u64) -> Outcome {
@@ -313,7 +355,7 @@ impl FakeController {
         self.start_motion(to, at, duration)
     }
 
-    fn execute(&mut self, p: Pending, at: u64, out: &mut Vec<u8>) {
+    fn execute(&mut self, p: Pending, at: u64) {
         let index = u32::try_from(p.entry).unwrap_or(u32::MAX);
         if let Some((n, code)) = self.cfg.faults.er_error_code_at_command {
             if !self.error_fault_used && index >= n {
@@ -324,15 +366,24 @@ impl FakeController {
         let outcome = match p.received {
             Received::Bad(BadLine::Parse(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
             Received::Bad(BadLine::TooLong(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
-            Received::Command(c) => self.execute_command(c, index, at, out),
+            Received::Command(c) => self.execute_command(c, index, at),
+        };
+        // A reply was just put at the back of the outbox (nothing leaves it before the end of
+        // `advance`).
+        let reply_out_us = match outcome {
+            Outcome::Replied { .. } | Outcome::GarbageReplied => {
+                self.outbox.back().map(|(t, _)| *t)
+            }
+            _ => None,
         };
         if let Some(e) = self.transcript.get_mut(p.entry) {
             e.executed_us = Some(at);
+            e.reply_out_us = reply_out_us;
             e.outcome = outcome;
         }
     }
 
-    fn execute_command(&mut self, c: Command, index: u32, at: u64, out: &mut Vec<u8>) -> Outcome {
+    fn execute_command(&mut self, c: Command, index: u32, at: u64) -> Outcome {
         if c.is_motion() && self.error_code != 0 {
             let code = self.error_code;
             return Outcome::Refused {
@@ -418,11 +469,11 @@ impl FakeController {
                     return Outcome::NotAnswered;
                 }
                 let line = format!("{}", self.error_code);
-                self.reply(index, line, out)
+                self.reply(index, line, at)
             }
             Command::WhereRead => {
                 let line = wh_line(&self.joints, self.gripper_closed);
-                self.reply(index, line, out)
+                self.reply(index, line, at)
             }
         }
     }
@@ -781,5 +832,43 @@ mod tests {
         assert!(c.joints_at(50_000)[1] < 39.0, "still moving");
         assert_eq!(adv(&mut c, 100_000).len(), 0);
         assert_eq!(adv(&mut c, 200_000).len(), 1, "WH after the move");
+    }
+
+    /// `reply_delivery`: the reply leaves `latency_us` after it was produced, split after
+    /// `split_after_bytes` with the rest `split_delay_us` later; the line keeps the order.
+    #[test]
+    fn replies_arrive_late_and_in_two_parts() {
+        let mut c = ctl(ControllerConfig {
+            reply_delivery: super::super::ReplyDelivery {
+                latency_us: 3_000,
+                split_after_bytes: 1,
+                split_delay_us: 40_000,
+            },
+            ..ControllerConfig::default()
+        });
+        let raw = |c: &mut FakeController, t: u64| {
+            let mut out = Vec::new();
+            c.advance(t, &mut out);
+            out
+        };
+        let mut out = Vec::new();
+        // Before the clock started (t = 0): at once and whole.
+        c.receive(b"ER\r", 0, 0, &mut out);
+        assert_eq!(out, b"0\r");
+        out.clear();
+        c.receive(b"ER\r", 10, 0, &mut out);
+        assert!(out.is_empty(), "nothing before the latency");
+        assert_eq!(c.next_event_us(), Some(3_010));
+        assert_eq!(raw(&mut c, 3_009), b"");
+        assert_eq!(raw(&mut c, 3_010), b"0");
+        assert_eq!(c.next_event_us(), Some(43_010));
+        assert_eq!(raw(&mut c, 43_009), b"");
+        assert_eq!(raw(&mut c, 43_010), b"\r");
+        assert_eq!(c.next_event_us(), None);
+        // Two replies in a row: the second never overtakes the first's rest (one line).
+        c.receive(b"ER\rER\r", 50_000, 1, &mut out);
+        assert_eq!(raw(&mut c, 53_000), b"0");
+        assert_eq!(raw(&mut c, 93_000), b"\r0");
+        assert_eq!(raw(&mut c, 133_000), b"\r");
     }
 }

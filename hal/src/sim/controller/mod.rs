@@ -31,6 +31,8 @@
 //!   (the move is refused, the arm stays). The first error is kept until `RS`. While an error
 //!   is latched every motion command is refused (no motion); `ER`, `WH`, `HE`, `SP`, `RS` work.
 //! - `ER` answers the code as a decimal line: `0\r`.
+//! - Replies go out as `reply_delivery` says: `latency_us` after they were made, and split in
+//!   two parts `split_delay_us` apart (the line keeps their order); all 0 by default.
 //! - `WH` answers `X,Y,Z,A,B,f1,f2,f3\r` from the kinematics: X, Y, Z the tool point (mm), A the
 //!   tool pitch = elevation of the approach axis above the horizontal (90 − (S+E+P), degrees),
 //!   B the roll R (degrees), each as `{:+.2}`; flags R/L (wrist in front of / behind the
@@ -63,7 +65,8 @@ mod transcript;
 mod wh_reply;
 
 pub use config::{
-    ControllerConfig, ControllerConfigError, ControllerFaults, ReplyTerminator, TaughtPosition,
+    ControllerConfig, ControllerConfigError, ControllerFaults, ReplyDelivery, ReplyTerminator,
+    TaughtPosition,
 };
 pub use machine::FakeController;
 pub use speed_model::JointSpeedModel;

@@ -40,6 +40,9 @@ pub struct TranscriptEntry {
     pub line: String,
     /// Simulated time of execution, µs (`None` while queued).
     pub executed_us: Option<u64>,
+    /// Simulated time at which the last byte of its reply goes out, µs (`None`: no reply; the
+    /// execution time unless `reply_delivery` delays or splits replies).
+    pub reply_out_us: Option<u64>,
     /// What happened.
     pub outcome: Outcome,
 }
