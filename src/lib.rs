@@ -7,8 +7,17 @@
 //! Never: allocates, or touches std, files, threads or clocks. All time is the frame
 //! timestamp; only the runner calls the seams (`FrameSource`, `ByteLink`), and it writes only
 //! the guarded bytes the controller releases.
+//! With the `std` feature (the default, for the Linux hosts) also [`config`]: the `servo`
+//! TOML file, shared by the binary and `servo-tools`; the core never uses it.
 #![no_std]
 
+// The config file's loader (the `servo` binary's and `servo-tools arm`'s) needs std; the core
+// modules never see it.
+#[cfg(feature = "std")]
+extern crate std;
+
+#[cfg(feature = "std")]
+pub mod config;
 pub mod control;
 pub mod perception;
 pub mod runner;

@@ -2,16 +2,8 @@
 //! loader) through the fuzz target's own check, in plain `cargo test`: every kept crash input
 //! (tests/fuzz/regressions/config_loader/) and the seed corpus (tests/fuzz/corpus/config_loader/).
 //!
-//! The loader is the binary's own file, included as the fuzz target includes it.
+//! The loader is the library's `servo::config` (feature `std`), as the fuzz target uses it.
 #![cfg(feature = "std")]
-
-/// The binary's modules the loader needs, from their own files (not copies).
-#[allow(dead_code)]
-#[path = "../src/app"]
-mod app {
-    pub mod config;
-    pub mod realtime;
-}
 
 #[path = "fuzz/checks/config_loader.rs"]
 mod config_loader;
@@ -32,7 +24,7 @@ fn lab_config_seed_loads() {
         Ok(t) => t,
         Err(e) => panic!("{e}"),
     };
-    if let Err(e) = app::config::parse(&text, "lab") {
+    if let Err(e) = servo::config::parse(&text, "lab") {
         panic!("{e}");
     }
 }

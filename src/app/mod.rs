@@ -6,7 +6,6 @@
 //! Never: sends a byte to the arm before every check has passed.
 pub mod alloc_count;
 pub mod camera;
-pub mod config;
 pub mod episode;
 pub mod latch;
 pub mod latency;
@@ -20,7 +19,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::Cli;
-use config::{CameraBackend, Config, Pace};
+use servo::config::{self, CameraBackend, Config, Pace};
 use episode::{LoopOptions, Summary};
 use servo::runner::{Ending, RunOptions, Runner};
 

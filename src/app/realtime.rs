@@ -4,17 +4,8 @@
 //! system does not permit (no CAP_SYS_NICE, RLIMIT_MEMLOCK too small, no such CPU) yields a
 //! warning line, never a failure: a lab PC without the systemd limits still runs.
 use nix::sys::mman::{mlockall, MlockAllFlags};
+pub use servo::config::RealtimeSettings;
 
-#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RealtimeSettings {
-    /// Lock all current and future pages in memory (mlockall).
-    pub lock_memory: bool,
-    /// SCHED_FIFO priority for the loop thread (1..=99); 0 = leave the normal scheduler.
-    pub fifo_priority: u8,
-    /// Pin the loop thread to this CPU.
-    pub cpu: Option<usize>,
-}
 
 /// Applies the settings to the calling thread; returns one warning per option refused.
 pub fn apply(s: &RealtimeSettings) -> Vec<String> {

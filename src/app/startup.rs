@@ -18,7 +18,7 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
-use super::config::{CameraBackend, Config};
+use servo::config::{CameraBackend, Config};
 use super::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;

@@ -1,15 +1,14 @@
-//! Fuzz check of the `servo` binary's TOML config loader (`src/app/config.rs`,
-//! `app::config::parse`).
+//! Fuzz check of the `servo` TOML config loader (`src/config.rs`, `servo::config::parse`,
+//! feature `std`: the binary's and `servo-tools arm`'s).
 //!
 //! Owns: the invariants for one document: parsing and checking never panic; an error is one
 //! line naming the origin; an accepted config can be printed (`--print-config`), and the
 //! printed text is accepted again and prints the same (so what `--print-config` shows is a
 //! config file that loads). Shared by the cargo-fuzz target `config_loader` (tests/fuzz) and
-//! the regression replay in `cargo test` (tests/config_fuzz_regressions.rs); the includer
-//! declares `mod app { pub mod config; pub mod realtime; }` from the binary's files.
+//! the regression replay in `cargo test` (tests/config_fuzz_regressions.rs).
 //! Never: reads files or keeps state between inputs; a violated invariant is a panic.
 
-use crate::app::config;
+use servo::config;
 
 /// The origin named in error messages.
 const ORIGIN: &str = "fuzz";

@@ -1,15 +1,6 @@
-//! cargo-fuzz target `config_loader`: the `servo` binary's config loader (src/app/config.rs,
-//! included as it is, with the `realtime` module it uses) under the checks of
-//! `checks/config_loader.rs`.
+//! cargo-fuzz target `config_loader`: the `servo` config loader (`servo::config`, feature
+//! `std`, src/config.rs) under the checks of `checks/config_loader.rs`.
 #![no_main]
-
-/// The binary's modules the loader needs, from their own files (not copies).
-#[allow(dead_code)]
-#[path = "../../../src/app"]
-mod app {
-    pub mod config;
-    pub mod realtime;
-}
 
 #[path = "../checks/config_loader.rs"]
 mod config_loader;

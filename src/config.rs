@@ -5,16 +5,20 @@
 //! one key (hardware mode requires the joint limits to be written), and the conversion into
 //! the core's settings (whose own validation names `control.<field>`/`markers.<field>`).
 //! Never: opens a device; that is start-up's job, after every check here has passed.
+//!
+//! A library module compiled only with the `std` feature (the core stays `no_std` without
+//! it): the `servo` binary and `servo-tools arm` load the same file with the same checks and
+//! the same errors.
+use std::prelude::rust_2021::*;
+
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use servo::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
-use servo::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
+use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
+use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;
-
-use super::realtime::RealtimeSettings;
 
 /// A configuration problem: exit code 2, one line.
 #[derive(Debug)]
@@ -48,6 +52,18 @@ pub struct SafetyConfig {
     /// the arm, kept when a run faults or is killed, removed by a clean end. Required with a
     /// real arm.
     pub fault_latch: Option<PathBuf>,
+}
+
+/// `[realtime]`: lock memory, SCHED_FIFO priority, CPU affinity (applied by the binary).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeSettings {
+    /// Lock all current and future pages in memory (mlockall).
+    pub lock_memory: bool,
+    /// SCHED_FIFO priority for the loop thread (1..=99); 0 = leave the normal scheduler.
+    pub fifo_priority: u8,
+    /// Pin the loop thread to this CPU.
+    pub cpu: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -471,7 +487,7 @@ impl Config {
             match e.marker {
                 Some(m) => format!(
                     "markers.{}.{field}: {}",
-                    servo::perception::marker_name(m),
+                    crate::perception::marker_name(m),
                     e.problem
                 ),
                 None => format!("markers.{field}: {}", e.problem),
