@@ -5,7 +5,8 @@
 //! whole run) → [`Controller::step`] → the guarded batch written to the link — and the end of
 //! a run ([`Ending`], [`RunResult`] with the result line, the [`Failure`] behind a fault). A
 //! camera, frame, link or reply failure puts the controller in Fault, so nothing is sent
-//! again. Hosts add only their edges, through [`Edges`] and the [`FrameReport`] each step
+//! again. Hosts add only their edges, through [`Edges`] (which may hold a batch back:
+//! [`Release`]) and the [`FrameReport`] each step
 //! returns: the firmware its pacing, latency clock, telemetry queue, signals and systemd;
 //! `servo-tools sim`/`eval` the invariant checker and episode records; `collect` its babbling
 //! moves through [`Seams::request`] under the same handshake rules.
@@ -30,12 +31,29 @@ use crate::control::{
 };
 use crate::perception::{Features, Perception};
 
-/// A host's hooks inside the frame sequence (both default to nothing).
+/// What a host's [`Edges::release`] lets happen to a batch the controller released.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Release {
+    /// Write it (the default).
+    Send,
+    /// Do not write it: the run ends here with [`Ending::Stopped`] and nothing is sent again
+    /// (a dry run's first batch, an operator's `q` at a step-by-step confirmation).
+    Stop,
+}
+
+/// A host's hooks inside the frame sequence (all default to nothing: every batch is sent).
 pub trait Edges {
     /// The camera call returned `frame`; perception has not run yet (pacing, the latency
     /// clock's start).
     fn frame_arrived(&mut self, frame: &Frame<'_>) {
         let _ = frame;
+    }
+    /// The controller released `batch` (guarded, about to be written): the host may hold it
+    /// back ([`Release::Stop`]); it may block (an operator's confirmation). Called for every
+    /// non-empty batch, before the write.
+    fn release(&mut self, batch: &[u8]) -> Release {
+        let _ = batch;
+        Release::Send
     }
     /// The frame's batch was written: the write call returned (the latency clock's stop).
     fn batch_written(&mut self) {}
@@ -87,6 +105,8 @@ pub struct Runner<'p, F: FrameSource, L: ByteLink, A = LearnedApproach, P = Lear
     options: RunOptions,
     error_px: Option<[f32; 2]>,
     ending: Option<Ending>,
+    /// Iterations the controller counted for a motion batch the host held back (never sent).
+    withheld_iterations: u32,
     /// The last frame's report (built in place: no copy of it per frame).
     report: FrameReport,
 }
@@ -106,6 +126,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
             options,
             error_px: None,
             ending: None,
+            withheld_iterations: 0,
             report: FrameReport {
                 features: Features::default(),
                 reply: None,
@@ -146,7 +167,10 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
     pub fn result(&self) -> RunResult {
         RunResult {
             ending: self.ending.unwrap_or(Ending::Stopped),
-            iterations: self.controller.iteration(),
+            iterations: self
+                .controller
+                .iteration()
+                .saturating_sub(self.withheld_iterations),
             frames: self.seams.frames(),
             error_px: self.error_px,
         }
@@ -207,6 +231,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
             Err(reason) => return self.fault_before_frame(reason),
         };
         // 4. The controller decides; 5. its guarded bytes go to the wire.
+        let iterations_before = self.controller.iteration();
         let out = self.controller.step(&features, reply);
         if let (Some(r), Some(FaultReason::ArmError)) = (reply, self.controller.fault_reason()) {
             // The operator needs the code, not only "arm_error".
@@ -214,7 +239,14 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
         }
         let mut written = out.batch;
         let mut ending = None;
-        if !written.is_empty() {
+        if !written.is_empty() && edges.release(&written) == Release::Stop {
+            // Held back by the host: nothing is written, and nothing will be (the controller
+            // still waits for the reply of a batch that never went out: the run ends here).
+            self.controller.request_stop();
+            self.withheld_iterations = self.controller.iteration() - iterations_before;
+            written.clear();
+            ending = Some(Ending::Stopped);
+        } else if !written.is_empty() {
             match self.seams.write(&written) {
                 Ok(()) => edges.batch_written(),
                 Err(reason) => {

@@ -181,6 +181,66 @@ fn a_move_is_written_once_and_the_next_decision_waits_for_reply_and_settle() {
     used_up(r);
 }
 
+/// Edges that let the first `send` batches through and stop at the next one, keeping every
+/// batch they were shown.
+struct Gate {
+    send: usize,
+    shown: Vec<Vec<u8>>,
+    written: usize,
+}
+
+impl Edges for Gate {
+    fn release(&mut self, batch: &[u8]) -> Release {
+        self.shown.push(batch.to_vec());
+        if self.shown.len() > self.send {
+            Release::Stop
+        } else {
+            Release::Send
+        }
+    }
+    fn batch_written(&mut self) {
+        self.written += 1;
+    }
+}
+
+#[test]
+fn a_batch_the_host_holds_back_is_not_written_and_the_run_ends_stopped() {
+    let mut p = perception();
+    // The same conversation as above up to the first move, which the host holds back: the
+    // link script has no write for it (a write would fail the script), and nothing follows.
+    let link = std::vec![
+        nothing(),
+        LinkStep::write("SP 4\rER\r"),
+        LinkStep::read("0\r"),
+        nothing(),
+        nothing(),
+    ];
+    let mut r = runner(frames(4, &scene(30.0)), link, &mut p, Nudge, None);
+    let mut gate = Gate {
+        send: 1,
+        shown: Vec::new(),
+        written: 0,
+    };
+    let mut last = None;
+    while let Step::Frame(report) = r.step_with(&mut gate) {
+        last = Some((report.telemetry.seq, report.written.len(), report.ending));
+    }
+    assert_eq!(last, Some((4, 0, Some(Ending::Stopped))));
+    assert_eq!(r.ending(), Some(Ending::Stopped));
+    assert_eq!(r.step_with(&mut gate), Step::Ended(Ending::Stopped));
+    assert_eq!(
+        gate.shown,
+        [b"SP 4\rER\r".to_vec(), b"MJ 0,1,0,0,0\rER\r".to_vec()]
+    );
+    assert_eq!(gate.written, 1, "only the start batch was written");
+    // The held move was never sent: it is not an iteration.
+    assert_eq!(
+        r.result().to_string(),
+        "result: failed reason=stopped iterations=0 error_px=30.0 error_uv=-30.0,0.0 frames=4"
+    );
+    used_up(r);
+}
+
 #[test]
 fn a_reply_nobody_can_place_faults_link_and_nothing_is_written_after() {
     let mut p = perception();
