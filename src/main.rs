@@ -45,6 +45,16 @@ pub struct Cli {
     /// Print the effective configuration as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Everything up to the write: config, devices and the start-up handshake's ER (and WH
+    /// with serial.expected_wh) are real; the start moves are printed as "would send: ..."; the
+    /// loop runs to the controller's first motion, prints its bytes and the decision, and
+    /// exits 0 without sending it. The fault latch is neither checked nor set.
+    #[arg(long, conflicts_with = "step")]
+    pub dry_run: bool,
+    /// Before each motion batch: print it with its decision and wait for a line on stdin:
+    /// Enter sends it, `q` (or end of input) stops cleanly (exit 0), nothing more is sent.
+    #[arg(long)]
+    pub step: bool,
     /// Clear the fault latch (`safety.fault_latch`) left by a run that faulted or was killed,
     /// after checking the arm, and exit. Nothing is sent to the arm.
     #[arg(long)]

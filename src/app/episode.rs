@@ -10,7 +10,8 @@
 use std::time::{Duration, Instant};
 
 use heapless::spsc::Producer;
-use servo::runner::{Edges, RunResult, Runner, Step};
+use servo::control::Telemetry;
+use servo::runner::{Edges, Release, RunResult, Runner, Step};
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 
 use super::alloc_count;
@@ -18,6 +19,7 @@ use super::latency::{Latency, LatencySummary};
 use super::logger::{Record, QUEUE_LEN};
 use super::notify::SystemdNotifier;
 use super::signals;
+use super::workbench::Gate;
 
 /// What the loop reports when it ends.
 #[derive(Clone, Debug)]
@@ -37,6 +39,8 @@ pub struct Summary {
 pub struct LoopOptions {
     /// Sleep so that frames are shown at their timestamps' pace (built-in rig, realtime).
     pub pace_to_frame_time: bool,
+    /// `--dry-run` / `--step`: which batches are written.
+    pub gate: Gate,
 }
 
 /// Where the loop's records and liveness go: the logger's queue (and how to wake it) and
@@ -52,6 +56,7 @@ struct FirmwareEdges {
     pace_to_frame_time: bool,
     pace_origin: Option<(Instant, u64)>,
     latency: Latency,
+    gate: Gate,
 }
 
 impl Edges for FirmwareEdges {
@@ -68,6 +73,10 @@ impl Edges for FirmwareEdges {
         }
         // The latency clock starts after pacing: the sleep is the host's, not the loop's.
         self.latency.arrived();
+    }
+
+    fn release(&mut self, batch: &[u8], telemetry: &Telemetry) -> Release {
+        self.gate.release(batch, telemetry)
     }
 
     fn batch_written(&mut self) {
@@ -91,6 +100,7 @@ pub fn run<F: FrameSource, L: ByteLink>(
         pace_to_frame_time: options.pace_to_frame_time,
         pace_origin: None,
         latency,
+        gate: options.gate,
     };
     let mut dropped: u64 = 0;
     let start = Instant::now();

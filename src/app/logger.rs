@@ -101,7 +101,9 @@ impl Sinks {
         if let Some(tr) = &mut self.transcript {
             write_transcript(tr, r.batch())?;
         }
-        if self.iterations && t.sent_deg.is_some() {
+        // A move that was not written (held back by --dry-run or --step's `q`, or a failed
+        // write) was not made: no iteration line for it.
+        if self.iterations && t.sent_deg.is_some() && !r.batch().is_empty() {
             println!("{}", iteration_line(t));
         }
         Ok(())

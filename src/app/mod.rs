@@ -14,6 +14,7 @@ pub mod notify;
 pub mod realtime;
 pub mod signals;
 pub mod startup;
+pub mod workbench;
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -48,9 +49,15 @@ pub fn run(cli: Cli) -> ExitCode {
             }
         };
     }
-    let latch = cfg.safety.fault_latch.as_deref().map(latch::Latch::new);
+    let mut latch = cfg.safety.fault_latch.as_deref().map(latch::Latch::new);
     if cli.clear_fault {
         return clear_fault(latch.as_ref());
+    }
+    if cli.dry_run {
+        // Nothing moves in a dry run: the latch is left as it is (a set one is only reported).
+        if let Some(Err(e)) = latch.take().map(|l| l.check()) {
+            eprintln!("servo: dry run: a real run would be refused: {e}");
+        }
     }
     // Invariant 8: no start into motion while the last run's fault is latched.
     if let Some(l) = &latch {
@@ -59,7 +66,7 @@ pub fn run(cli: Cli) -> ExitCode {
             return ExitCode::from(EXIT_CONFIG);
         }
     }
-    let mut parts = match startup::open(&cfg, latch.as_ref()) {
+    let mut parts = match startup::open(&cfg, latch.as_ref(), cli.dry_run) {
         Ok(p) => p,
         Err(startup::StartError::Config(e)) => {
             eprintln!("servo: {e}");
@@ -85,6 +92,13 @@ pub fn run(cli: Cli) -> ExitCode {
     let options = LoopOptions {
         pace_to_frame_time: cfg.camera.backend == CameraBackend::Builtin
             && cfg.sim.pace == Pace::Realtime,
+        gate: if cli.dry_run {
+            workbench::Gate::DryRun
+        } else if cli.step {
+            workbench::Gate::Step
+        } else {
+            workbench::Gate::Run
+        },
     };
     let latency = match latency::Latency::new() {
         Ok(l) => l,

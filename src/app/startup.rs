@@ -5,6 +5,9 @@
 //! controller with the compiled-in model, opening the telemetry files, and the handshake with
 //! the arm controller (`ER`, optional `RS`, optional `MO n`) — the first bytes ever sent, and
 //! only after all of the above succeeded and the fault latch (if configured) was set.
+//! In a dry run (`servo --dry-run`) the handshake's `ER` (and `WH`) are real, `RS` and the
+//! start moves are printed as "would send" and not sent, and the controller is built without
+//! `SP` in its start batch (see `workbench`).
 //! Never: sends anything before every check has passed, or retries a failed device silently.
 use std::time::Duration;
 
@@ -42,7 +45,7 @@ pub struct Parts {
     pub sinks: Option<Sinks>,
 }
 
-pub fn open(cfg: &Config, latch: Option<&Latch>) -> Result<Parts, StartError> {
+pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts, StartError> {
     let cfg_err = StartError::Config;
 
     // Pure checks first: settings and model (nothing is opened yet).
@@ -51,7 +54,12 @@ pub fn open(cfg: &Config, latch: Option<&Latch>) -> Result<Parts, StartError> {
         Perception::init_in_place(slot, &perception_settings)
     })
     .map_err(|e| cfg_err(format!("markers: {e}")))?;
-    let controller = Controller::new(&cfg.control_settings(), &servo_models::DEFAULT)
+    let mut control = cfg.control_settings();
+    if dry_run {
+        // The start batch becomes a bare ER (its SP is printed by the handshake, not sent).
+        control.speed = None;
+    }
+    let controller = Controller::new(&control, &servo_models::DEFAULT)
         .map_err(|e| cfg_err(format!("control.{e} (compiled-in model or settings)")))?;
     let sinks = Sinks::open(&LoggerOptions {
         iterations_to_stdout: cfg.telemetry.iterations,
@@ -129,7 +137,7 @@ pub fn open(cfg: &Config, latch: Option<&Latch>) -> Result<Parts, StartError> {
     if let Some(latch) = latch {
         latch.arm().map_err(cfg_err)?;
     }
-    handshake(cfg, &mut parts)?;
+    handshake(cfg, &mut parts, dry_run)?;
     Ok(parts)
 }
 
@@ -160,18 +168,22 @@ fn open_v4l(_cfg: &Config) -> Result<Camera, StartError> {
 /// (`serial.origin_on_start`) and `MO n` (`serial.start_position`), each with a deadline
 /// from its travel bound; then the start pose check (`serial.expected_wh`). Every byte goes
 /// to the transcript.
-fn handshake(cfg: &Config, parts: &mut Parts) -> Result<(), StartError> {
+fn handshake(cfg: &Config, parts: &mut Parts, dry_run: bool) -> Result<(), StartError> {
     let timeout = Duration::from_millis(u64::from(cfg.serial.handshake_timeout_ms));
     let code = ask_er(parts, timeout)?;
     if code != 0 {
-        if !cfg.serial.reset_on_start {
+        if !cfg.serial.reset_on_start || dry_run {
             // Nothing moved: a config-class refusal (exit 2), with what to check.
             return Err(StartError::Config(format!(
                 "the arm controller answers ER with {code} at start ({}); nothing was moved. \
                  Check the arm and the controller's panel or teaching box, clear the error \
-                 there, then start again (servo does not reset an error unattended: \
-                 serial.reset_on_start = false)",
-                servo_hal::reply::ErReply { code }.meaning()
+                 there, then start again (servo does not reset an error {})",
+                servo_hal::reply::ErReply { code }.meaning(),
+                if dry_run {
+                    "in a dry run"
+                } else {
+                    "unattended: serial.reset_on_start = false"
+                }
             )));
         }
         send(parts, &Command::Reset)?;
@@ -181,6 +193,10 @@ fn handshake(cfg: &Config, parts: &mut Parts) -> Result<(), StartError> {
                 "the arm controller still reports error {after} after RS"
             )));
         }
+    }
+    if dry_run {
+        print_start_moves(cfg);
+        return check_start_pose(cfg, parts, timeout, false);
     }
     let origin = cfg.serial.origin_on_start;
     if origin || cfg.serial.start_position.is_some() {
@@ -206,13 +222,46 @@ fn handshake(cfg: &Config, parts: &mut Parts) -> Result<(), StartError> {
     if let Some(n) = cfg.serial.start_position {
         start_move(cfg, parts, Command::MovePosition(n))?;
     }
-    check_start_pose(cfg, parts, timeout)
+    check_start_pose(cfg, parts, timeout, cfg.serial.start_position.is_some())
+}
+
+/// `servo --dry-run`: the bytes the start moves and the controller's start batch would send.
+fn print_start_moves(cfg: &Config) {
+    let would = |cmd: Command, why: &str| match cmd.encode() {
+        Ok(line) => println!(
+            "would send: \"{}{}\" ({why}; dry run: not sent)",
+            line.escape_ascii(),
+            servo::runner::ER_LINE.escape_ascii()
+        ),
+        Err(e) => println!("would send: {cmd:?}: cannot encode: {e:?}"),
+    };
+    let start_moves = cfg.serial.origin_on_start || cfg.serial.start_position.is_some();
+    if let (true, Some(speed)) = (start_moves, cfg.control.speed) {
+        would(Command::Speed(speed), "start-up: the speed before the start moves");
+    }
+    if cfg.serial.origin_on_start {
+        would(Command::Nest, "serial.origin_on_start");
+    }
+    if let Some(n) = cfg.serial.start_position {
+        would(Command::MovePosition(n), "serial.start_position");
+    }
+    if let Some(speed) = cfg.control.speed {
+        would(
+            Command::Speed(speed),
+            "the controller's start batch: in a dry run its ER goes alone",
+        );
+    }
 }
 
 /// `serial.expected_wh`: the pose dead reckoning starts from is checked against what the
 /// controller says (`WH`) before the controller's first move; a mismatch is a config-class
 /// refusal (exit 2). Unset: a warning with a real arm, nothing on the built-in rig.
-fn check_start_pose(cfg: &Config, parts: &mut Parts, timeout: Duration) -> Result<(), StartError> {
+fn check_start_pose(
+    cfg: &Config,
+    parts: &mut Parts,
+    timeout: Duration,
+    moved: bool,
+) -> Result<(), StartError> {
     let Some(expected) = cfg.serial.expected_wh else {
         if cfg.camera.backend != CameraBackend::Builtin {
             eprintln!(
@@ -265,7 +314,7 @@ fn check_start_pose(cfg: &Config, parts: &mut Parts, timeout: Duration) -> Resul
             expected[0],
             expected[1],
             expected[2],
-            if cfg.serial.start_position.is_some() {
+            if moved {
                 "the start move was made (check the taught position); "
             } else {
                 "nothing was moved; "

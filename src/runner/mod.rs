@@ -48,11 +48,12 @@ pub trait Edges {
     fn frame_arrived(&mut self, frame: &Frame<'_>) {
         let _ = frame;
     }
-    /// The controller released `batch` (guarded, about to be written): the host may hold it
+    /// The controller released `batch` (guarded, about to be written) with its record of the
+    /// frame (the decision: `telemetry.sent_deg` is set for a motion): the host may hold it
     /// back ([`Release::Stop`]); it may block (an operator's confirmation). Called for every
     /// non-empty batch, before the write.
-    fn release(&mut self, batch: &[u8]) -> Release {
-        let _ = batch;
+    fn release(&mut self, batch: &[u8], telemetry: &Telemetry) -> Release {
+        let _ = (batch, telemetry);
         Release::Send
     }
     /// The frame's batch was written: the write call returned (the latency clock's stop).
@@ -239,7 +240,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
         }
         let mut written = out.batch;
         let mut ending = None;
-        if !written.is_empty() && edges.release(&written) == Release::Stop {
+        if !written.is_empty() && edges.release(&written, &out.telemetry) == Release::Stop {
             // Held back by the host: nothing is written, and nothing will be (the controller
             // still waits for the reply of a batch that never went out: the run ends here).
             self.controller.request_stop();

@@ -190,7 +190,9 @@ struct Gate {
 }
 
 impl Edges for Gate {
-    fn release(&mut self, batch: &[u8]) -> Release {
+    fn release(&mut self, batch: &[u8], telemetry: &Telemetry) -> Release {
+        // A motion batch comes with the decision that released it.
+        assert_eq!(telemetry.sent_deg.is_some(), batch.starts_with(b"MJ"));
         self.shown.push(batch.to_vec());
         if self.shown.len() > self.send {
             Release::Stop

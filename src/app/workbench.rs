@@ -1,0 +1,89 @@
+//! `servo --dry-run` and `servo --step`: which of the controller's batches are written.
+//!
+//! Owns: the [`Gate`] the firmware's edges consult before every write
+//! ([`servo::runner::Edges::release`]), what it prints (the batch's exact bytes, escaped, and
+//! the decision behind it), and the operator's line on stdin in `--step`.
+//! Never: writes to the arm itself, changes a batch, or lets a motion through in a dry run.
+//!
+//! A dry run's controller has no `SP` in its start batch (start-up prints it as "would
+//! send"): the start batch is then a bare `ER`, which is sent, so that the loop reaches the
+//! first motion decision with the arm's real status; that motion is printed and held back.
+//!
+//! Note for `--step` on a live camera (V4L2 or a realtime rig): frame time runs on while the
+//! prompt waits, so a pause longer than `control.frame_timeout_us` ends the run with
+//! `frame_timeout` on the next frame (nothing is sent then). The built-in rig's time moves
+//! only with frames, so it waits for the operator without limit.
+use std::io::{BufRead, Write};
+
+use servo::control::Telemetry;
+use servo::runner::Release;
+
+use super::logger::iteration_line;
+
+/// Which batches the loop writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gate {
+    /// Every batch (a normal run).
+    Run,
+    /// `--dry-run`: batches without motion (the bare `ER` start batch) go out; the first
+    /// motion is printed and held back, which ends the run.
+    DryRun,
+    /// `--step`: each motion batch is printed and sent only after the operator's Enter.
+    Step,
+}
+
+impl Gate {
+    /// The decision on one released batch (see the module doc).
+    pub fn release(self, batch: &[u8], t: &Telemetry) -> Release {
+        let motion = t.sent_deg.is_some();
+        match self {
+            Gate::Run => Release::Send,
+            Gate::DryRun | Gate::Step if !motion => Release::Send,
+            Gate::DryRun => {
+                println!("decision: {}", iteration_line(t));
+                println!(
+                    "would send: \"{}\" (dry run: not sent)",
+                    batch.escape_ascii()
+                );
+                Release::Stop
+            }
+            Gate::Step => {
+                println!("decision: {}", iteration_line(t));
+                ask(batch)
+            }
+        }
+    }
+}
+
+/// Prints the batch and waits for the operator's line: empty sends, `q` (or end of input, or
+/// an unreadable stdin) stops.
+fn ask(batch: &[u8]) -> Release {
+    let mut line = String::with_capacity(16);
+    loop {
+        println!(
+            "step: \"{}\" — Enter sends it, q + Enter stops",
+            batch.escape_ascii()
+        );
+        let _ = std::io::stdout().flush();
+        line.clear();
+        match std::io::stdin().lock().read_line(&mut line) {
+            Ok(0) => {
+                println!("step: end of input: stopping, nothing more is sent");
+                return Release::Stop;
+            }
+            Err(e) => {
+                println!("step: cannot read stdin ({e}): stopping, nothing more is sent");
+                return Release::Stop;
+            }
+            Ok(_) => {}
+        }
+        match line.trim() {
+            "" => return Release::Send,
+            "q" | "Q" => {
+                println!("step: stopped by the operator, nothing more is sent");
+                return Release::Stop;
+            }
+            other => println!("step: {other:?} is neither an empty line nor q"),
+        }
+    }
+}
