@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod arm;
 mod babble;
 mod collect;
 mod controllers;
@@ -41,6 +42,9 @@ enum Command {
     Train(train::Args),
     /// Run one closed-loop episode in-process and print it (optionally as a PNG).
     Sim(sim::Args),
+    /// The serial workbench at the real arm: `arm probe` (ER, WH) and `arm jog` (one joint,
+    /// small steps, each confirmed), with the firmware's own config file.
+    Arm(arm::Args),
     /// Evaluate every controller on the same random episodes and the thesis experiments.
     Eval(eval::Args),
 }
@@ -53,5 +57,6 @@ fn main() -> ExitCode {
         Command::Train(a) => train::run(a),
         Command::Sim(a) => sim::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Arm(a) => arm::run(a),
     }
 }

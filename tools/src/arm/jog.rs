@@ -1,0 +1,305 @@
+//! `servo-tools arm jog --config FILE`: one joint at a time, by a small step, at a low speed,
+//! each move confirmed on stdin.
+//!
+//! Owns: the jog's line protocol on stdin (below), the step and speed flags and their checks
+//! against the config, and the order: ER (the arm reports no error) → WH (the pose) → SP
+//! (acknowledged: no motion before it) → per command: the guards, a confirmation, the move,
+//! WH.
+//! Never: sends a motion the firmware's guards did not pass unchanged (a step the guards would
+//! clamp, at the step bound or a joint window, is refused by name and nothing is sent), a
+//! motion before SP was acknowledged, or anything after the arm reported an error.
+//!
+//! Every request goes through the runner's `Seams::request` (line + ER, the reply deadline
+//! of the config's rule, the settle frames), paced by a [`Ticker`] (no camera: empty frames
+//! on a wall clock, so deadlines are wall-clock time). Dead reckoning starts at
+//! `control.start_pose_deg`, as the firmware's does: put the arm there first (probe's WH).
+//!
+//! Stdin, one command a line: `J +` or `J -` (J = joint 1..5: W, S, E, P, R) moves joint J
+//! by ±step; `wh` reads the pose; `q` (or end of input) ends. After a move line comes the
+//! confirmation: `y` sends, anything else does not.
+
+use super::ticker::Ticker;
+use super::{ask, finish, load, open, pose_text, ConfigArg, Failure};
+use servo::config::Config;
+use servo::control::guards::centideg_to_deg;
+use servo::control::{ControlSettings, GuardReport, Guards};
+use servo::runner::Seams;
+use servo_hal::command::Command;
+use servo_hal::serial::SerialLink;
+use std::io::BufRead;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// Arguments of `servo-tools arm jog`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Stdin, one command a line:\n  \
+    J +   move joint J (1..5 = W,S,E,P,R) by +step\n  \
+    J -   move joint J by -step\n  \
+    wh    read the pose\n  \
+    q     quit (end of input too)\n\
+    Each move is shown (\"joint 2 +2.00°: MJ 0,2,0,0,0 — send? [y/N]\") and sent only after y.")]
+pub struct Args {
+    #[command(flatten)]
+    pub config: ConfigArg,
+    /// Step in degrees (> 0, at most the config's control.step_bound_deg of the joint).
+    #[arg(long, value_name = "DEG", default_value_t = 2.0)]
+    pub step: f32,
+    /// Speed sent as `SP n` before the first move (0..=30, at most the config's
+    /// control.speed). Default: 2, or control.speed if lower.
+    #[arg(long, value_name = "N")]
+    pub speed: Option<u8>,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    finish("jog", jog(&args))
+}
+
+fn jog(args: &Args) -> Result<(), Failure> {
+    let (cfg, settings) = load(&args.config.config)?;
+    let control = cfg.control_settings();
+    let speed = check_flags(args, &control)?;
+    let mut guards = Guards::new(&control);
+    let timeout = Duration::from_millis(u64::from(cfg.serial.handshake_timeout_ms));
+    let mut link = open(&settings)?;
+
+    // The arm's state before anything else: no error, and where it is.
+    let er = ask(&mut link, b"ER\r", timeout, "an error code")?;
+    let code = servo_hal::reply::parse_er(&er.line).map_err(|e| {
+        Failure::input(format!(
+            "ER: received {} ({e}); expected an error code ending in CR",
+            er.shown()
+        ))
+    })?;
+    let meaning = servo_hal::reply::ErReply { code: code.code }.meaning();
+    if code.code != 0 {
+        return Err(Failure::runtime(format!(
+            "the arm answers ER with {} ({meaning}): nothing was sent; clear it at the \
+             controller first",
+            code.code
+        )));
+    }
+    println!("ER status: 0 ({meaning})");
+    let mut arm = Jog {
+        seams: Seams::new(Ticker::new(frame_period(&cfg)), link),
+        control,
+        timeout,
+        frame_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
+    };
+    arm.print_pose()?;
+    println!(
+        "dead reckoning starts at control.start_pose_deg = {:?} (the arm must be there)",
+        guards.theta_deg()
+    );
+
+    // Invariant 7: SP, acknowledged, before any motion.
+    let sp = guards
+        .checked_line(&Command::Speed(speed))
+        .map_err(|e| Failure::input(format!("SP {speed}: the guards refuse it: {e:?}")))?;
+    arm.request(&sp, 0, &format!("SP {speed}"))?;
+    println!("SP {speed}: acknowledged (ER 0)");
+
+    let stdin = std::io::stdin();
+    let mut lines = stdin.lock().lines();
+    loop {
+        println!("jog> (J + | J - | wh | q)");
+        let Some(Ok(line)) = lines.next() else {
+            println!("end of input: done");
+            return Ok(());
+        };
+        let line = line.trim();
+        let (joint, sign) = match parse_command(line) {
+            Ok(Parsed::Quit) => {
+                println!("done");
+                return Ok(());
+            }
+            Ok(Parsed::Where) => {
+                arm.print_pose()?;
+                continue;
+            }
+            Ok(Parsed::Move { joint, sign }) => (joint, sign),
+            Err(why) => {
+                println!("{line:?}: {why}");
+                continue;
+            }
+        };
+        let mut request = [0.0f32; 5];
+        request[joint] = sign * args.step;
+        let mut trial = guards;
+        let mut report = GuardReport::default();
+        let released = match trial.guard_move(&request, &mut report) {
+            Ok(Some(r)) if report.is_empty() && r.sent_deg() == request => r,
+            Ok(_) => {
+                println!(
+                    "refused by the guards: joint {} {:+.2}° {}: nothing sent",
+                    joint + 1,
+                    request[joint],
+                    refusal_text(&report, &guards, joint)
+                );
+                continue;
+            }
+            Err(e) => {
+                println!("refused by the guards: {e:?}: nothing sent");
+                continue;
+            }
+        };
+        let text = String::from_utf8_lossy(&released.line).trim_end().to_string();
+        println!(
+            "joint {} {:+.2}°: {text} — send? [y/N]",
+            joint + 1,
+            request[joint]
+        );
+        match lines.next() {
+            Some(Ok(answer)) if answer.trim() == "y" => {}
+            Some(Ok(_)) => {
+                println!("not sent");
+                continue;
+            }
+            _ => {
+                println!("end of input: not sent, done");
+                return Ok(());
+            }
+        }
+        arm.request(&released.line, released.max_centideg, &text)?;
+        guards = trial;
+        println!(
+            "moved: {text} acknowledged (ER 0); dead-reckoned joints {:?}",
+            guards.theta_deg()
+        );
+        arm.print_pose()?;
+    }
+}
+
+/// The speed to send: the flag, within 0..=30 and the config's control.speed.
+fn check_flags(args: &Args, control: &ControlSettings) -> Result<u8, Failure> {
+    let smallest_bound = control
+        .step_bound_deg
+        .iter()
+        .copied()
+        .fold(f32::INFINITY, f32::min);
+    if !(args.step.is_finite() && args.step > 0.0 && args.step <= smallest_bound) {
+        return Err(Failure::input(format!(
+            "--step {}: must be > 0 and at most the config's smallest control.step_bound_deg \
+             ({smallest_bound}°)",
+            args.step
+        )));
+    }
+    let limit = control.speed.unwrap_or(servo_hal::command::SP_MAX);
+    let speed = args.speed.unwrap_or(2.min(limit));
+    if speed > servo_hal::command::SP_MAX || speed > limit {
+        return Err(Failure::input(format!(
+            "--speed {speed}: must be 0..={} (the controller's range) and at most the config's \
+             control.speed ({limit})",
+            servo_hal::command::SP_MAX
+        )));
+    }
+    Ok(speed)
+}
+
+enum Parsed {
+    Move { joint: usize, sign: f32 },
+    Where,
+    Quit,
+}
+
+fn parse_command(line: &str) -> Result<Parsed, &'static str> {
+    match line {
+        "q" => return Ok(Parsed::Quit),
+        "wh" => return Ok(Parsed::Where),
+        _ => {}
+    }
+    let mut parts = line.split_whitespace();
+    let (Some(j), Some(s), None) = (parts.next(), parts.next(), parts.next()) else {
+        return Err("expected `J +`, `J -` (J = 1..5), `wh` or `q`");
+    };
+    let joint = match j.parse::<usize>() {
+        Ok(n @ 1..=5) => n - 1,
+        _ => return Err("the joint is 1..5 (W, S, E, P, R)"),
+    };
+    let sign = match s {
+        "+" => 1.0,
+        "-" => -1.0,
+        _ => return Err("the direction is + or -"),
+    };
+    Ok(Parsed::Move { joint, sign })
+}
+
+/// Why the guards would have changed the move, by name.
+fn refusal_text(report: &GuardReport, guards: &Guards, joint: usize) -> String {
+    let (lo, hi) = guards.window_centideg(joint);
+    if report.fired(GuardReport::JOINT_LIMIT) {
+        format!(
+            "would leave the joint window [{:.2}, {:.2}]° (control.joint_limits_deg minus \
+             control.joint_margin_deg; dead-reckoned at {:.2}°)",
+            centideg_to_deg(lo),
+            centideg_to_deg(hi),
+            guards.theta_deg()[joint]
+        )
+    } else if report.fired(GuardReport::STEP_BOUND) {
+        "is larger than control.step_bound_deg".into()
+    } else {
+        format!("is not what the guards would send ({report:?})")
+    }
+}
+
+fn frame_period(cfg: &Config) -> Duration {
+    Duration::from_micros(1_000_000 / u64::from(cfg.camera.frame_rate.max(1)))
+}
+
+/// The seams of the jog: the ticker and the firmware's serial link.
+struct Jog {
+    seams: Seams<Ticker, SerialLink>,
+    control: ControlSettings,
+    timeout: Duration,
+    frame_timeout_us: u32,
+}
+
+impl Jog {
+    /// `line` + ER through the runner's request, its deadline counted from a fresh tick.
+    fn request(&mut self, line: &[u8], max_centideg: u32, what: &str) -> Result<(), Failure> {
+        // The deadline counts from the last frame pulled: pull one now (the operator may
+        // have been thinking for a minute).
+        let _ = self.seams.next_frame(self.frame_timeout_us);
+        let span = self.control.reply_timeout.span_us(max_centideg);
+        self.seams
+            .request(line, span, self.control.settle_frames, self.frame_timeout_us)
+            .map_err(|reason| {
+                let why = self
+                    .seams
+                    .failure()
+                    .map_or_else(|| reason.as_str().to_string(), |f| f.to_string());
+                Failure::runtime(format!("{what}: {why}: stopped, nothing more is sent"))
+            })
+    }
+
+    fn print_pose(&mut self) -> Result<(), Failure> {
+        self.seams
+            .write(b"WH\r")
+            .map_err(|_| Failure::runtime(self.failure_text("WH")))?;
+        let deadline = Instant::now() + self.timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(Failure::runtime(format!(
+                    "no reply to WH within {} ms",
+                    self.timeout.as_millis()
+                )));
+            }
+            let wait_us = left.as_micros().min(u128::from(u32::MAX)) as u32;
+            match self.seams.wait_wh(wait_us) {
+                Ok(Some(wh)) => {
+                    println!("pose: {}", pose_text(&wh));
+                    return Ok(());
+                }
+                Ok(None) => {}
+                Err(_) => return Err(Failure::runtime(self.failure_text("WH"))),
+            }
+        }
+    }
+
+    fn failure_text(&self, what: &str) -> String {
+        match self.seams.failure() {
+            Some(f) => format!("{what}: {f}"),
+            None => format!("{what}: serial failed"),
+        }
+    }
+}

@@ -1,0 +1,232 @@
+//! `servo-tools arm probe|jog` end to end: the real binary against the simulated rig started
+//! in-process in its default realtime clock (as `servo-tools rig` runs it), or against a bare
+//! PTY pair for a port that answers without a line end. What reached the arm is read from the
+//! rig's own transcript: every command the binary sends is followed by a reply it waits for,
+//! so when it has exited the rig has received everything it sent.
+//! Waits are bounded (the binary's own reply timeouts, a PTY read timeout), never sleeps.
+
+use serialport::{SerialPort, TTYPort};
+use servo_hal::sim::config::{ClockMode, RigConfig};
+use servo_hal::sim::rig::Rig;
+use std::io::{Read, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+const TOOLS: &str = env!("CARGO_BIN_EXE_servo-tools");
+
+fn start_rig(configure: impl FnOnce(&mut RigConfig)) -> Rig {
+    let mut cfg = RigConfig {
+        clock: ClockMode::Realtime,
+        ..RigConfig::default()
+    };
+    configure(&mut cfg);
+    Rig::start(cfg).expect("rig starts")
+}
+
+/// The firmware's config for a standalone rig on `serial`, plus `extra` TOML lines.
+fn config(dir: &Path, serial: &str, socket: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("servo.toml");
+    let text = format!(
+        "[camera]\nbackend = \"sim\"\nsocket = {:?}\n[serial]\npath = {serial:?}\nhandshake_timeout_ms = 400\n{extra}",
+        socket.display().to_string()
+    );
+    std::fs::write(&p, text).expect("write config");
+    p
+}
+
+fn arm(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(TOOLS)
+        .arg("arm")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("servo-tools starts");
+    let mut input = child.stdin.take().expect("piped stdin");
+    // A child that refuses its arguments exits without reading: a broken pipe is fine.
+    let _ = input.write_all(stdin.as_bytes());
+    drop(input);
+    child.wait_with_output().expect("servo-tools runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn received(rig: &Rig) -> Vec<String> {
+    rig.transcript().into_iter().map(|e| e.line).collect()
+}
+
+/// Exit 2 and exactly one stderr line containing every one of `names`; returns it.
+fn one_line_exit_2(out: &Output, names: &[&str]) -> String {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one stderr line: {lines:#?}");
+    eprintln!("exit 2: {}", lines[0]);
+    for n in names {
+        assert!(lines[0].contains(n), "{:?} does not name {n:?}", lines[0]);
+    }
+    lines[0].to_string()
+}
+
+#[test]
+fn probe_prints_the_settings_the_raw_replies_the_status_by_name_and_the_pose() {
+    let rig = start_rig(|_| {});
+    let dir = tempfile::tempdir().expect("temp dir");
+    let serial = rig.serial_path().display().to_string();
+    let cfg = config(dir.path(), &serial, rig.camera_path(), "");
+    let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
+    let stdout = text(&out.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    for want in [
+        format!(
+            "port: {serial} baud=9600 data_bits=8 parity=even stop_bits=2 flow_control=none"
+        ),
+        "stale input: none".into(),
+        r#"ER reply: "0\r""#.into(),
+        "ER status: 0 (no error)".into(),
+        r#"WH reply: "+657.01,+0.00,+340.20,-30.00,+0.00,R,A,O\r""#.into(),
+        "pose: X=657.01 Y=0.00 Z=340.20 A=-30.00 B=0.00 flags=R(right),A(above),O(open)".into(),
+    ] {
+        assert!(stdout.contains(&want), "missing {want:?} in:\n{stdout}");
+    }
+    assert_eq!(received(&rig), ["ER", "WH"], "nothing but ER and WH");
+}
+
+#[test]
+fn probe_of_a_port_that_answers_nothing_or_garbage_is_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let silent = start_rig(|c| c.controller.faults.ignore_er_after_command = Some(0));
+    let cfg = config(
+        dir.path(),
+        &silent.serial_path().display().to_string(),
+        silent.camera_path(),
+        "",
+    );
+    let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
+    one_line_exit_2(&out, &["no reply to ER", "within 400 ms", "expected an error code"]);
+    assert_eq!(received(&silent), ["ER"], "nothing after the unanswered ER");
+
+    let garbage = start_rig(|c| c.controller.faults.garbage_reply_at_command = Some(0));
+    let cfg = config(
+        dir.path(),
+        &garbage.serial_path().display().to_string(),
+        garbage.camera_path(),
+        "",
+    );
+    let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
+    one_line_exit_2(&out, &[r##"received "#?\xfe*E\r""##, "expected an error code"]);
+    assert_eq!(received(&garbage), ["ER"]);
+}
+
+#[test]
+fn probe_of_a_port_that_answers_without_a_line_end_names_the_bytes() {
+    let (mut master, slave) = TTYPort::pair().expect("PTY pair");
+    for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+        nix::fcntl::fcntl(
+            fd,
+            nix::fcntl::FcntlArg::F_SETFD(nix::fcntl::FdFlag::FD_CLOEXEC),
+        )
+        .expect("FD_CLOEXEC");
+    }
+    let path = slave.name().expect("slave path");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(dir.path(), &path, Path::new("/nonexistent.sock"), "");
+    let child = Command::new(TOOLS)
+        .args(["arm", "probe", "--config", cfg.to_str().expect("utf-8")])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("servo-tools starts");
+    // The arm's side: read the ER, answer "0" and no CR.
+    master
+        .set_timeout(Duration::from_secs(10))
+        .expect("timeout");
+    let mut got = [0u8; 3];
+    master.read_exact(&mut got).expect("the probe sends ER");
+    assert_eq!(&got, b"ER\r");
+    master.write_all(b"0").expect("answer");
+    let out = child.wait_with_output().expect("servo-tools runs");
+    one_line_exit_2(
+        &out,
+        &[r#"received "0" without a line end"#, "expected an error code"],
+    );
+}
+
+#[test]
+fn jog_moves_the_joint_asked_by_the_step_asked_after_sp_and_refuses_a_step_out_of_the_window() {
+    let rig = start_rig(|_| {});
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(
+        dir.path(),
+        &rig.serial_path().display().to_string(),
+        rig.camera_path(),
+        "",
+    );
+    let before = rig.joints();
+    // A move declined at the prompt, one sent, then quit.
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "1 -\nn\n2 +\ny\nq\n",
+    );
+    let stdout = text(&out.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(stdout.contains("joint 2 +2.00°: MJ 0,2,0,0,0 — send? [y/N]"), "{stdout}");
+    assert_eq!(
+        received(&rig),
+        ["ER", "WH", "SP 2", "ER", "MJ 0,2,0,0,0", "ER", "WH"],
+        "SP acknowledged before the only motion; the declined move not sent"
+    );
+    let after = rig.joints();
+    let moved: Vec<f64> = (0..5).map(|j| after[j] - before[j]).collect();
+    for (j, d) in moved.iter().enumerate() {
+        let want = if j == 1 { 2.0 } else { 0.0 };
+        assert!((d - want).abs() < 1e-6, "joint {} moved {d}", j + 1);
+    }
+
+    // Joint 1's window is [-1, 1.5]° (limits minus the 5° margin): +2° would leave it.
+    let tight = start_rig(|_| {});
+    let cfg = config(
+        dir.path(),
+        &tight.serial_path().display().to_string(),
+        tight.camera_path(),
+        "[control]\njoint_limits_deg = [[-6.0, 6.5], [-130.0, 130.0], [-10.0, 170.0], [-110.0, 110.0], [-180.0, 180.0]]\n",
+    );
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "1 +\ny\nq\n",
+    );
+    let stdout = text(&out.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        stdout.contains("refused by the guards: joint 1 +2.00° would leave the joint window [-1.00, 1.50]°"),
+        "{stdout}"
+    );
+    assert_eq!(received(&tight), ["ER", "WH", "SP 2", "ER"], "no motion sent");
+}
+
+#[test]
+fn jog_refuses_a_step_above_the_step_bound_or_a_speed_above_the_config_before_sending() {
+    let rig = start_rig(|_| {});
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(
+        dir.path(),
+        &rig.serial_path().display().to_string(),
+        rig.camera_path(),
+        "[control]\nstep_bound_deg = [3.0, 3.0, 3.0, 3.0, 3.0]\n",
+    );
+    let c = cfg.to_str().expect("utf-8");
+    let out = arm(&["jog", "--config", c, "--step", "5"], "q\n");
+    one_line_exit_2(&out, &["--step 5", "control.step_bound_deg", "3°"]);
+    let out = arm(&["jog", "--config", c, "--speed", "9"], "q\n");
+    one_line_exit_2(&out, &["--speed 9", "control.speed (4)"]);
+    assert!(received(&rig).is_empty(), "nothing sent");
+}
