@@ -14,9 +14,9 @@ use std::prelude::rust_2021::*;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
 use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
 use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
+use serde::{Deserialize, Serialize};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;
 

@@ -62,11 +62,7 @@ fn is_motion(line: &str) -> bool {
 fn dry_run_sends_only_er_and_wh_and_prints_the_first_motion_it_would_send() {
     let rig = start_rig();
     let dir = tempfile::tempdir().expect("temp dir");
-    let cfg = config(
-        dir.path(),
-        &rig,
-        "expected_wh = [657.01, 0.0, 340.2]\n",
-    );
+    let cfg = config(dir.path(), &rig, "expected_wh = [657.01, 0.0, 340.2]\n");
     let out = servo(&["--config", cfg.to_str().expect("utf-8"), "--dry-run"], "");
     let stdout = String::from_utf8_lossy(&out.stdout);
     eprintln!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
@@ -82,7 +78,11 @@ fn dry_run_sends_only_er_and_wh_and_prints_the_first_motion_it_would_send() {
         .filter(|l| l.starts_with("would send: \"MJ "))
         .collect();
     assert_eq!(would.len(), 1, "{stdout}");
-    assert!(would[0].ends_with(r#"\rER\r" (dry run: not sent)"#), "{}", would[0]);
+    assert!(
+        would[0].ends_with(r#"\rER\r" (dry run: not sent)"#),
+        "{}",
+        would[0]
+    );
     assert!(
         stdout.contains("decision: iteration 1: plane"),
         "the decision behind it: {stdout}"
@@ -91,7 +91,10 @@ fn dry_run_sends_only_er_and_wh_and_prints_the_first_motion_it_would_send() {
         stdout.contains("result: failed reason=stopped iterations=0"),
         "{stdout}"
     );
-    assert!(!stdout.contains("\niteration "), "no move was made: {stdout}");
+    assert!(
+        !stdout.contains("\niteration "),
+        "no move was made: {stdout}"
+    );
 }
 
 #[test]
@@ -101,17 +104,30 @@ fn step_sends_one_motion_batch_per_enter_and_nothing_after_q() {
         let dir = tempfile::tempdir().expect("temp dir");
         let cfg = config(dir.path(), &rig, "");
         let stdin = format!("{}q\n", "\n".repeat(k));
-        let out = servo(&["--config", cfg.to_str().expect("utf-8"), "--step"], &stdin);
+        let out = servo(
+            &["--config", cfg.to_str().expect("utf-8"), "--step"],
+            &stdin,
+        );
         let stdout = String::from_utf8_lossy(&out.stdout);
         eprintln!("{stdout}");
-        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let lines = received(&rig);
         let motions: Vec<usize> = (0..lines.len()).filter(|&i| is_motion(&lines[i])).collect();
         assert_eq!(motions.len(), k, "{k} Enter(s): {lines:?}");
         // Invariant 7: SP before the first motion; each motion followed by its ER.
         let sp = lines.iter().position(|l| l.starts_with("SP "));
-        assert!(sp.is_some_and(|sp| motions.iter().all(|&m| m > sp)), "{lines:?}");
-        assert!(motions.iter().all(|&m| lines.get(m + 1).map(String::as_str) == Some("ER")));
+        assert!(
+            sp.is_some_and(|sp| motions.iter().all(|&m| m > sp)),
+            "{lines:?}"
+        );
+        assert!(motions
+            .iter()
+            .all(|&m| lines.get(m + 1).map(String::as_str) == Some("ER")));
         assert_eq!(
             stdout.matches("step: \"MJ ").count(),
             k + 1,

@@ -20,8 +20,8 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::Cli;
-use servo::config::{self, CameraBackend, Config, Pace};
 use episode::{LoopOptions, Summary};
+use servo::config::{self, CameraBackend, Config, Pace};
 use servo::runner::{Ending, RunOptions, Runner};
 
 /// Bad usage or bad config.

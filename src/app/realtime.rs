@@ -6,7 +6,6 @@
 use nix::sys::mman::{mlockall, MlockAllFlags};
 pub use servo::config::RealtimeSettings;
 
-
 /// Applies the settings to the calling thread; returns one warning per option refused.
 pub fn apply(s: &RealtimeSettings) -> Vec<String> {
     let mut warnings = Vec::new();

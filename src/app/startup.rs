@@ -21,10 +21,10 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
-use servo::config::{CameraBackend, Config};
 use super::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
+use servo::config::{CameraBackend, Config};
 
 pub enum StartError {
     /// Bad config, missing device, busy port, camera that cannot do the format: exit 2.
@@ -237,7 +237,10 @@ fn print_start_moves(cfg: &Config) {
     };
     let start_moves = cfg.serial.origin_on_start || cfg.serial.start_position.is_some();
     if let (true, Some(speed)) = (start_moves, cfg.control.speed) {
-        would(Command::Speed(speed), "start-up: the speed before the start moves");
+        would(
+            Command::Speed(speed),
+            "start-up: the speed before the start moves",
+        );
     }
     if cfg.serial.origin_on_start {
         would(Command::Nest, "serial.origin_on_start");

@@ -84,9 +84,7 @@ fn probe_prints_the_settings_the_raw_replies_the_status_by_name_and_the_pose() {
     eprintln!("{stdout}");
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     for want in [
-        format!(
-            "port: {serial} baud=9600 data_bits=8 parity=even stop_bits=2 flow_control=none"
-        ),
+        format!("port: {serial} baud=9600 data_bits=8 parity=even stop_bits=2 flow_control=none"),
         "stale input: none".into(),
         r#"ER reply: "0\r""#.into(),
         "ER status: 0 (no error)".into(),
@@ -109,7 +107,10 @@ fn probe_of_a_port_that_answers_nothing_or_garbage_is_one_line_and_exit_2() {
         "",
     );
     let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
-    one_line_exit_2(&out, &["no reply to ER", "within 400 ms", "expected an error code"]);
+    one_line_exit_2(
+        &out,
+        &["no reply to ER", "within 400 ms", "expected an error code"],
+    );
     assert_eq!(received(&silent), ["ER"], "nothing after the unanswered ER");
 
     let garbage = start_rig(|c| c.controller.faults.garbage_reply_at_command = Some(0));
@@ -120,7 +121,10 @@ fn probe_of_a_port_that_answers_nothing_or_garbage_is_one_line_and_exit_2() {
         "",
     );
     let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
-    one_line_exit_2(&out, &[r##"received "#?\xfe*E\r""##, "expected an error code"]);
+    one_line_exit_2(
+        &out,
+        &[r##"received "#?\xfe*E\r""##, "expected an error code"],
+    );
     assert_eq!(received(&garbage), ["ER"]);
 }
 
@@ -155,7 +159,10 @@ fn probe_of_a_port_that_answers_without_a_line_end_names_the_bytes() {
     let out = child.wait_with_output().expect("servo-tools runs");
     one_line_exit_2(
         &out,
-        &[r#"received "0" without a line end"#, "expected an error code"],
+        &[
+            r#"received "0" without a line end"#,
+            "expected an error code",
+        ],
     );
 }
 
@@ -178,7 +185,10 @@ fn jog_moves_the_joint_asked_by_the_step_asked_after_sp_and_refuses_a_step_out_o
     let stdout = text(&out.stdout);
     eprintln!("{stdout}");
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(stdout.contains("joint 2 +2.00°: MJ 0,2,0,0,0 — send? [y/N]"), "{stdout}");
+    assert!(
+        stdout.contains("joint 2 +2.00°: MJ 0,2,0,0,0 — send? [y/N]"),
+        "{stdout}"
+    );
     assert_eq!(
         received(&rig),
         ["ER", "WH", "SP 2", "ER", "MJ 0,2,0,0,0", "ER", "WH"],
@@ -207,10 +217,16 @@ fn jog_moves_the_joint_asked_by_the_step_asked_after_sp_and_refuses_a_step_out_o
     eprintln!("{stdout}");
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(
-        stdout.contains("refused by the guards: joint 1 +2.00° would leave the joint window [-1.00, 1.50]°"),
+        stdout.contains(
+            "refused by the guards: joint 1 +2.00° would leave the joint window [-1.00, 1.50]°"
+        ),
         "{stdout}"
     );
-    assert_eq!(received(&tight), ["ER", "WH", "SP 2", "ER"], "no motion sent");
+    assert_eq!(
+        received(&tight),
+        ["ER", "WH", "SP 2", "ER"],
+        "no motion sent"
+    );
 }
 
 #[test]

@@ -142,7 +142,9 @@ fn jog(args: &Args) -> Result<(), Failure> {
                 continue;
             }
         };
-        let text = String::from_utf8_lossy(&released.line).trim_end().to_string();
+        let text = String::from_utf8_lossy(&released.line)
+            .trim_end()
+            .to_string();
         println!(
             "joint {} {:+.2}°: {text} — send? [y/N]",
             joint + 1,
@@ -261,7 +263,12 @@ impl Jog {
         let _ = self.seams.next_frame(self.frame_timeout_us);
         let span = self.control.reply_timeout.span_us(max_centideg);
         self.seams
-            .request(line, span, self.control.settle_frames, self.frame_timeout_us)
+            .request(
+                line,
+                span,
+                self.control.settle_frames,
+                self.frame_timeout_us,
+            )
             .map_err(|reason| {
                 let why = self
                     .seams

@@ -237,7 +237,14 @@ pub fn pose_text(wh: &servo_hal::reply::WhReply) -> String {
             format!("{}({name})", f as char)
         })
         .collect();
-    s += &format!("flags={}", if flags.is_empty() { "none".into() } else { flags.join(",") });
+    s += &format!(
+        "flags={}",
+        if flags.is_empty() {
+            "none".into()
+        } else {
+            flags.join(",")
+        }
+    );
     s
 }
 
