@@ -9,10 +9,13 @@
 //! send"): the start batch is then a bare `ER`, which is sent, so that the loop reaches the
 //! first motion decision with the arm's real status; that motion is printed and held back.
 //!
-//! Note for `--step` on a live camera (V4L2 or a realtime rig): frame time runs on while the
-//! prompt waits, so a pause longer than `control.frame_timeout_us` ends the run with
-//! `frame_timeout` on the next frame (nothing is sent then). The built-in rig's time moves
-//! only with frames, so it waits for the operator without limit.
+//! On a live camera (V4L2 or a realtime rig) frame time runs on while the prompt waits: a
+//! confirmed batch is released as [`Release::SendAfterPause`], so the frame watchdog does not
+//! take the pause for a stalled camera and the move's reply deadline and shortest time count
+//! from the first frame after the write. Frames a V4L2 driver captured during the pause (up
+//! to its buffer count) come first and show the arm before the move: harmless while `ER` is
+//! held until the move ends; if the arm answers `ER` early, set `control.motion_base_us`.
+//! The built-in rig's time moves only with frames.
 use std::io::{BufRead, Write};
 
 use servo::control::Telemetry;
@@ -78,7 +81,7 @@ fn ask(batch: &[u8]) -> Release {
             Ok(_) => {}
         }
         match line.trim() {
-            "" => return Release::Send,
+            "" => return Release::SendAfterPause,
             "q" | "Q" => {
                 println!("step: stopped by the operator, nothing more is sent");
                 return Release::Stop;

@@ -87,6 +87,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     /// The outstanding request and the settle count (the handshake's rules).
     exchange: Exchange,
     last_frame: Option<(u32, u64)>,
+    /// The host blocked after the last decision ([`Controller::host_paused`]).
+    paused: bool,
     done_count: u16,
     iteration: u32,
     fault: Option<FaultReason>,
@@ -170,6 +172,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             handshake_sent: false,
             exchange: Exchange::new(),
             last_frame: None,
+            paused: false,
             done_count: 0,
             iteration: 0,
             fault: None,
@@ -213,6 +216,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     /// `reply_timeout`).
     pub fn request_stop(&mut self) {
         self.stop_requested = true;
+    }
+
+    /// The host blocked between this frame's decision and its write (an operator's
+    /// confirmation) for a time the controller cannot know: on the next frame the frame
+    /// watchdog does not judge the gap (the order is still checked), and the outstanding
+    /// request's deadline and shortest move time count from that frame.
+    pub fn host_paused(&mut self) {
+        self.paused = true;
     }
     pub fn approach_policy(&self) -> &A {
         &self.approach
@@ -273,11 +284,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             if f.seq <= seq || f.t_us <= t {
                 return self.fault(FaultReason::FrameOrder);
             }
-            if f.t_us - t > self.settings.frame_timeout_us {
+            if !self.paused && f.t_us - t > self.settings.frame_timeout_us {
                 return self.fault(FaultReason::FrameTimeout);
             }
         }
         self.last_frame = Some((f.seq, f.t_us));
+        if core::mem::take(&mut self.paused) {
+            self.exchange.rebase(f.t_us);
+        }
 
         // Reply handling, reply watchdog and settle frames: the handshake's rules.
         let effector = usable(f.get(Marker::Effector)).map(|b| [b.cx, b.cy]);

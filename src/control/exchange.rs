@@ -59,6 +59,8 @@ impl StopRule {
 /// The outstanding request, the settle count and the stop check (see the module doc).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Exchange {
+    /// Frame time the outstanding request went out with.
+    sent_us: Option<u64>,
     /// Frame time after which the outstanding request's reply is overdue (and, after the
     /// reply, by which the image must have agreed that the arm stopped).
     deadline_us: Option<u64>,
@@ -84,6 +86,7 @@ impl Exchange {
     /// Nothing outstanding, nothing to settle.
     pub const fn new() -> Self {
         Exchange {
+            sent_us: None,
             deadline_us: None,
             settle_left: 0,
             stopping: None,
@@ -97,6 +100,7 @@ impl Exchange {
     /// at least `min_motion_us`.
     pub fn sent(&mut self, t_us: u64, span_us: u64, min_motion_us: u64) {
         let deadline = t_us.saturating_add(span_us);
+        self.sent_us = Some(t_us);
         self.deadline_us = Some(deadline);
         self.stopping = Some(Stopping {
             earliest_us: t_us.saturating_add(min_motion_us),
@@ -170,9 +174,26 @@ impl Exchange {
         Ok(Phase::Ready)
     }
 
+    /// The outstanding request went out later than the frame it was decided on (the host
+    /// paused before writing it): its deadline and shortest move time count from `t_us` (the
+    /// first frame after the write, which is later) instead. Nothing outstanding: no effect.
+    pub fn rebase(&mut self, t_us: u64) {
+        let Some(sent) = self.sent_us else { return };
+        let shift = t_us.saturating_sub(sent);
+        self.sent_us = Some(sent.saturating_add(shift));
+        if let Some(d) = &mut self.deadline_us {
+            *d = d.saturating_add(shift);
+        }
+        if let Some(s) = &mut self.stopping {
+            s.earliest_us = s.earliest_us.saturating_add(shift);
+            s.deadline_us = s.deadline_us.saturating_add(shift);
+        }
+    }
+
     /// Forget the outstanding request, the settle count and the stop check (the run has
     /// faulted: nothing will be waited for).
     pub fn abandon(&mut self) {
+        self.sent_us = None;
         self.deadline_us = None;
         self.settle_left = 0;
         self.stopping = None;
@@ -331,6 +352,35 @@ mod tests {
         // It stops: two frames within still_px of the first still one.
         assert_eq!(x.frame(80, None, at(1.8), &rule), Ok(Phase::Settling));
         assert_eq!(x.frame(90, None, at(1.9), &rule), Ok(Phase::Ready));
+    }
+
+    /// A request written after a pause counts from the first frame after it.
+    #[test]
+    fn a_rebased_request_counts_from_the_later_frame() {
+        let mut x = Exchange::new();
+        x.sent(100, 50, 30);
+        x.rebase(1_000);
+        // Without the rebase the deadline (150) would have passed long ago.
+        assert_eq!(x.deadline_us(), Some(1_050));
+        assert_eq!(
+            x.frame(1_010, None, None, &StopRule::settle(0)),
+            Ok(Phase::Awaiting)
+        );
+        assert_eq!(
+            x.frame(1_020, OK, None, &StopRule::settle(0)),
+            Ok(Phase::Replied)
+        );
+        // The shortest move time (30) counts from 1000 too.
+        assert_eq!(
+            x.frame(1_025, None, None, &StopRule::settle(0)),
+            Ok(Phase::Settling)
+        );
+        assert_eq!(
+            x.frame(1_030, None, None, &StopRule::settle(0)),
+            Ok(Phase::Ready)
+        );
+        x.rebase(5_000);
+        assert_eq!(x.deadline_us(), None, "nothing outstanding: no effect");
     }
 
     #[test]

@@ -36,6 +36,11 @@ use crate::perception::{Features, Perception};
 pub enum Release {
     /// Write it (the default).
     Send,
+    /// Write it; the host blocked for a while before saying so (an operator's confirmation),
+    /// during which frame time may have run on (a live camera): the next frame's gap is not
+    /// taken for a camera fault, and the move's reply deadline and shortest time count from
+    /// that frame instead of the decision frame.
+    SendAfterPause,
     /// Do not write it: the run ends here with [`Ending::Stopped`] and nothing is sent again
     /// (a dry run's first batch, an operator's `q` at a step-by-step confirmation).
     Stop,
@@ -240,7 +245,15 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
         }
         let mut written = out.batch;
         let mut ending = None;
-        if !written.is_empty() && edges.release(&written, &out.telemetry) == Release::Stop {
+        let release = if written.is_empty() {
+            Release::Send
+        } else {
+            edges.release(&written, &out.telemetry)
+        };
+        if release == Release::SendAfterPause {
+            self.controller.host_paused();
+        }
+        if release == Release::Stop {
             // Held back by the host: nothing is written, and nothing will be (the controller
             // still waits for the reply of a batch that never went out: the run ends here).
             self.controller.request_stop();

@@ -396,3 +396,66 @@ fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
     camera.done();
     link.done();
 }
+
+/// Edges that confirm every batch after an operator's pause ([`Release::SendAfterPause`]).
+struct Paused;
+
+impl Edges for Paused {
+    fn release(&mut self, _batch: &[u8], _telemetry: &Telemetry) -> Release {
+        Release::SendAfterPause
+    }
+}
+
+/// A live camera's time runs on while the host waits for the operator: the frame after the
+/// pause is 10 s later. With [`Release::SendAfterPause`] that is neither a stalled camera
+/// nor a late reply; with a plain `Send` it is the frame watchdog's fault.
+#[test]
+fn a_pause_before_the_write_is_not_a_camera_or_reply_fault() {
+    let pause_us = 10_000_000;
+    let camera = |n: u32| -> Vec<CameraStep> {
+        frames(n, &scene(30.0))
+            .into_iter()
+            .map(|mut s| {
+                if let CameraStep::Frame { seq, t_us, .. } = &mut s {
+                    if *seq >= 5 {
+                        *t_us += pause_us;
+                    }
+                }
+                s
+            })
+            .collect()
+    };
+    let mut p = perception();
+    let link = std::vec![
+        nothing(),
+        LinkStep::write("SP 4\rER\r"),
+        LinkStep::read("0\r"),
+        nothing(),
+        nothing(), // frame 4: the first move, confirmed after the pause
+        LinkStep::write("MJ 0,1,0,0,0\rER\r"),
+        nothing(),             // frame 5 (10 s later): awaiting
+        LinkStep::read("0\r"), // frame 6: reply
+        nothing(),             // frame 7: settle
+        nothing(),             // frame 8: decision → the second move
+        LinkStep::write("MJ 0,1,0,0,0\rER\r"),
+    ];
+    let mut r = runner(camera(8), link, &mut p, Nudge, Some(8));
+    while let Step::Frame(_) = r.step_with(&mut Paused) {}
+    assert_eq!(r.ending(), Some(Ending::MaxFrames));
+    assert_eq!(r.result().iterations, 2);
+    used_up(r);
+
+    // The negative control: the same frames, the batch sent as if no time had passed.
+    let link = std::vec![
+        nothing(),
+        LinkStep::write("SP 4\rER\r"),
+        LinkStep::read("0\r"),
+        nothing(),
+        nothing(),
+        LinkStep::write("MJ 0,1,0,0,0\rER\r"),
+        nothing(), // frame 5 (10 s later): the watchdog trips
+    ];
+    let mut r = runner(camera(5), link, &mut p, Nudge, Some(8));
+    while let Step::Frame(_) = r.step() {}
+    assert_eq!(r.ending(), Some(Ending::Fault(FaultReason::FrameTimeout)));
+}
