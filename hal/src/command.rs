@@ -14,6 +14,11 @@
 //!   trailing fraction zeros stripped (and the point with them), no plus sign, no leading
 //!   zeros, never `-0`: `MJ 1.5,-0.25,0,0,0\r`. The magnitude after rounding must be
 //!   ≤ 999.99 and the value finite, else [`EncodeError`].
+//! - MJ's angles may be written coarser: [`Command::encode_with`] rounds them (half away from
+//!   zero) to `mj_decimals` fraction digits (0, 1 or 2: 1°, 0.1°, 0.01°) and never writes
+//!   more digits than that (trailing zeros are still stripped; 0 decimals: no `.` at all).
+//!   The controller's own resolution is a setting on both sides (RV-M1: 0.1°; the E3J's is
+//!   unconfirmed); [`fraction_digits`] tells how fine a received line is written.
 //! - `parse` accepts exactly what `encode` writes, plus optional spaces after commas and
 //!   numbers with fewer or more-than-stripped digits (`1.50`, `01` are accepted, three
 //!   fraction digits are not). Mnemonics are upper case only.
@@ -32,6 +37,8 @@ pub const DJ_MAX_JOINT: u8 = 6;
 pub const POSITION_RANGE: core::ops::RangeInclusive<u16> = 1..=999;
 /// Highest speed `SP` accepts.
 pub const SP_MAX: u8 = 30;
+/// Most fraction digits a number on the wire may have (and the finest MJ resolution, 0.01°).
+pub const MAX_DECIMALS: u8 = 2;
 
 /// One Movemaster command.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,6 +91,8 @@ pub enum EncodeError {
     BadPosition(u16),
     /// `SP` speed above 30.
     BadSpeed(u8),
+    /// MJ decimals other than 0, 1 or 2.
+    BadDecimals(u8),
 }
 
 impl fmt::Display for EncodeError {
@@ -97,6 +106,9 @@ impl fmt::Display for EncodeError {
             EncodeError::BadJoint(j) => write!(f, "DJ joint {j} is outside 1..={DJ_MAX_JOINT}"),
             EncodeError::BadPosition(p) => write!(f, "position {p} is outside 1..=999"),
             EncodeError::BadSpeed(s) => write!(f, "speed {s} is above {SP_MAX}"),
+            EncodeError::BadDecimals(d) => {
+                write!(f, "MJ decimals {d} is not 0, 1 or {MAX_DECIMALS}")
+            }
         }
     }
 }
@@ -181,8 +193,18 @@ impl Command {
         )
     }
 
-    /// The wire bytes of this command, CR terminator included (format in the module doc).
+    /// The wire bytes of this command, CR terminator included (format in the module doc),
+    /// every number at the finest resolution (0.01).
     pub fn encode(&self) -> Result<CommandLine, EncodeError> {
+        self.encode_with(MAX_DECIMALS)
+    }
+
+    /// [`Command::encode`], with MJ's angles rounded to `mj_decimals` fraction digits (0, 1
+    /// or 2; other numbers keep two). Anything else than 0..=2 is [`EncodeError::BadDecimals`].
+    pub fn encode_with(&self, mj_decimals: u8) -> Result<CommandLine, EncodeError> {
+        if mj_decimals > MAX_DECIMALS {
+            return Err(EncodeError::BadDecimals(mj_decimals));
+        }
         let mut line = CommandLine::new();
         // Capacity: the longest line (MJ with 6 × "-999.99") is 51 bytes < 64, so pushes into
         // `line` cannot fail; `push_bytes` still maps failure to an error instead of panicking.
@@ -197,7 +219,7 @@ impl Command {
                     if i > 0 {
                         push_bytes(&mut line, b",")?;
                     }
-                    push_number(&mut line, d, i as u8)?;
+                    push_number_at(&mut line, d, i as u8, mj_decimals)?;
                 }
             }
             Command::TurnJoint { joint, degrees } => {
@@ -383,11 +405,42 @@ fn to_hundredths_field(v: f32, field: u8) -> Result<i32, EncodeError> {
 }
 
 fn push_number(line: &mut CommandLine, v: f32, field: u8) -> Result<(), EncodeError> {
+    push_number_at(line, v, field, MAX_DECIMALS)
+}
+
+/// `v` rounded half away from zero to `decimals` (0..=2) fraction digits, written with at
+/// most that many (trailing zeros stripped).
+fn push_number_at(
+    line: &mut CommandLine,
+    v: f32,
+    field: u8,
+    decimals: u8,
+) -> Result<(), EncodeError> {
     let h = to_hundredths_field(v, field)?;
-    if h < 0 {
+    // Hundredths per step of the resolution: 100 (1°), 10 (0.1°) or 1 (0.01°).
+    let step: u32 = match decimals {
+        0 => 100,
+        1 => 10,
+        _ => 1,
+    };
+    let a = h.unsigned_abs();
+    // Round the exact value again at the coarser step (not the already rounded hundredths,
+    // which could round twice: 0.149 → 0.15 → 0.2).
+    let a = if step == 1 {
+        a
+    } else {
+        let x = f64::from(v) * 100.0 / f64::from(step);
+        let x = if x < 0.0 { -x } else { x };
+        // 0 ≤ x ≤ 99_999.5 / step (checked above): the truncating cast of x + 0.5 is the
+        // rounding half away from zero, and cannot saturate.
+        ((x + 0.5) as u32) * step
+    };
+    if a > MAX_HUNDREDTHS.unsigned_abs() {
+        return Err(EncodeError::OutOfRange { field });
+    }
+    if h < 0 && a != 0 {
         push_bytes(line, b"-")?;
     }
-    let a = h.unsigned_abs();
     push_uint(line, a / 100)?;
     let frac = a % 100;
     if frac != 0 {
@@ -401,6 +454,26 @@ fn push_number(line: &mut CommandLine, v: f32, field: u8) -> Result<(), EncodeEr
         }
     }
     Ok(())
+}
+
+/// The most fraction digits any number of `line` is written with (0 when none has a `.`):
+/// how fine a received line's numbers are, as written (`1.50` counts 2).
+pub fn fraction_digits(line: &[u8]) -> u8 {
+    let mut most = 0u8;
+    let mut digits: Option<u8> = None;
+    for &b in line {
+        match (b, digits) {
+            (b'.', _) => digits = Some(0),
+            (b'0'..=b'9', Some(n)) => {
+                let n = n.saturating_add(1);
+                most = most.max(n);
+                digits = Some(n);
+            }
+            (b'0'..=b'9', None) => {}
+            _ => digits = None,
+        }
+    }
+    most
 }
 
 /// The argument part after the mnemonic: exactly one space, then at least one byte.
@@ -542,6 +615,50 @@ mod tests {
             });
             assert_eq!(&line[5..line.len() - 1], want, "value {v}");
         }
+    }
+
+    #[test]
+    fn mj_decimals_round_and_never_write_more_digits() {
+        let c = mj([1.25, -0.149, 0.04, -0.05, 12.0]);
+        let at = |d: u8| match c.encode_with(d) {
+            Ok(l) => l,
+            Err(e) => panic!("decimals {d}: {e}"),
+        };
+        assert_eq!(&at(2)[..], b"MJ 1.25,-0.15,0.04,-0.05,12\r");
+        // One decimal: the exact value is rounded (−0.149 → −0.1, not −0.15 → −0.2), half away
+        // from zero (−0.05 → −0.1), and a value that rounds to zero is never `-0`.
+        assert_eq!(&at(1)[..], b"MJ 1.3,-0.1,0,-0.1,12\r");
+        assert_eq!(&at(0)[..], b"MJ 1,0,0,0,12\r");
+        assert_eq!(&c.encode().unwrap()[..], &at(2)[..]);
+        for d in 0..=2u8 {
+            let line = at(d);
+            assert!(fraction_digits(&line) <= d, "decimals {d}");
+            assert!(Command::parse(&line[..line.len() - 1]).is_ok());
+        }
+        assert_eq!(c.encode_with(3), Err(EncodeError::BadDecimals(3)));
+        // DJ keeps two decimals whatever MJ's setting is.
+        let dj = Command::TurnJoint {
+            joint: 1,
+            degrees: 1.25,
+        };
+        assert_eq!(&dj.encode_with(0).unwrap()[..], b"DJ 1,1.25\r");
+        // Range: 999.96 is 999.96 at two decimals, 1000 (out of range) at one.
+        let big = mj([999.96, 0.0, 0.0, 0.0, 0.0]);
+        assert!(big.encode_with(2).is_ok());
+        assert_eq!(
+            big.encode_with(1),
+            Err(EncodeError::OutOfRange { field: 0 })
+        );
+    }
+
+    #[test]
+    fn fraction_digits_count_what_is_written() {
+        assert_eq!(fraction_digits(b"MJ 1,2,3,4,5"), 0);
+        assert_eq!(fraction_digits(b"MJ 1.5,2,3,4,5"), 1);
+        assert_eq!(fraction_digits(b"MJ 1.5,2,-3.25,4,5"), 2);
+        assert_eq!(fraction_digits(b"MJ 1.50,2,3,4,5"), 2);
+        assert_eq!(fraction_digits(b"MJ 1.5, 2.125"), 3);
+        assert_eq!(fraction_digits(b""), 0);
     }
 
     #[test]
@@ -762,6 +879,24 @@ mod tests {
                 }
                 // Re-encoding the parsed command gives the same bytes.
                 let again = back.encode().map_err(|e| TestCaseError::fail(format!("{e}")))?;
+                prop_assert_eq!(&line[..], &again[..]);
+            }
+
+            #[test]
+            fn mj_at_any_decimals_round_trips_at_that_resolution(
+                d in proptest::array::uniform5(-999.4f32..=999.4f32),
+                decimals in 0u8..=MAX_DECIMALS,
+            ) {
+                let c = Command::MoveJoints { deltas: [d[0], d[1], d[2], d[3], d[4], 0.0], fields: 5 };
+                let line = c.encode_with(decimals).map_err(|e| TestCaseError::fail(format!("{e}")))?;
+                prop_assert!(fraction_digits(&line) <= decimals);
+                let back = Command::parse(&line[..line.len() - 1])
+                    .map_err(|e| TestCaseError::fail(format!("{e}")))?;
+                let half = 0.5 * [1.0f32, 0.1, 0.01][usize::from(decimals)] + 1e-3;
+                for (a, b) in numbers(&c).iter().zip(numbers(&back).iter()) {
+                    prop_assert!((a - b).abs() <= half, "{} vs {} at {}", a, b, decimals);
+                }
+                let again = back.encode_with(decimals).map_err(|e| TestCaseError::fail(format!("{e}")))?;
                 prop_assert_eq!(&line[..], &again[..]);
             }
 

@@ -32,6 +32,12 @@ pub struct ControllerFaults {
 pub struct ControllerConfig {
     /// Fields an `MJ` must carry: 5 or 6.
     pub mj_fields: u8,
+    /// Most fraction digits an `MJ` number may be written with (0, 1 or 2): the controller's
+    /// resolution. A finer `MJ` is refused with error mode II (ER 2), not rounded. Default 1
+    /// (0.1°): the finest any public source gives for the family (the RV-M1 manual's least
+    /// increment for MJ); a default of 2 would accept what a real E3J may refuse, so that a
+    /// firmware set too fine would pass every rig test and fail on the arm.
+    pub mj_decimals: u8,
     /// `SP` at power-on, 0..=30.
     pub speed: u8,
     /// Joint ranges; a move whose target leaves them is refused.
@@ -96,6 +102,7 @@ impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig {
             mj_fields: 5,
+            mj_decimals: 1,
             speed: 10,
             joint_limits: JointLimits::THESIS,
             start_pose: START_POSE,
@@ -137,6 +144,15 @@ impl ControllerConfig {
             return err(
                 "controller.mj_fields",
                 format!("must be 5 or 6, not {}", self.mj_fields),
+            );
+        }
+        if self.mj_decimals > crate::command::MAX_DECIMALS {
+            return err(
+                "controller.mj_decimals",
+                format!(
+                    "must be 0, 1 or 2 (fraction digits of an MJ angle), not {}",
+                    self.mj_decimals
+                ),
             );
         }
         if self.speed > crate::command::SP_MAX {
@@ -244,6 +260,7 @@ mod tests {
         };
         assert_eq!(bad(|c| c.mj_fields = 4), Err("controller.mj_fields"));
         assert_eq!(bad(|c| c.speed = 31), Err("controller.speed"));
+        assert_eq!(bad(|c| c.mj_decimals = 3), Err("controller.mj_decimals"));
         assert_eq!(
             bad(|c| c.start_pose[2] = 140.0),
             Err("controller.start_pose")

@@ -7,9 +7,9 @@
 
 use super::{
     wh_line, ControllerConfig, ControllerConfigError, Outcome, TranscriptEntry, ER_CODE_COMMAND,
-    ER_CODE_RANGE, GARBAGE_REPLY, MAX_LINE,
+    ER_CODE_RANGE, ER_CODE_RESOLUTION, GARBAGE_REPLY, MAX_LINE,
 };
-use crate::command::{Command, ParseError};
+use crate::command::{fraction_digits, Command, ParseError};
 use crate::reply::{LineAssembler, LineTooLong};
 use crate::sim::kinematics::Joints;
 use std::collections::BTreeMap;
@@ -31,7 +31,8 @@ struct Motion {
 /// What a received line turned into, before execution.
 #[derive(Clone, Copy, Debug)]
 enum Received {
-    Command(Command),
+    /// A valid command, and the most fraction digits its numbers were written with.
+    Command(Command, u8),
     Bad(BadLine),
 }
 
@@ -115,7 +116,7 @@ impl FakeController {
             Ok([]) => {}
             Ok(line) => {
                 let received = match Command::parse(line) {
-                    Ok(c) => Received::Command(c),
+                    Ok(c) => Received::Command(c, fraction_digits(line)),
                     Err(e) => Received::Bad(BadLine::Parse(e)),
                 };
                 lines.push((line.to_vec(), received));
@@ -146,7 +147,7 @@ impl FakeController {
     pub fn advance(&mut self, t_us: u64, out: &mut Vec<u8>) {
         while let Some(p) = self.queue.front().copied() {
             if self.busy_until_us > t_us {
-                let er = matches!(p.received, Received::Command(Command::ErrorRead));
+                let er = matches!(p.received, Received::Command(Command::ErrorRead, _));
                 if self.cfg.er_answers_at_once && er {
                     // Answered while the arm still moves (`er_answers_at_once`): when it was
                     // received, or when the motion it waited behind started, whichever is later.
@@ -324,7 +325,7 @@ impl FakeController {
         let outcome = match p.received {
             Received::Bad(BadLine::Parse(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
             Received::Bad(BadLine::TooLong(e)) => self.refuse(ER_CODE_COMMAND, format!("{e}")),
-            Received::Command(c) => self.execute_command(c, index, at, out),
+            Received::Command(c, digits) => self.execute_command(c, digits, index, at, out),
         };
         if let Some(e) = self.transcript.get_mut(p.entry) {
             e.executed_us = Some(at);
@@ -332,7 +333,14 @@ impl FakeController {
         }
     }
 
-    fn execute_command(&mut self, c: Command, index: u32, at: u64, out: &mut Vec<u8>) -> Outcome {
+    fn execute_command(
+        &mut self,
+        c: Command,
+        digits: u8,
+        index: u32,
+        at: u64,
+        out: &mut Vec<u8>,
+    ) -> Outcome {
         if c.is_motion() && self.error_code != 0 {
             let code = self.error_code;
             return Outcome::Refused {
@@ -364,9 +372,18 @@ impl FakeController {
                         ),
                     );
                 }
+                if digits > self.cfg.mj_decimals {
+                    return self.refuse(
+                        ER_CODE_RESOLUTION,
+                        format!(
+                            "MJ written with {digits} fraction digits, this controller takes {}",
+                            self.cfg.mj_decimals
+                        ),
+                    );
+                }
                 let mut to = self.joints;
                 for i in 0..5 {
-                    to[i] += f64::from(deltas[i]);
+                    to[i] += exact_deg(deltas[i]);
                 }
                 self.move_to(to, at)
             }
@@ -376,7 +393,7 @@ impl FakeController {
                         .refuse(ER_CODE_COMMAND, format!("no joint {joint} on a 5-axis arm"));
                 }
                 let mut to = self.joints;
-                to[usize::from(joint - 1)] += f64::from(degrees);
+                to[usize::from(joint - 1)] += exact_deg(degrees);
                 self.move_to(to, at)
             }
             Command::MovePosition(n) => match self.positions.get(&n).copied() {
@@ -426,6 +443,12 @@ impl FakeController {
             }
         }
     }
+}
+
+/// The decimal a parsed wire number stands for, as the nearest f64 (the parser's f32 is
+/// only the nearest f32 of it: `29.9` would arrive as 29.899999998509884).
+fn exact_deg(v: f32) -> f64 {
+    crate::command::to_hundredths(v).map_or(f64::from(v), |h| f64::from(h) / 100.0)
 }
 
 #[cfg(test)]
@@ -661,6 +684,56 @@ mod tests {
         assert_eq!(c.target_joints()[0], 1.0);
         send(&mut c, b"MJ 1,0,0,0,0\r", 10_000_000);
         assert_eq!(c.error_code(), ER_CODE_COMMAND);
+    }
+
+    #[test]
+    fn mj_finer_than_the_resolution_is_refused_with_error_mode_ii() {
+        let at = |d: u8| {
+            ctl(ControllerConfig {
+                mj_decimals: d,
+                ..Default::default()
+            })
+        };
+        // Default 1 decimal: 0.1° moves, hundredths refused (also `1.50`: digits as written).
+        let mut c = ctl(ControllerConfig::default());
+        assert_eq!(c.config().mj_decimals, 1);
+        send(&mut c, b"MJ 1.5,-0.1,0,0,0\r", 0);
+        assert_eq!(c.error_code(), 0);
+        assert_eq!(c.target_joints(), [1.5, 29.9, 90.0, 0.0, 0.0]);
+        for (i, line) in [&b"MJ 0,0.25,0,0,0\rER\r"[..], b"MJ 0,1.50,0,0,0\rER\r"]
+            .iter()
+            .enumerate()
+        {
+            let mut c = at(1);
+            let r = adv_then(&mut c, line);
+            assert_eq!(r, vec![ER_CODE_RESOLUTION], "case {i}");
+            assert_eq!(ER_CODE_RESOLUTION, 2);
+            assert_eq!(c.target_joints(), START_POSE, "the arm stays, case {i}");
+            assert!(
+                matches!(&c.transcript()[0].outcome, Outcome::Refused { code: 2, reason } if reason.contains("fraction digits")),
+                "{}",
+                c.transcript()[0]
+            );
+        }
+        // Whole degrees only.
+        let mut c = at(0);
+        assert_eq!(adv_then(&mut c, b"MJ 0,0.5,0,0,0\rER\r"), vec![2]);
+        let mut c = at(0);
+        assert_eq!(adv_then(&mut c, b"MJ 0,5,0,0,0\rER\r"), vec![0]);
+        // Two decimals: hundredths taken, exactly.
+        let mut c = at(2);
+        assert_eq!(adv_then(&mut c, b"MJ 0,0.25,0,-0.01,0\rER\r"), vec![0]);
+        assert_eq!(c.target_joints(), [0.0, 30.25, 90.0, -0.01, 0.0]);
+        // DJ is not MJ: its resolution is not this setting's.
+        let mut c = at(0);
+        assert_eq!(adv_then(&mut c, b"DJ 2,0.25\rER\r"), vec![0]);
+    }
+
+    /// Send `bytes` at 0, let every motion finish, return the ER codes answered.
+    fn adv_then(c: &mut FakeController, bytes: &[u8]) -> Vec<i32> {
+        let mut r = send(c, bytes, 0);
+        r.extend(adv(c, 100_000_000));
+        r.iter().map(|l| er_code(l)).collect()
     }
 
     #[test]

@@ -39,6 +39,9 @@
 //! - `NT` moves to `nest_pose`, `OG` to `origin_pose`; `HE n` stores the current joints as
 //!   position n, `MO n` moves there (undefined n is a command error).
 //! - MJ must carry `mj_fields` fields (5 or 6); a 6th field (no 6th axis on the E3J) is ignored.
+//!   An MJ number written with more fraction digits than `mj_decimals` (default 1: 0.1°) is
+//!   refused with [`ER_CODE_RESOLUTION`] (2, error mode II, like a position error): the arm
+//!   stays, nothing is rounded silently.
 //!   `DJ n` accepts joints 1..=5.
 //!
 //! # Layout
@@ -77,6 +80,9 @@ pub const ER_CODE_COMMAND: i32 = 2;
 /// reports position errors like command errors, as error mode II (max-hans/movemaster-lib:
 /// 1 = hardware error, 2 = position or format error).
 pub const ER_CODE_RANGE: i32 = 2;
+/// `ER` code: an MJ number finer than the controller's resolution (`mj_decimals`); refused.
+/// Error mode II, like a position or format error (no public source gives the real code).
+pub const ER_CODE_RESOLUTION: i32 = 2;
 /// Bytes answered instead of a reply when `garbage_reply_at_command` fires.
 pub const GARBAGE_REPLY: &[u8] = b"#?\xfe*E\r";
 /// Longest line the controller assembles; longer lines are a command error.
