@@ -167,6 +167,44 @@ fn wrong_type_is_named() {
 }
 
 #[test]
+fn mj_decimals_other_than_0_1_2_is_named() {
+    let dir = tempdir();
+    let pty = Pty::new();
+    let socket = dir.path().join("cam.sock");
+    for (i, v) in ["3", "255"].iter().enumerate() {
+        let cfg = ConfigText::sim(&pty.path, &socket).set("control", &format!("mj_decimals = {v}"));
+        let path = cfg.write(dir.path(), &format!("decimals{i}.toml"));
+        let out = servo(&["--config", path_str(&path)]);
+        assert_bad_input(
+            &out,
+            &[path_str(&path), "control.mj_decimals", "must be 0, 1 or 2"],
+        );
+        pty.assert_nothing_sent(&format!("mj_decimals = {v}"));
+    }
+    // Not even a u8: the TOML error names the key.
+    let cfg = ConfigText::sim(&pty.path, &socket).set("control", "mj_decimals = -1");
+    let path = cfg.write(dir.path(), "decimals_neg.toml");
+    let out = servo(&["--config", path_str(&path)]);
+    assert_bad_input(&out, &[path_str(&path), "mj_decimals"]);
+    pty.assert_nothing_sent("mj_decimals = -1");
+    // A step bound below the resolution could only round to no move.
+    let cfg = ConfigText::sim(&pty.path, &socket)
+        .set("control", "mj_decimals = 0")
+        .set("control", "step_bound_deg = [3.0, 0.5, 3.0, 3.0, 3.0]");
+    let path = cfg.write(dir.path(), "decimals_bound.toml");
+    let out = servo(&["--config", path_str(&path)]);
+    assert_bad_input(
+        &out,
+        &[
+            path_str(&path),
+            "control.step_bound_deg[1]",
+            "below the MJ resolution",
+        ],
+    );
+    pty.assert_nothing_sent("step bound below the resolution");
+}
+
+#[test]
 fn joint_limits_with_min_not_below_max_are_named() {
     let dir = tempdir();
     let pty = Pty::new();

@@ -52,6 +52,8 @@ fn get<'a>(t: &'a toml::Table, dotted: &str) -> &'a toml::Value {
 fn print_config_of_the_default_reads_back() {
     let t = assert_round_trip(&[], "default.toml");
     assert_eq!(get(&t, "camera.backend").as_str(), Some("builtin"));
+    // MJ's resolution is stated: 0.1° by default (the RV-M1's; the E3J's is unconfirmed).
+    assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
     // Every section is printed, so a technician sees every key.
     for section in [
         "camera",
@@ -96,6 +98,7 @@ fn print_config_of_the_lab_config_reads_back() {
         .map(|v| v.as_float().expect("float"))
         .collect();
     assert_eq!(w, vec![-150.0, 150.0], "lab.toml's W limits survive");
+    assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
 }
 
 /// Every float of a printed config, with its dotted path.

@@ -208,6 +208,9 @@ pub struct ControlConfig {
     pub plane_step_bound_deg: f32,
     pub plane_net: PlaneNetConfig,
     pub mj_fields: u8,
+    /// Fraction digits of MJ's angles: 0 (1°), 1 (0.1°) or 2 (0.01°), the controller's
+    /// resolution (RV-M1: 0.1°; the E3J's is unconfirmed).
+    pub mj_decimals: u8,
     pub speed: Option<u8>,
     pub frame_timeout_us: u64,
     pub reply_timeout_base_us: u64,
@@ -240,6 +243,7 @@ impl Default for ControlConfig {
             plane_step_bound_deg: d.plane_step_bound_deg,
             plane_net: PlaneNetConfig::Ratio,
             mj_fields: d.mj_fields,
+            mj_decimals: d.mj_decimals,
             speed: d.speed,
             frame_timeout_us: d.frame_timeout_us,
             reply_timeout_base_us: d.reply_timeout.base_us,
@@ -548,6 +552,7 @@ impl Config {
                 PlaneNetConfig::Image => PlaneNetVariant::Image,
             },
             mj_fields: c.mj_fields,
+            mj_decimals: c.mj_decimals,
             speed: c.speed,
             frame_timeout_us: c.frame_timeout_us,
             reply_timeout: ReplyTimeout {

@@ -1,8 +1,9 @@
 //! The safety guards between the controller's wishes and the wire (DESIGN.md §4, 1–3).
 //!
 //! Owns: the dead-reckoned joint vector (start pose + the sum of released increments, kept in
-//! whole centidegrees, the wire's resolution, so that it is exact), the per-step bound, the
-//! joint limits minus margin, the refusal of non-finite values, and the encode → re-parse →
+//! whole centidegrees, the wire's finest resolution, so that it is exact), the MJ resolution
+//! (`mj_decimals`: 1°, 0.1° or 0.01°, i.e. 100, 10 or 1 cd), the per-step bound, the joint
+//! limits minus margin, the refusal of non-finite values, and the encode → re-parse →
 //! re-check of every line before release.
 //! Never: releases a line that it has not re-parsed and checked, updates the dead reckoning
 //! with anything but the re-parsed values (what the arm will actually do), or panics.
@@ -10,14 +11,19 @@
 //! Pipeline of [`Guards::guard_move`], per joint j:
 //! 1. any non-finite increment → refused (nothing sent);
 //! 2. clamp to ±`step_bound_deg[j]` (reported: `STEP_BOUND`);
-//! 3. round to the nearest whole centidegree (the bound is itself rounded down to whole
-//!    centidegrees and applied first, so the wire value never exceeds it);
+//! 3. round half away from zero to the MJ resolution (the bound is itself rounded down to the
+//!    resolution and applied first, so the wire value never exceeds it);
 //! 4. clamp so that θ_j + increment stays in `[min+margin, max−margin]` (reported:
-//!    `JOINT_LIMIT` and the joint);
-//! 5. all zero → nothing to send; else encode `MJ`, re-parse it, and check field count, finite,
-//!    bound, window and agreement with step 4 again; any disagreement → refused (`REPARSE`).
+//!    `JOINT_LIMIT` and the joint), towards zero to a multiple of the resolution;
+//! 5. all zero → nothing to send (an increment below half the resolution rounds to zero; the
+//!    controller decides what a move that rounds to nothing means); else encode `MJ` with
+//!    `mj_decimals` fraction digits at most, re-parse it, and check field count, finite,
+//!    resolution, bound, window and agreement with step 4 again; any disagreement → refused
+//!    (`REPARSE`).
 
-use servo_hal::command::{Command, CommandLine, EncodeError, ParseError, MJ_MAX_FIELDS};
+use servo_hal::command::{
+    fraction_digits, Command, CommandLine, EncodeError, ParseError, MJ_MAX_FIELDS,
+};
 
 use super::settings::ControlSettings;
 use super::telemetry::GuardReport;
@@ -61,6 +67,9 @@ pub struct Guards {
     step_bound_cd: [i32; 5],
     window_cd: [(i32, i32); 5],
     mj_fields: u8,
+    mj_decimals: u8,
+    /// The MJ resolution in centidegrees (100, 10 or 1).
+    res_cd: i32,
     theta_cd: [i32; 5],
 }
 
@@ -83,6 +92,8 @@ impl Guards {
             step_bound_cd: settings.step_bound_centideg(),
             window_cd: settings.joint_window_centideg(),
             mj_fields: settings.mj_fields,
+            mj_decimals: settings.mj_decimals,
+            res_cd: settings.mj_resolution_centideg(),
             theta_cd: settings
                 .start_pose_deg
                 .map(super::settings::deg_to_centideg_round),
@@ -119,7 +130,7 @@ impl Guards {
         let mut inc_cd = [0i32; 5];
         for j in 0..5 {
             let bound = self.step_bound_cd[j];
-            let mut cd = round_to_centideg(requested_deg[j], bound);
+            let mut cd = round_to_resolution(requested_deg[j], bound, self.res_cd);
             if requested_deg[j].abs() > self.step_bound_deg[j] {
                 report.flags |= GuardReport::STEP_BOUND;
                 report.step_bound_joints |= 1 << j;
@@ -127,11 +138,11 @@ impl Guards {
             let (lo, hi) = self.window_cd[j];
             let target = self.theta_cd[j] + cd; // both far below i32 range (validated)
             if target > hi {
-                cd = hi - self.theta_cd[j];
+                cd = towards_zero(hi - self.theta_cd[j], self.res_cd);
                 report.flags |= GuardReport::JOINT_LIMIT;
                 report.joint_limit_joints |= 1 << j;
             } else if target < lo {
-                cd = lo - self.theta_cd[j];
+                cd = towards_zero(lo - self.theta_cd[j], self.res_cd);
                 report.flags |= GuardReport::JOINT_LIMIT;
                 report.joint_limit_joints |= 1 << j;
             }
@@ -162,11 +173,14 @@ impl Guards {
     }
 
     fn encode_and_recheck(&self, cmd: &Command, meant_cd: &[i32; 5]) -> Result<Released, Refusal> {
-        let line = cmd.encode().map_err(Refusal::Encode)?;
+        let line = cmd.encode_with(self.mj_decimals).map_err(Refusal::Encode)?;
         let body = match line.split_last() {
             Some((b'\r', body)) => body,
             _ => return Err(Refusal::Mismatch),
         };
+        if fraction_digits(body) > self.mj_decimals {
+            return Err(Refusal::Mismatch);
+        }
         let parsed = Command::parse(body).map_err(Refusal::Reparse)?;
         let Command::MoveJoints { deltas, fields } = parsed else {
             return Err(Refusal::Mismatch);
@@ -183,7 +197,12 @@ impl Guards {
             let cd = wire_to_centideg(deltas[j]);
             let (lo, hi) = self.window_cd[j];
             let target = self.theta_cd[j] + cd;
-            if cd != meant_cd[j] || cd.abs() > self.step_bound_cd[j] || target < lo || target > hi {
+            if cd != meant_cd[j]
+                || cd % self.res_cd != 0
+                || cd.abs() > self.step_bound_cd[j]
+                || target < lo
+                || target > hi
+            {
                 return Err(Refusal::Mismatch);
             }
             sent[j] = cd;
@@ -215,9 +234,10 @@ impl Guards {
     }
 }
 
-/// Clamp `deg` to ±`bound_cd` centidegrees, then round half away from zero to whole
-/// centidegrees. `bound_cd` is whole, so rounding a clamped value never passes it.
-fn round_to_centideg(deg: f32, bound_cd: i32) -> i32 {
+/// Clamp `deg` to ±`bound_cd` centidegrees, then round half away from zero to a multiple of
+/// `res_cd` centidegrees. `bound_cd` is a multiple of `res_cd`, so rounding a clamped value
+/// never passes it.
+fn round_to_resolution(deg: f32, bound_cd: i32, res_cd: i32) -> i32 {
     let x = f64::from(deg) * 100.0;
     let b = f64::from(bound_cd);
     let clamped = if x > b {
@@ -227,7 +247,13 @@ fn round_to_centideg(deg: f32, bound_cd: i32) -> i32 {
     } else {
         x
     };
-    libm::round(clamped) as i32
+    let r = f64::from(res_cd);
+    (libm::round(clamped / r) * r) as i32
+}
+
+/// `cd` rounded towards zero to a multiple of `res_cd` (a clamp at a limit stays inside it).
+fn towards_zero(cd: i32, res_cd: i32) -> i32 {
+    cd - cd % res_cd
 }
 
 #[cfg(test)]
@@ -235,10 +261,12 @@ mod tests {
     use super::*;
 
     /// The tests' settings: the program defaults with a 5° step bound (the numbers below are
-    /// chosen around it).
+    /// chosen around it) at the finest resolution, 0.01° (the other resolutions have their
+    /// own tests).
     fn settings() -> ControlSettings {
         ControlSettings {
             step_bound_deg: [5.0; 5],
+            mj_decimals: 2,
             ..ControlSettings::default()
         }
     }
@@ -281,7 +309,8 @@ mod tests {
 
     #[test]
     fn rounding_never_passes_the_bound() {
-        let mut s = ControlSettings::default();
+        let mut s = settings();
+        s.step_bound_deg = ControlSettings::default().step_bound_deg;
         s.step_bound_deg[1] = 2.345; // 234 whole centidegrees
         let mut g = Guards::new(&s);
         let mut rep = GuardReport::default();
@@ -311,6 +340,68 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(line_str(&r), "MJ 0,2,0,0,0\r");
+    }
+
+    #[test]
+    fn coarser_resolutions_round_bound_and_dead_reckon_exactly() {
+        let at = |d: u8| {
+            Guards::new(&ControlSettings {
+                step_bound_deg: [2.345; 5],
+                mj_decimals: d,
+                ..ControlSettings::default()
+            })
+        };
+        // One decimal: half away from zero, the bound rounded down to 2.3 and applied first.
+        let mut g = at(1);
+        let mut rep = GuardReport::default();
+        let r = g
+            .guard_move(&[0.05, -0.05, 0.04, 2.3449, -9.0], &mut rep)
+            .unwrap()
+            .unwrap();
+        assert_eq!(line_str(&r), "MJ 0.1,-0.1,0,2.3,-2.3\r");
+        assert_eq!(r.sent_centideg, [10, -10, 0, 230, -230]);
+        assert_eq!(rep.step_bound_joints, 0b10000);
+        assert_eq!(g.theta_centideg(), [10, 2990, 9000, 230, -230]);
+        // Whole degrees: no '.', 2.345 → bound 2°, 1.5 → 2, 0.49 → 0.
+        let mut g = at(0);
+        let mut rep = GuardReport::default();
+        let r = g
+            .guard_move(&[1.5, -0.49, 2.345, -1.5, 0.5], &mut rep)
+            .unwrap()
+            .unwrap();
+        assert_eq!(line_str(&r), "MJ 2,0,2,-2,1\r");
+        assert!(!r.line.contains(&b'.'));
+        assert_eq!(g.theta_centideg(), [200, 3000, 9200, -200, 100]);
+        // Everything below half the resolution: nothing to send, nothing changes.
+        let mut rep = GuardReport::default();
+        assert_eq!(
+            g.guard_move(&[0.49, -0.3, 0.0, 0.1, -0.49], &mut rep),
+            Ok(None)
+        );
+        assert_eq!(g.theta_centideg(), [200, 3000, 9200, -200, 100]);
+    }
+
+    #[test]
+    fn a_clamp_at_the_limit_stays_on_the_resolution_and_inside() {
+        // Start at 129.75 (not on the 1° grid); the window ends at 130: at whole degrees no
+        // step fits (0.25° would be needed), at 0.1° 0.2° does.
+        let s = |d: u8| ControlSettings {
+            step_bound_deg: [5.0; 5],
+            start_pose_deg: [0.0, 30.0, 129.75, 0.0, 0.0],
+            mj_decimals: d,
+            ..ControlSettings::default()
+        };
+        let mut g = Guards::new(&s(0));
+        let mut rep = GuardReport::default();
+        assert_eq!(g.guard_move(&[0.0, 0.0, 3.0, 0.0, 0.0], &mut rep), Ok(None));
+        assert_eq!(rep.joint_limit_joints, 0b100);
+        let mut g = Guards::new(&s(1));
+        let r = g
+            .guard_move(&[0.0, 0.0, 3.0, 0.0, 0.0], &mut GuardReport::default())
+            .unwrap()
+            .unwrap();
+        assert_eq!(line_str(&r), "MJ 0,0,0.2,0,0\r");
+        assert_eq!(g.theta_centideg()[2], 12995);
     }
 
     #[test]
@@ -365,7 +456,7 @@ mod tests {
     fn six_field_mj_carries_a_zero_sixth_field() {
         let s = ControlSettings {
             mj_fields: 6,
-            ..ControlSettings::default()
+            ..settings()
         };
         let mut g = Guards::new(&s);
         let mut rep = GuardReport::default();

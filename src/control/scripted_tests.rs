@@ -188,10 +188,11 @@ fn acquire_plane_approach_done_with_exact_bytes() {
     let mut k = to_first_approach_move();
     assert_eq!(k.frame(Some((330.0, 185.0)), OBJ, FIX, Some(0)), "");
     assert_eq!(k.frame(Some((330.0, 185.0)), OBJ, FIX, None), "");
-    // e = (10, −5) → (5, −2.5) → 0.5, 0.25, 0.25. The fixed mark may be hidden in Approach.
+    // e = (10, −5) → (5, −2.5) → 0.5, 0.25, 0.25, sent at the default 0.1° resolution
+    // (half away from zero: 0.25 → 0.3). The fixed mark may be hidden in Approach.
     assert_eq!(
         k.frame(Some((330.0, 185.0)), OBJ, NONE, None),
-        "MJ 0,0.5,0.25,0.25,0\rER\r"
+        "MJ 0,0.5,0.3,0.3,0\rER\r"
     );
     assert_eq!(k.frame(Some((339.0, 181.0)), OBJ, FIX, Some(0)), "");
     assert_eq!(k.frame(Some((339.0, 181.0)), OBJ, FIX, None), "");
@@ -204,10 +205,11 @@ fn acquire_plane_approach_done_with_exact_bytes() {
     assert_eq!(k.frame(G0, OBJ, FIX, None), "");
     assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
     assert_eq!(k.ctl.iteration(), 4);
-    assert_eq!(k.ctl.theta_deg(), [10.0, 32.5, 91.25, 1.25, 0.0]);
+    // Dead reckoning is what went out: 91 + 0.3, 1 + 0.3.
+    assert_eq!(k.ctl.theta_deg(), [10.0, 32.5, 91.3, 1.3, 0.0]);
     assert_eq!(
         k.wire.as_slice(),
-        b"SP 4\rER\rMJ 5,0,0,0,0\rER\rMJ 5,0,0,0,0\rER\rMJ 0,2,1,1,0\rER\rMJ 0,0.5,0.25,0.25,0\rER\r"
+        b"SP 4\rER\rMJ 5,0,0,0,0\rER\rMJ 5,0,0,0,0\rER\rMJ 0,2,1,1,0\rER\rMJ 0,0.5,0.3,0.3,0\rER\r"
     );
     k.checker.finish().unwrap();
 }
@@ -261,7 +263,7 @@ fn hold_on_marker_loss_then_resume_on_the_frame_it_returns() {
     assert_eq!(k.frame(g1, NONE, FIX, None), "");
     assert_eq!(k.tel().state, State::Hold);
     // Both back: resume Approach on that very frame.
-    assert_eq!(k.frame(g1, OBJ, FIX, None), "MJ 0,0.5,0.25,0.25,0\rER\r");
+    assert_eq!(k.frame(g1, OBJ, FIX, None), "MJ 0,0.5,0.3,0.3,0\rER\r");
     assert_eq!(k.tel().state, State::Approach);
     k.checker.finish().unwrap();
 }

@@ -68,6 +68,10 @@ pub struct ControlSettings {
     pub plane_net: PlaneNetVariant,
     /// Fields of an MJ command: 5 (W,S,E,P,R) or 6 (a 6th, always 0).
     pub mj_fields: u8,
+    /// Fraction digits of MJ's angles, the resolution the controller takes: 0 (1°), 1 (0.1°)
+    /// or 2 (0.01°). Every increment is rounded to it before it is sent. The RV-M1 manual
+    /// gives 0.1° as MJ's least increment; no public source gives the E3J's.
+    pub mj_decimals: u8,
     /// `SP n` sent once before anything else; `None` = leave the controller's speed alone.
     pub speed: Option<u8>,
     /// Largest gap between consecutive frame timestamps before Fault.
@@ -123,6 +127,7 @@ impl ControlSettings {
         plane_step_bound_deg: 5.0,
         plane_net: PlaneNetVariant::Ratio,
         mj_fields: 5,
+        mj_decimals: 1,
         speed: Some(4),
         frame_timeout_us: 250_000,
         reply_timeout: ReplyTimeout {
@@ -153,6 +158,10 @@ pub enum Problem {
     OutsideLimits,
     /// The command it implies cannot be encoded on the wire.
     Unencodable,
+    /// Not 0, 1 or 2 (fraction digits of an MJ angle).
+    NotADecimalCount,
+    /// Below the MJ resolution (`mj_decimals`): such a move would round to nothing.
+    BelowResolution,
     /// A network's weights cannot be used.
     Model(MlpBuildError),
 }
@@ -169,6 +178,12 @@ impl core::fmt::Display for Problem {
             }
             Self::OutsideLimits => f.write_str("lies outside the joint limits minus margin"),
             Self::Unencodable => f.write_str("cannot be encoded as a command"),
+            Self::NotADecimalCount => {
+                f.write_str("must be 0, 1 or 2 (fraction digits of an MJ angle: 1°, 0.1° or 0.01°)")
+            }
+            Self::BelowResolution => f.write_str(
+                "is below the MJ resolution (control.mj_decimals): such a move rounds to nothing",
+            ),
             Self::Model(e) => write!(f, "{e}"),
         }
     }
@@ -300,6 +315,23 @@ impl ControlSettings {
         if self.mj_fields != 5 && self.mj_fields != 6 {
             return Err(err("mj_fields", Problem::OutOfRange));
         }
+        if self.mj_decimals > servo_hal::command::MAX_DECIMALS {
+            return Err(err("mj_decimals", Problem::NotADecimalCount));
+        }
+        // A bound below the resolution rounds down to no move at all; a plane tolerance below
+        // half of it leaves plane errors that round to no move (the controller would stall).
+        let res_deg = self.mj_resolution_centideg() as f32 / 100.0;
+        for (j, &b) in self.step_bound_deg.iter().enumerate() {
+            if b < res_deg {
+                return Err(err(STEP_BOUND[j], Problem::BelowResolution));
+            }
+        }
+        if self.plane_step_bound_deg < res_deg {
+            return Err(err("plane_step_bound_deg", Problem::BelowResolution));
+        }
+        if self.plane_tolerance_deg < res_deg / 2.0 {
+            return Err(err("plane_tolerance_deg", Problem::BelowResolution));
+        }
         if let Some(n) = self.speed {
             if Command::Speed(n).encode().is_err() {
                 return Err(err("speed", Problem::Unencodable));
@@ -326,13 +358,25 @@ impl ControlSettings {
         w
     }
 
-    /// The per-joint step bound in whole centidegrees, rounded down.
+    /// The per-joint step bound in centidegrees, rounded down to the MJ resolution.
     pub fn step_bound_centideg(&self) -> [i32; 5] {
+        let res = self.mj_resolution_centideg();
         let mut b = [0i32; 5];
         for (out, &deg) in b.iter_mut().zip(self.step_bound_deg.iter()) {
-            *out = clamp_to_i32(libm::floor(f64::from(deg) * 100.0 + 1e-6));
+            let cd = clamp_to_i32(libm::floor(f64::from(deg) * 100.0 + 1e-6));
+            *out = cd - cd.rem_euclid(res);
         }
         b
+    }
+
+    /// The MJ resolution in centidegrees: 100 (0 decimals), 10 (1) or 1 (2). Meaningful only
+    /// for validated settings (anything above 2 decimals counts as 2).
+    pub fn mj_resolution_centideg(&self) -> i32 {
+        match self.mj_decimals {
+            0 => 100,
+            1 => 10,
+            _ => 1,
+        }
     }
 }
 
@@ -385,6 +429,48 @@ mod tests {
     }
 
     type Case = (fn(&mut ControlSettings), &'static str, Problem);
+
+    #[test]
+    fn mj_decimals_is_checked_and_sets_the_resolution() {
+        let at = |d: u8| ControlSettings {
+            mj_decimals: d,
+            step_bound_deg: [2.345; 5],
+            ..ControlSettings::default()
+        };
+        assert_eq!(ControlSettings::default().mj_decimals, 1);
+        for (d, res, bound) in [(0u8, 100, 200), (1, 10, 230), (2, 1, 234)] {
+            assert_eq!(at(d).validate(), Ok(()), "{d}");
+            assert_eq!(at(d).mj_resolution_centideg(), res);
+            assert_eq!(at(d).step_bound_centideg()[0], bound, "rounded down, {d}");
+        }
+        for bad in [3u8, 9, 255] {
+            let e = at(bad).validate().unwrap_err();
+            assert_eq!(e.field, "mj_decimals");
+            assert_eq!(e.problem, Problem::NotADecimalCount);
+            extern crate std;
+            use std::string::ToString;
+            assert!(e.to_string().contains("must be 0, 1 or 2"), "{e}");
+        }
+        // At whole degrees a 0.5° bound or a 0.4° plane tolerance could only stall.
+        let mut s = at(0);
+        s.step_bound_deg[3] = 0.5;
+        assert_eq!(
+            s.validate(),
+            Err(SettingsError {
+                field: "step_bound_deg[3]",
+                problem: Problem::BelowResolution
+            })
+        );
+        let mut s = at(0);
+        s.plane_tolerance_deg = 0.4;
+        assert_eq!(s.validate().unwrap_err().field, "plane_tolerance_deg");
+        let mut s = at(0);
+        s.plane_step_bound_deg = 0.9;
+        assert_eq!(s.validate().unwrap_err().field, "plane_step_bound_deg");
+        let mut s = at(2);
+        s.plane_tolerance_deg = 0.01;
+        assert_eq!(s.validate(), Ok(()));
+    }
 
     #[test]
     fn each_bad_field_is_named() {
@@ -461,6 +547,7 @@ mod tests {
         s.joint_limits_deg[0] = (-10.004, 10.006);
         s.joint_margin_deg = 0.0;
         s.step_bound_deg[0] = 2.345;
+        s.mj_decimals = 2;
         assert_eq!(s.joint_window_centideg()[0], (-1000, 1000));
         assert_eq!(s.step_bound_centideg()[0], 234);
     }

@@ -107,6 +107,7 @@ fn firmware_defaults() -> ControlSettings {
                 }
             }
             "mj_fields" => c.mj_fields = int(v) as u8,
+            "mj_decimals" => c.mj_decimals = int(v) as u8,
             "speed" => {
                 speed_seen = true;
                 c.speed = Some(int(v) as u8);
@@ -230,6 +231,7 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
         }),
     );
     control.insert("mj_fields".into(), i(c.mj_fields));
+    control.insert("mj_decimals".into(), i(c.mj_decimals));
     if let Some(sp) = c.speed {
         control.insert("speed".into(), i(sp));
     }
