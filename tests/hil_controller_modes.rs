@@ -37,15 +37,16 @@ fn the_thesis_scenario_converges_the_same_with_cr_or_cr_lf_replies() {
 /// answers at once, the firmware's stop check (the effector still on `stop_still_frames`
 /// frames in a row after the reply) keeps every decision off the frames taken while the arm
 /// moves: the harness's invariant-9 check passes, and the run converges. Measured with
-/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.7 px,
-/// 105 frames (ER held until the move ends: 10, 3.8 px, 115 frames: the replies come sooner).
+/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.1 px,
+/// 105 frames (ER held until the move ends: 10, 3.7 px, 115 frames: the replies come sooner);
+/// at 0.01° MJ resolution (before `control.mj_decimals`, default 1): 10, 3.7 px, 105 frames.
 #[test]
 fn an_er_answered_during_the_move_is_not_taken_for_the_end_of_the_move() {
     let mut s = Scenario::thesis("ER answered at once");
     s.rig.controller.er_answers_at_once = true;
     let r = run(&s);
     eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 105, 3.7);
+    expect_converged_as_measured(&r, 10, 105, 3.1);
 }
 
 /// The negative control of the check above: trusting ER alone (`stop_still_frames = 0`), the
@@ -74,7 +75,8 @@ fn trusting_an_early_er_alone_is_caught_by_the_motion_check() {
 /// travel past the target, 150 ms of settling; ER held until the settling ends): the moves
 /// take longer, the firmware's decisions stay off moving frames (the harness checks invariant
 /// 9), and it converges. Measured with `cargo test -p servo --test hil_controller_modes --
-/// --nocapture`: 10 iterations, 3.7 px, 239 frames (115 at constant speed).
+/// --nocapture`: 10 iterations, 3.6 px, 239 frames (115 at constant speed; 3.7 px at 0.01° MJ
+/// resolution).
 ///
 /// Not covered yet: the same profile with ER answered at once. The stop check then took a
 /// frame of the settling overshoot for "still" (the effector moved less than `stop_still_px`
@@ -89,5 +91,5 @@ fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
     m.settle_us = 150_000;
     let r = run(&s);
     eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 239, 3.7);
+    expect_converged_as_measured(&r, 10, 239, 3.6);
 }

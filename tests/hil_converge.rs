@@ -4,7 +4,7 @@
 //! Numbers: the runs are deterministic (lockstep rig, same scene and seed: the same bytes on
 //! every run, see `hil_determinism`), so each scenario asserts exactly what was measured with
 //! the compiled-in model (`models/src/default_model.rs` of commit 1b39f1a) and the firmware's
-//! default settings: the iteration count, the frame count, and the final error at the result
+//! default settings (MJ at 0.1°, `control.mj_decimals = 1`): the iteration count, the frame count, and the final error at the result
 //! line's resolution (0.1 px). A bound such as "error ≤ 5 px" could not fail: Done already
 //! means the last `done_frames` errors were within the 5 px tolerance. Measured with
 //! `cargo test -p servo --test hil_converge -- --nocapture` (the `measured:` lines), twice,
@@ -164,11 +164,12 @@ fn thesis_cube_at_390_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 10 iterations, 3.8 px, 115 frames (thesis: 11, 21 px).
+        // Measured (see the module doc): 10 iterations, 3.7 px, 115 frames (thesis: 11, 21 px;
+        // at 0.01° MJ resolution: 10, 3.8 px, 115).
         &Expect {
             iterations: 10,
             frames: 115,
-            error_px: 3.8,
+            error_px: 3.7,
             zone: None,
         },
     );
@@ -225,11 +226,11 @@ fn zone_1_target_converges() {
     let r = run(&Scenario::thesis("zone 1").with_cube([420.0, -80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 13 iterations, 2.1 px, 140 frames.
+        // Measured (see the module doc): 13 iterations, 2.0 px, 140 frames (2.1 px at 0.01°).
         &Expect {
             iterations: 13,
             frames: 140,
-            error_px: 2.1,
+            error_px: 2.0,
             zone: Some(1),
         },
     );
@@ -241,11 +242,11 @@ fn zone_3_target_converges() {
     let r = run(&Scenario::thesis("zone 3").with_cube([420.0, 80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 11 iterations, 3.0 px, 120 frames.
+        // Measured (see the module doc): 11 iterations, 2.8 px, 120 frames (3.0 px at 0.01°).
         &Expect {
             iterations: 11,
             frames: 120,
-            error_px: 3.0,
+            error_px: 2.8,
             zone: Some(3),
         },
     );

@@ -11,7 +11,8 @@
 //! with the compiled-in model of commit 1b39f1a, by
 //! `cargo test -p servo --test hil_faults -- --nocapture`, twice, with identical results;
 //! re-measure when the model or a default setting changes. The thesis scenario without a
-//! fault: 10 iterations, 3.8 px, 115 frames (`hil_converge`).
+//! fault: 10 iterations, 3.7 px, 115 frames (`hil_converge`; MJ at 0.1°, the default
+//! `control.mj_decimals = 1`).
 #![forbid(unsafe_code)]
 mod common;
 
@@ -311,15 +312,17 @@ fn marker_occluded_for_some_frames_holds_then_converges() {
         r.motions().iter().any(|m| m.frame > last),
         "moves again after the marker is back",
     );
-    // Measured: 10 iterations, 3.8 px, 129 frames: as without the occlusion (10, 3.8 px, 115
-    // frames), plus its 14 frames of Hold.
+    // Measured: 10 iterations, 4.0 px, 129 frames: the iterations and frames of the run
+    // without the occlusion (10, 115 frames) plus its 14 frames of Hold; the final error is
+    // read on other frames (their render noise), 4.0 px instead of 3.7 (at 0.01° MJ
+    // resolution both were 3.8 px).
     check(
         &r,
         r.result.iterations() == 10
-            && (r.result.error_px() - 3.8).abs() < 0.05
+            && (r.result.error_px() - 4.0).abs() < 0.05
             && r.result.frames() == 115 + hold.len() as u32,
         &format!(
-            "converges as without the occlusion, {} frames of Hold later (measured: 10 iterations, 3.8 px, 115 + 14 frames)",
+            "converges as without the occlusion, {} frames of Hold later (measured: 10 iterations, 4.0 px, 115 + 14 frames)",
             hold.len()
         ),
     );
@@ -385,7 +388,8 @@ fn lighting(factor: f64, name: &str) -> Run {
 fn dim_lighting_still_converges() {
     let r = lighting(0.6, "lighting x0.6");
     expect_ending(&r, "converged", 0);
-    // Measured: 10 iterations, 3.6 px, 115 frames (normal light: 10, 3.8 px, 115).
+    // Measured: 10 iterations, 3.6 px, 115 frames (normal light: 10, 3.7 px, 115; the same
+    // 3.6 px at 0.01° MJ resolution).
     check(
         &r,
         r.result.iterations() == 10
@@ -404,13 +408,14 @@ fn dim_lighting_still_converges() {
 fn bright_lighting_still_converges() {
     let r = lighting(1.4, "lighting x1.4");
     expect_ending(&r, "converged", 0);
-    // Measured: 10 iterations, 3.8 px, 115 frames (normal light: 10, 3.8 px, 115).
+    // Measured: 10 iterations, 3.7 px, 115 frames (normal light: 10, 3.7 px, 115; 3.8 px at
+    // 0.01° MJ resolution).
     check(
         &r,
         r.result.iterations() == 10
-            && (r.result.error_px() - 3.8).abs() < 0.05
+            && (r.result.error_px() - 3.7).abs() < 0.05
             && r.result.frames() == 115,
-        "converges as measured in bright light: 10 iterations, 3.8 px, 115 frames",
+        "converges as measured in bright light: 10 iterations, 3.7 px, 115 frames",
     );
     eprintln!(
         "lighting x1.4: converged iterations={} error_px={}",
