@@ -643,8 +643,8 @@ fn harness_checker_catches_violations() {
         Some(ViolationKind::CommandWhileAwaitingReply),
         "a move in the same frame as an ER answered on reception"
     );
-    // Just over the shoulder's step bound.
-    let over = format!("MJ 0,{:.2},0,0,0", settings.step_bound_deg[1] + 0.01);
+    // Just over the shoulder's step bound, at the MJ resolution (0.1°).
+    let over = format!("MJ 0,{:.1},0,0,0", settings.step_bound_deg[1] + 0.1);
     rows.push((5, &over, Some(5 * P), Outcome::Moved { end_us: 200_000 }));
     assert!(matches!(
         kind(&rows, None),

@@ -41,6 +41,9 @@ pub enum ViolationKind {
     NonFinite,
     /// MJ with a field count other than the configured one.
     WrongFieldCount { found: u8 },
+    /// MJ written with more fraction digits than `mj_decimals` (finer than the controller's
+    /// resolution: a real controller may refuse or silently round it).
+    FinerThanResolution { digits: u8 },
     /// MJ's 6th field is not 0 (there is no 6th joint to dead-reckon).
     SixthFieldNotZero,
     /// MO/NT/OG (or DJ 6): a motion the dead reckoning cannot follow.
@@ -93,6 +96,7 @@ pub struct InvariantChecker {
     step_bound_deg: [f64; 5],
     window_deg: [(f64, f64); 5],
     mj_fields: u8,
+    mj_decimals: u8,
     theta_cd: [i64; 5],
     expect: Expect,
     faulted: bool,
@@ -120,6 +124,7 @@ impl InvariantChecker {
             step_bound_deg: settings.step_bound_deg.map(f64::from),
             window_deg,
             mj_fields: settings.mj_fields,
+            mj_decimals: settings.mj_decimals,
             theta_cd: settings
                 .start_pose_deg
                 .map(|p| libm::round(f64::from(p) * 100.0) as i64),
@@ -230,6 +235,10 @@ impl InvariantChecker {
                 if fields != self.mj_fields {
                     return Err(ViolationKind::WrongFieldCount { found: fields });
                 }
+                let digits = servo_hal::command::fraction_digits(line);
+                if digits > self.mj_decimals {
+                    return Err(ViolationKind::FinerThanResolution { digits });
+                }
                 if deltas.iter().any(|v| !v.is_finite()) {
                     return Err(ViolationKind::NonFinite);
                 }
@@ -329,10 +338,12 @@ mod tests {
     use super::*;
     use TranscriptEvent::{Fault, Reply, Sent};
 
-    /// The program defaults with a 5° step bound (the lines below are chosen around it).
+    /// The program defaults with a 5° step bound (the lines below are chosen around it), at
+    /// the finest MJ resolution (0.01°).
     fn settings() -> ControlSettings {
         ControlSettings {
             step_bound_deg: [5.0; 5],
+            mj_decimals: 2,
             ..ControlSettings::default()
         }
     }
@@ -409,6 +420,16 @@ mod tests {
             kind(check(&[Sent(b"NT\r")])),
             ViolationKind::UntrackedMotion
         );
+        // Finer than the configured MJ resolution (as written: `0.50` has two digits).
+        let at_one = ControlSettings {
+            mj_decimals: 1,
+            ..settings()
+        };
+        assert_eq!(
+            kind(check_transcript(&at_one, &[Sent(b"MJ 0,0.50,0,0,0\r")])),
+            ViolationKind::FinerThanResolution { digits: 2 }
+        );
+        assert!(check_transcript(&at_one, &[Sent(b"MJ 0,0.5,0,0,0\rER\r"), Reply]).is_ok());
         assert_eq!(
             kind(check(&[Sent(b"MJ 1,0")])),
             ViolationKind::UnterminatedLine
