@@ -83,9 +83,10 @@ fn settings() -> impl Strategy<Value = ControlSettings> {
         0.05f32..10.0,
         0.1f32..3.0,
         0u16..4,
+        0u8..=2,
     )
         .prop_map(
-            |(step, margin, settle, done, fields, speed, ptol, pstep, gain, still)| {
+            |(step, margin, settle, done, fields, speed, ptol, pstep, gain, still, decimals)| {
                 ControlSettings {
                     step_bound_deg: step,
                     joint_margin_deg: margin,
@@ -98,6 +99,8 @@ fn settings() -> impl Strategy<Value = ControlSettings> {
                     gain,
                     // 0 = ER alone ends a move; else the stop check must see the effector still.
                     stop_still_frames: still,
+                    // 0, 1 or 2 decimals (bounds below the resolution are filtered out).
+                    mj_decimals: decimals,
                     ..ControlSettings::default()
                 }
             },
@@ -321,9 +324,10 @@ proptest! {
         )?;
         // With prompt replies and visible markers the run only stops early on a poisoned value,
         // and it moves unless every output and target asks for no motion at all (below the
-        // wire's 0.01° resolution and the plane tolerance).
+        // MJ resolution and the plane tolerance).
         let poisoned = outputs.iter().flatten().any(|v| !v.is_finite());
-        let no_motion_asked = outputs.iter().flatten().all(|v| v.abs() < 0.005)
+        let half_res = s.mj_resolution_centideg() as f32 / 200.0;
+        let no_motion_asked = outputs.iter().flatten().all(|v| v.abs() < half_res)
             && targets.iter().all(|t| t.abs() <= s.plane_tolerance_deg);
         prop_assert!(out.motions > 0 || out.faulted || no_motion_asked);
         if !poisoned {
@@ -343,6 +347,9 @@ fn harness_drives_real_motion_into_a_limit() {
         step_bound_deg: [5.0; 5],
         // The scripted effector jitters on every frame: ER alone ends a move (see settings()).
         stop_still_frames: 0,
+        // At the limit nothing is left to send; that many such decisions in a row would end
+        // the run (iteration_limit) before the 300 frames: not what this test looks at.
+        max_iterations: u32::MAX,
         ..ControlSettings::default()
     };
     let out = run(

@@ -39,7 +39,11 @@
 //!      marker is seen again, back to the interrupted state on that frame; lost for longer than
 //!      `marker_loss_timeout_us` (from the first frame it was missing) → Fault(`marker_lost`).
 //!    - Non-finite target/increments → Fault(`non_finite`); a line the guards refuse after
-//!      encoding → Fault(`guard`). A move clamped to all zeros sends nothing.
+//!      encoding → Fault(`guard`). A move clamped or rounded to all zeros (every increment
+//!      below half the MJ resolution, or at a joint limit) sends nothing, and the next frame
+//!      decides again; `max_iterations` such decisions in a row (nothing moved in between:
+//!      the controller cannot get closer at this resolution or these limits) →
+//!      Fault(`iteration_limit`), so a stalled episode ends instead of looking forever.
 //!
 //! A marker counts as seen only if its blob has a positive area and finite centroid.
 //! [`Controller::iteration`] counts look-and-move iterations = MJ batches released (plane
@@ -89,6 +93,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     last_frame: Option<(u32, u64)>,
     done_count: u16,
     iteration: u32,
+    /// Decisions in a row whose move the guards left nothing of (see the module doc).
+    stalled_decisions: u32,
     fault: Option<FaultReason>,
     stop_requested: bool,
     last_sent_approach: Option<[f32; 3]>,
@@ -172,6 +178,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             last_frame: None,
             done_count: 0,
             iteration: 0,
+            stalled_decisions: 0,
             fault: None,
             stop_requested: false,
             last_sent_approach: None,
@@ -454,7 +461,13 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         }
         let released: Released = match self.guards.guard_move(&requested, &mut tel.guards) {
             Ok(Some(r)) => r,
-            Ok(None) => return,
+            Ok(None) => {
+                self.stalled_decisions = self.stalled_decisions.saturating_add(1);
+                if self.stalled_decisions >= self.settings.max_iterations {
+                    self.fault(FaultReason::IterationLimit);
+                }
+                return;
+            }
             Err(Refusal::NonFinite { .. }) => return self.fault(FaultReason::NonFinite),
             Err(_) => return self.fault(FaultReason::Guard),
         };
@@ -464,6 +477,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             batch.clear();
             return self.fault(FaultReason::Guard);
         }
+        self.stalled_decisions = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
         if approach {

@@ -455,6 +455,48 @@ fn with_policies(a: [f32; 3], p: f32) -> Fake<Fixed, Target> {
 }
 
 #[test]
+fn increments_below_the_resolution_send_nothing_and_a_stall_ends() {
+    // At whole degrees an approach output of (0.4, −0.49, 0.3)° rounds to nothing: no MJ at
+    // all (never a zero MJ), no iteration counted, the state stays Approach and every frame
+    // decides again; `max_iterations` such decisions in a row end the run (iteration_limit).
+    let s = ControlSettings {
+        mj_decimals: 0,
+        max_iterations: 5,
+        ..settings()
+    };
+    let mut k = Fake::with(
+        Controller::with_policies(&s, Fixed([0.4, -0.49, 0.3]), Target(0.0)).unwrap(),
+        &s,
+    );
+    k.frame(NONE, NONE, NONE, None);
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    for i in 0..4 {
+        assert_eq!(k.frame(G0, OBJ, FIX, None), "", "frame {i}");
+        assert_eq!(k.ctl.state(), State::Approach);
+        assert_eq!(k.tel().sent_deg, None);
+    }
+    assert_eq!(k.ctl.iteration(), 0);
+    assert_eq!(k.ctl.fault_reason(), None);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+    assert_eq!(k.ctl.fault_reason(), Some(FaultReason::IterationLimit));
+    // The same output at 0.1° moves: 0.4, −0.5, 0.3.
+    let s = ControlSettings {
+        max_iterations: 5,
+        ..settings()
+    };
+    let mut k = Fake::with(
+        Controller::with_policies(&s, Fixed([0.4, -0.49, 0.3]), Target(0.0)).unwrap(),
+        &s,
+    );
+    k.frame(NONE, NONE, NONE, None);
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,0.4,-0.5,0.3,0\rER\r");
+    k.checker.finish().unwrap();
+}
+
+#[test]
 fn non_finite_policy_output_faults_without_sending() {
     let mut k = with_policies([1.0, f32::NAN, 0.0], 0.0);
     assert_eq!(k.frame(G0, OBJ, FIX, None), "");
