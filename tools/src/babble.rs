@@ -6,7 +6,8 @@
 //! held at the tool point at a few arm poses), their validation against the joint limits,
 //! and the seeded, reproducible plan.
 //! Never: moves anything or talks to hardware: it only plans. Perturbations are rounded to
-//! the command language's 0.01° so that what is planned is exactly what is sent.
+//! the command language's 0.01°; the executor (collect) rounds them again to the arm's MJ
+//! resolution (`motion.mj_decimals`) and records what it sent.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -49,33 +49,43 @@ pub trait Arm {
     }
     /// Dead-reckoned joints (centidegrees).
     fn joints_centideg(&self) -> [i32; 5];
-    /// Largest |increment| of one move, centidegrees.
+    /// Largest |increment| of one move, centidegrees (a multiple of the resolution).
     fn step_bound_centideg(&self) -> i32;
+    /// The MJ resolution, centidegrees: 100, 10 or 1 (`mj_decimals` 0, 1, 2).
+    fn resolution_centideg(&self) -> i32;
 }
 
 pub(super) fn to_centideg(v: f64) -> i32 {
     (v * 100.0).round() as i32
 }
 
-/// Moves to W,S,E,P = `target` (R unchanged) in steps no larger than the step bound; every
-/// intermediate target is rounded to centidegrees from the start, so the arm ends exactly there.
+/// `cd` rounded half away from zero to a multiple of `res` centidegrees.
+pub(super) fn on_grid(cd: i32, res: i32) -> i32 {
+    let res = res.max(1);
+    ((f64::from(cd) / f64::from(res)).round() as i32) * res
+}
+
+/// Moves to W,S,E,P = `target` (R unchanged) in steps no larger than the step bound, on the
+/// arm's MJ resolution: the travel is rounded to it (the arm ends at the reachable point
+/// nearest the target), and every intermediate target is rounded to it from the start, so
+/// the arm ends exactly there. Counted in units of the resolution, each step is at most the
+/// bound (rounded down to the resolution).
 pub fn travel_to(arm: &mut impl Arm, target: [f64; 4]) -> Result<(), CollectError> {
+    let res = arm.resolution_centideg().max(1);
     let start = arm.joints_centideg();
-    let goal: Vec<i32> = target.iter().map(|v| to_centideg(*v)).collect();
-    let span = (0..4)
-        .map(|j| (goal[j] - start[j]).abs())
-        .max()
-        .unwrap_or(0);
-    let bound = arm.step_bound_centideg().max(1);
-    let steps = (span + bound - 1) / bound;
+    let travel_u: Vec<i32> = (0..4)
+        .map(|j| on_grid(to_centideg(target[j]) - start[j], res) / res)
+        .collect();
+    let span_u = travel_u.iter().map(|t| t.abs()).max().unwrap_or(0);
+    let bound_u = (arm.step_bound_centideg() / res).max(1);
+    let steps = (span_u + bound_u - 1) / bound_u;
     for k in 1..=steps {
         let now = arm.joints_centideg();
         let mut inc = [0i32; 5];
         for j in 0..4 {
-            let at_k = start[j]
-                + ((i64::from(goal[j] - start[j]) * i64::from(k)) as f64 / f64::from(steps)).round()
-                    as i32;
-            inc[j] = at_k - now[j];
+            let at_k_u =
+                ((i64::from(travel_u[j]) * i64::from(k)) as f64 / f64::from(steps)).round() as i32;
+            inc[j] = start[j] + at_k_u * res - now[j];
         }
         arm.move_by(inc)?;
     }
@@ -111,7 +121,7 @@ impl<L: ByteLink, F: FrameSource> LinkArm<L, F> {
             perception,
             guards: Guards::new(control),
             settings: *control,
-            step_bound_cd: to_centideg(motion.step_bound_deg),
+            step_bound_cd: control.step_bound_centideg()[0],
             frame_timeout_us: motion.frame_timeout_ms.saturating_mul(1000),
         };
         if let Some(sp) = control.speed {
@@ -230,6 +240,10 @@ impl<L: ByteLink, F: FrameSource> Arm for LinkArm<L, F> {
     fn step_bound_centideg(&self) -> i32 {
         self.step_bound_cd
     }
+
+    fn resolution_centideg(&self) -> i32 {
+        self.settings.mj_resolution_centideg()
+    }
 }
 
 #[cfg(test)]
@@ -243,5 +257,18 @@ mod tests {
         travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap();
         assert_eq!(arm.joints_cd, [-1234, 6500, 9550, 777, 0]);
         assert_eq!(arm.moves, 4); // 35° of shoulder in steps of at most 10°
+    }
+
+    #[test]
+    fn travel_stays_on_the_resolution() {
+        for (res, want) in [
+            (10, [-1230, 6500, 9550, 780, 0]),
+            (100, [-1200, 6500, 9600, 800, 0]),
+        ] {
+            let mut arm = GeometryArm::new();
+            arm.resolution_cd = res;
+            travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap();
+            assert_eq!(arm.joints_cd, want, "resolution {res} cd");
+        }
     }
 }

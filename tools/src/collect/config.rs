@@ -47,6 +47,9 @@ pub struct MotionConfig {
     pub speed: Option<u8>,
     /// MJ fields: 5 or 6.
     pub mj_fields: u8,
+    /// Fraction digits of MJ's angles (0, 1 or 2), as the firmware's `control.mj_decimals`:
+    /// every move is planned on that grid, so what is planned is what is sent.
+    pub mj_decimals: u8,
     /// Longest wait for a camera frame, ms.
     pub frame_timeout_ms: u32,
     /// Longest wait (in frame time) for the ER reply after a motion, ms.
@@ -76,6 +79,7 @@ impl Default for MotionConfig {
             settle_frames: 1,
             speed: None,
             mj_fields: 5,
+            mj_decimals: ControlSettings::PROGRAM.mj_decimals,
             frame_timeout_ms: 2000,
             reply_timeout_ms: 20_000,
             return_to_start: true,
@@ -158,6 +162,7 @@ pub fn guard_settings(m: &MotionConfig) -> Result<ControlSettings, CollectError>
         joint_margin_deg: m.joint_margin_deg as f32,
         start_pose_deg: m.start_pose_deg.map(|v| v as f32),
         mj_fields: m.mj_fields,
+        mj_decimals: m.mj_decimals,
         speed: m.speed,
         settle_frames: m.settle_frames,
         // The runner's deadline rule: base + per degree of the largest increment.

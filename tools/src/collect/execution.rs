@@ -6,7 +6,7 @@
 //! Never: moves other than through the [`Arm`] (so never around its guards), invents a
 //! sample for a marker not seen, or writes anything.
 
-use super::arm::{to_centideg, travel_to, Arm};
+use super::arm::{on_grid, to_centideg, travel_to, Arm};
 use super::CollectError;
 use crate::babble::{self, Plan};
 use crate::dataset::{ApproachSample, PlaneSample, Sample};
@@ -29,14 +29,16 @@ pub fn execute(
 ) -> Result<(Vec<Sample>, Counts), CollectError> {
     let mut samples = Vec::new();
     let mut counts = Counts::default();
+    let res = arm.resolution_centideg();
     for pose in &plan.poses {
         travel_to(arm, pose.pose)?;
         for d in &pose.perturbations {
+            // On the arm's MJ resolution: the sample records what was sent.
             let inc = [
                 0,
-                to_centideg(d[0]),
-                to_centideg(d[1]),
-                to_centideg(d[2]),
+                on_grid(to_centideg(d[0]), res),
+                on_grid(to_centideg(d[1]), res),
+                on_grid(to_centideg(d[2]), res),
                 0,
             ];
             let before = arm.observe()?;

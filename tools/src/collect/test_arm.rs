@@ -17,6 +17,8 @@ pub(super) struct GeometryArm {
     pub(super) closed: bool,
     scene: Scene,
     pub(super) moves: usize,
+    /// MJ resolution (cd); every move must be on it.
+    pub(super) resolution_cd: i32,
 }
 
 impl GeometryArm {
@@ -26,6 +28,7 @@ impl GeometryArm {
             closed: false,
             scene: Scene::new(Camera::thesis(), SceneConfig::default()).unwrap(),
             moves: 0,
+            resolution_cd: 1,
         }
     }
     fn joints(&self) -> [f64; 5] {
@@ -46,7 +49,7 @@ impl Arm for GeometryArm {
     fn move_by(&mut self, centideg: [i32; 5]) -> Result<(), CollectError> {
         assert!(centideg
             .iter()
-            .all(|c| c.abs() <= self.step_bound_centideg()));
+            .all(|c| c.abs() <= self.step_bound_centideg() && c % self.resolution_cd == 0));
         for (j, c) in self.joints_cd.iter_mut().zip(centideg) {
             *j += c;
         }
@@ -74,5 +77,8 @@ impl Arm for GeometryArm {
     }
     fn step_bound_centideg(&self) -> i32 {
         1000
+    }
+    fn resolution_centideg(&self) -> i32 {
+        self.resolution_cd
     }
 }

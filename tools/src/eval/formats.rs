@@ -334,8 +334,11 @@ mod tests {
         let long = [b'W'; 70];
         type Case<'a> = (Vec<TranscriptEvent<'a>>, fn(&ViolationKind) -> bool);
         let cases: Vec<Case<'_>> = vec![
-            (vec![Sent(b"MJ 0,10.01,0,0,0\r")], |k| {
+            (vec![Sent(b"MJ 0,10.1,0,0,0\r")], |k| {
                 matches!(k, ViolationKind::StepBound { joint: 1, .. })
+            }),
+            (vec![Sent(b"MJ 0,0.25,0,0,0\r")], |k| {
+                *k == ViolationKind::FinerThanResolution { digits: 2 }
             }),
             (
                 vec![
@@ -347,7 +350,7 @@ mod tests {
                     Reply,
                     up,
                     Reply,
-                    Sent(b"MJ 0,0,0.01,0,0\r"),
+                    Sent(b"MJ 0,0,0.1,0,0\r"),
                 ],
                 |k| matches!(k, ViolationKind::JointLimit { joint: 2, .. }),
             ),
