@@ -88,11 +88,11 @@ fn at_each_resolution_the_dead_reckoning_is_the_rigs_joints_exactly() {
         );
         check(&r, fw == rig, &format!("firmware {fw:?} = rig {rig:?}"));
         // Not only equal when rounded: the rig adds the decimals the lines say.
-        for j in 0..5 {
+        for (j, (rig_deg, fw_cd)) in r.final_joints.iter().zip(fw).enumerate() {
             check(
                 &r,
-                (r.final_joints[j] - fw[j] as f64 / 100.0).abs() < 1e-9,
-                &format!("joint {}: rig {} vs {}", j + 1, r.final_joints[j], fw[j]),
+                (rig_deg - fw_cd as f64 / 100.0).abs() < 1e-9,
+                &format!("joint {}: rig {rig_deg} vs {fw_cd} cd", j + 1),
             );
         }
     }

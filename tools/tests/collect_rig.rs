@@ -93,6 +93,14 @@ fn check_data(text: &str, approach: usize, plane: usize) -> Vec<Vec<String>> {
             assert!(v.is_finite());
         }
     }
+    // Perturbations are sent at the default MJ resolution (0.1°): the dataset's two decimals
+    // carry them exactly, as multiples of 0.1.
+    for r in rows.iter().filter(|r| r[0] == "approach") {
+        for f in &r[10..13] {
+            let cd = (f.parse::<f64>().unwrap_or(f64::NAN) * 100.0).round() as i64;
+            assert_eq!(cd % 10, 0, "dtheta {f} is not on the 0.1° grid: {r:?}");
+        }
+    }
     let count = |k: &str| rows.iter().filter(|r| r[0] == k).count();
     assert_eq!(count("approach"), approach);
     assert_eq!(count("plane"), plane);
