@@ -37,15 +37,15 @@ fn the_thesis_scenario_converges_the_same_with_cr_or_cr_lf_replies() {
 /// answers at once, the firmware's stop check (the effector still on `stop_still_frames`
 /// frames in a row after the reply) keeps every decision off the frames taken while the arm
 /// moves: the harness's invariant-9 check passes, and the run converges. Measured with
-/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.7 px,
-/// 105 frames (ER held until the move ends: 10, 3.8 px, 115 frames: the replies come sooner).
+/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.1 px,
+/// 105 frames (ER held until the move ends: 10, 3.7 px, 115 frames: the replies come sooner).
 #[test]
 fn an_er_answered_during_the_move_is_not_taken_for_the_end_of_the_move() {
     let mut s = Scenario::thesis("ER answered at once");
     s.rig.controller.er_answers_at_once = true;
     let r = run(&s);
     eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 105, 3.7);
+    expect_converged_as_measured(&r, 10, 105, 3.1);
 }
 
 /// The negative control of the check above: trusting ER alone (`stop_still_frames = 0`), the
@@ -62,7 +62,7 @@ fn trusting_an_early_er_alone_is_caught_by_the_motion_check() {
 /// travel past the target, 150 ms of settling; ER held until the settling ends): the moves
 /// take longer, the firmware's decisions stay off moving frames (the harness checks invariant
 /// 9), and it converges. Measured with `cargo test -p servo --test hil_controller_modes --
-/// --nocapture`: 10 iterations, 3.7 px, 239 frames (115 at constant speed).
+/// --nocapture`: 10 iterations, 3.6 px, 239 frames (115 at constant speed).
 ///
 #[test]
 fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
@@ -73,7 +73,7 @@ fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
     m.settle_us = 150_000;
     let r = run(&s);
     eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 239, 3.7);
+    expect_converged_as_measured(&r, 10, 239, 3.6);
 }
 
 /// The hard case: the trapezoid with overshoot AND ER answered at once. The reply comes while
@@ -83,7 +83,7 @@ fn the_thesis_scenario_converges_under_a_trapezoidal_motion_with_overshoot() {
 /// `T(d) = 1 ms + 2·sqrt(d / 100 °/s²) s + 150 ms` for a step of d ≤ 10° (triangular at SP 10),
 /// and its tangent at d = 4° bounds it from above (sqrt is concave): `351 ms + 50 ms/°`.
 /// Measured with `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10
-/// iterations, 3.7 px, 224 frames, no decision inside a move.
+/// iterations, 3.6 px, 224 frames, no decision inside a move.
 #[test]
 fn an_early_er_with_a_trapezoidal_motion_waits_the_measured_shortest_move_time() {
     let mut s = trapezoid_with_early_er("trapezoid + overshoot, ER at once, move time set");
@@ -91,7 +91,7 @@ fn an_early_er_with_a_trapezoidal_motion_waits_the_measured_shortest_move_time()
     s.control.motion_us_per_degree = 50_000;
     let r = run(&s);
     eprintln!("{}", r.report());
-    expect_converged_as_measured(&r, 10, 224, 3.7);
+    expect_converged_as_measured(&r, 10, 224, 3.6);
 }
 
 /// Its negative control, the known limit of the image check: without the move time set, a
@@ -136,7 +136,7 @@ fn expect_invariant_9_caught(s: &Scenario) {
 /// later, more than a frame period (33 ms): the firmware reads a part on one frame and the
 /// line's end on the next but one, through its one reply intake. The harness checks that it
 /// saw each reply on the frame its last byte arrived, and every invariant. Measured with
-/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.9 px,
+/// `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10 iterations, 3.7 px,
 /// 128 frames (115 with replies at once: each reply costs about one frame more).
 #[test]
 fn the_thesis_scenario_converges_with_late_replies_split_across_frames() {
@@ -165,5 +165,5 @@ fn the_thesis_scenario_converges_with_late_replies_split_across_frames() {
         split > 0,
         "some replies' parts arrived on different frames",
     );
-    expect_converged_as_measured(&r, 10, 128, 3.9);
+    expect_converged_as_measured(&r, 10, 128, 3.7);
 }
