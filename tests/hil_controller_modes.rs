@@ -9,7 +9,8 @@
 mod common;
 
 use common::{check, expect_converged_as_measured, expect_ending, run, Scenario};
-use servo_hal::sim::controller::{ReplyDelivery, ReplyTerminator};
+use servo_hal::sim::controller::{Outcome, ReplyDelivery, ReplyTerminator, TaughtPosition};
+use servo_hal::sim::kinematics::START_POSE;
 
 #[test]
 fn the_thesis_scenario_converges_the_same_with_cr_or_cr_lf_replies() {
@@ -166,4 +167,65 @@ fn the_thesis_scenario_converges_with_late_replies_split_across_frames() {
         "some replies' parts arrived on different frames",
     );
     expect_converged_as_measured(&r, 10, 128, 3.7);
+}
+
+/// A controller that does not know its origin after power-on (an RV-M1 driver's doc: NT
+/// "must be performed immediately after power on"; unconfirmed for the E3J) refuses joint
+/// moves until `NT`. With `serial.origin_on_start` and `serial.start_position` the start-up
+/// sends NT, then the move to the taught start pose, each after SP (invariant 7, checked by
+/// the harness on every run) and waited for like any move; the run then converges as from
+/// power-on. The harness's final check (the rig's joints equal the dead reckoning from
+/// `control.start_pose_deg`) shows the start moves put the arm where the firmware assumes.
+#[test]
+fn a_controller_without_its_origin_converges_after_the_start_moves() {
+    let mut s = no_origin("origin set at start: NT, MO 1");
+    s.origin_on_start = true;
+    s.start_position = Some(1);
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    let lines: Vec<&str> = r
+        .transcript
+        .iter()
+        .map(|e| e.line.as_str())
+        .take(7)
+        .collect();
+    check(
+        &r,
+        lines == ["ER", "SP 4", "ER", "NT", "ER", "MO 1", "ER"],
+        &format!("start-up: {lines:?}"),
+    );
+    // Measured with `cargo test -p servo --test hil_controller_modes -- --nocapture`: the
+    // start moves (to the nest and back, at SP 4) take the first 200-odd frames.
+    expect_converged_as_measured(&r, 10, 311, 3.2);
+}
+
+/// Without the setting, the first move is refused (ER 2, a command error) and the run ends in
+/// a safe fault named by the code: nothing moved, nothing sent after.
+#[test]
+fn a_controller_without_its_origin_and_no_nt_at_start_faults_on_the_first_move() {
+    let r = run(&no_origin("origin not set, no NT at start"));
+    eprintln!("{}", r.report());
+    expect_ending(&r, "arm_error", 1);
+    check(
+        &r,
+        r.transcript
+            .iter()
+            .all(|e| !matches!(e.outcome, Outcome::Moved { .. })),
+        "nothing moved",
+    );
+    check(
+        &r,
+        r.stderr.contains("answers ER with 2 (error mode II"),
+        "the operator is told the code and what it means",
+    );
+}
+
+fn no_origin(name: &str) -> Scenario {
+    let mut s = Scenario::thesis(name);
+    s.rig.controller.origin_set_at_power_on = false;
+    s.rig.controller.taught = Some(TaughtPosition {
+        number: 1,
+        joints: START_POSE,
+    });
+    s
 }

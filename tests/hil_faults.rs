@@ -655,3 +655,60 @@ fn harness_checker_catches_violations() {
         Some(ViolationKind::StepBound { joint: 1, .. })
     ));
 }
+
+/// The harness's invariant-7 check and its cut of the start moves can fail: a motion before an
+/// acknowledged `SP` is caught, an `SP` answered with an error does not count, and the start
+/// moves end after the ER of the last `NT`/`MO` before the first `MJ`.
+#[test]
+fn harness_checks_speed_before_motion_and_finds_the_start_moves() {
+    use common::{speed_acknowledged_before_motion, start_moves_end};
+    use servo_hal::sim::controller::TranscriptEntry;
+    let entry = |i: usize, line: &str, reply: Option<&str>| TranscriptEntry {
+        index: i as u32,
+        t_us: 0,
+        frame: 0,
+        line: line.into(),
+        executed_us: Some(0),
+        reply_out_us: reply.map(|_| 0),
+        outcome: match reply {
+            Some(r) => Outcome::Replied { reply: r.into() },
+            None => Outcome::Applied,
+        },
+    };
+    let t = |rows: &[(&str, Option<&str>)]| -> Vec<TranscriptEntry> {
+        rows.iter()
+            .enumerate()
+            .map(|(i, (l, r))| entry(i, l, *r))
+            .collect()
+    };
+    let good = t(&[
+        ("ER", Some("0")),
+        ("SP 4", None),
+        ("ER", Some("0")),
+        ("NT", None),
+        ("ER", Some("0")),
+        ("MO 1", None),
+        ("ER", Some("0")),
+        ("SP 4", None),
+        ("ER", Some("0")),
+        ("MJ 1,0,0,0,0", None),
+        ("ER", Some("0")),
+    ]);
+    assert_eq!(speed_acknowledged_before_motion(&good, 4), Ok(()));
+    assert_eq!(start_moves_end(&good), 7);
+    assert!(
+        speed_acknowledged_before_motion(&good, 5).is_err(),
+        "another speed"
+    );
+    let early = t(&[
+        ("ER", Some("0")),
+        ("NT", None),
+        ("ER", Some("0")),
+        ("SP 4", None),
+    ]);
+    let e = speed_acknowledged_before_motion(&early, 4).unwrap_err();
+    assert!(e.contains("invariant 7") && e.contains("\"NT\""), "{e}");
+    let refused = t(&[("SP 4", None), ("ER", Some("2")), ("MJ 1,0,0,0,0", None)]);
+    assert!(speed_acknowledged_before_motion(&refused, 4).is_err());
+    assert_eq!(start_moves_end(&refused), 0, "no start moves");
+}

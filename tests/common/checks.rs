@@ -123,10 +123,16 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         .last()
         .and_then(|r| r["seq"].as_u64())
         .unwrap_or(0) as u32;
+    // Replies read before the run's first frame belong to the start-up (its start moves pull
+    // frames while they wait): the run's telemetry does not show them.
+    let first_seq = telemetry
+        .first()
+        .and_then(|r| r["seq"].as_u64())
+        .unwrap_or(1) as u32;
     let delivered: Vec<(u32, i32)> = deliveries
         .iter()
         .filter_map(|d| d.frame.map(|f| (f, d.code)))
-        .filter(|&(f, _)| f <= last_seq)
+        .filter(|&(f, _)| f >= first_seq && f <= last_seq)
         .collect();
     let seen: Vec<(u32, i32)> = telemetry
         .iter()
@@ -174,6 +180,27 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         allocations <= allowed,
         &format!("invariant 6: the per-frame loop allocated {allocations} times"),
     );
+
+    // Invariant 7: no motion (the start moves included) before the configured speed was sent
+    // and acknowledged: an `SP n` followed by an ER answered 0, before the first motion.
+    if let Some(sp) = scenario.control.speed {
+        if let Err(e) = speed_acknowledged_before_motion(transcript, sp) {
+            ctx.fail(&e);
+        }
+    }
+
+    // Start moves (`NT`, `MO n`: absolute, so the dead reckoning cannot follow them) are
+    // start-up's: each is followed by its ER, answered 0 unless it is the last line.
+    let start_end = start_moves_end(transcript);
+    for (k, e) in transcript[..start_end].iter().enumerate() {
+        if is_motion(&e.line) {
+            let er = transcript.get(k + 1);
+            ctx.check(
+                er.is_some_and(|er| er.line == "ER"),
+                &format!("start move {:?} is not followed by its ER", e.line),
+            );
+        }
+    }
 
     // DESIGN.md §4, invariants 1–5, by the shared checker over what the controller received.
     let checked = check_received(&scenario.control, transcript, period, fault_frame)
@@ -322,6 +349,10 @@ pub fn check_received(
     period_us: u64,
     fault: Option<FaultAt>,
 ) -> Result<TranscriptSummary, CheckError> {
+    // From the end of the start moves (checked by `judge`): the dead reckoning starts from
+    // `control.start_pose_deg` there; that the start moves put the arm there is what the
+    // final rig-joints-equal-dead-reckoning check shows.
+    let transcript = &transcript[start_moves_end(transcript)..];
     let deliveries: Vec<Delivery> = transcript
         .iter()
         .filter_map(|e| delivery(e, period_us))
@@ -335,6 +366,56 @@ pub fn check_received(
         })
         .collect();
     check_transcript(control, &events(transcript, &bytes, &deliveries, fault))
+}
+
+/// Invariant 7 over a rig transcript: before its first motion there is an `SP speed` whose
+/// next line is an ER answered 0.
+pub fn speed_acknowledged_before_motion(
+    transcript: &[TranscriptEntry],
+    speed: u8,
+) -> Result<(), String> {
+    let Some(first) = transcript.iter().position(|e| is_motion(&e.line)) else {
+        return Ok(());
+    };
+    let wanted = format!("SP {speed}");
+    let acked = transcript[..first].windows(2).any(|w| {
+        w[0].line == wanted
+            && w[1].line == "ER"
+            && w[1].outcome == Outcome::Replied { reply: "0".into() }
+    });
+    if acked {
+        Ok(())
+    } else {
+        Err(format!(
+            "invariant 7: a motion ({:?}, line {first}) before {wanted} was acknowledged",
+            transcript[first].line
+        ))
+    }
+}
+
+/// The index after the start-up's start moves (`NT`, `MO n`, `OG` before the first `MJ`/`DJ`)
+/// and the ER that follows the last of them; 0 without start moves.
+pub fn start_moves_end(transcript: &[TranscriptEntry]) -> usize {
+    use servo_hal::command::Command;
+    let parsed = |e: &TranscriptEntry| Command::parse(e.line.as_bytes()).ok();
+    let first_relative = transcript
+        .iter()
+        .position(|e| {
+            matches!(
+                parsed(e),
+                Some(Command::MoveJoints { .. } | Command::TurnJoint { .. })
+            )
+        })
+        .unwrap_or(transcript.len());
+    transcript[..first_relative]
+        .iter()
+        .rposition(|e| {
+            matches!(
+                parsed(e),
+                Some(Command::Nest | Command::MovePosition(_) | Command::Origin)
+            )
+        })
+        .map_or(0, |i| (i + 2).min(transcript.len()))
 }
 
 /// When the rig delivered the reply of ER entry `e` to the firmware (see [`Delivery`]).

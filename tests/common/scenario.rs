@@ -29,6 +29,10 @@ pub struct Scenario {
     pub firmware_camera_size: Option<(u16, u16)>,
     /// `--max-frames`.
     pub max_frames: Option<u64>,
+    /// `serial.origin_on_start` and `serial.start_position` of the firmware: start moves
+    /// (`NT`, `MO n`) before the run.
+    pub origin_on_start: bool,
+    pub start_position: Option<u16>,
 }
 
 /// Control settings of the scenarios: the firmware's defaults, as `servo --print-config`
@@ -147,6 +151,8 @@ impl Scenario {
             camera_timeout_ms: 1000,
             firmware_camera_size: None,
             max_frames: None,
+            origin_on_start: false,
+            start_position: None,
         }
     }
 
@@ -206,6 +212,10 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     camera.insert("timeout_ms".into(), i(sc.camera_timeout_ms));
     let mut serial = Table::new();
     serial.insert("path".into(), path(rig.serial_path()));
+    serial.insert("origin_on_start".into(), Value::Boolean(sc.origin_on_start));
+    if let Some(n) = sc.start_position {
+        serial.insert("start_position".into(), i(n));
+    }
     let mut control = Table::new();
     control.insert("gain".into(), f(c.gain));
     control.insert("tolerance_px".into(), f(c.tolerance_px));
