@@ -28,7 +28,7 @@ fn control_case_valid_config_does_reach_the_arm() {
         .write(dir.path(), "ok.toml");
     let out = servo(&["--config", path_str(&cfg)]);
     let err = stderr_of(&out);
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
     assert!(
         err.contains("no reply to ER") && err.contains(&pty.path),
         "stderr: {err}"
@@ -58,7 +58,7 @@ fn stale_input_at_open_is_discarded_not_read_as_the_first_reply() {
         "stderr: {err}"
     );
     // The stale `0` was not taken as the answer to this run's ER: nobody answered it.
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
     assert!(err.contains("no reply to ER"), "stderr: {err}");
     assert_eq!(pty.received(), b"ER\r");
 }

@@ -288,3 +288,43 @@ fn a_controller_without_its_origin_refuses_the_first_move_unless_nt_is_sent_at_s
     let first: Vec<&str> = lines.lines().take(7).collect();
     assert_eq!(first, ["ER", "SP 4", "ER", "NT", "ER", "MO 1", "ER"]);
 }
+
+/// A controller that answers the first ER with garbage, or not at all: one line naming what
+/// came (escaped) and what was expected, exit 2, nothing sent but that ER, and no fault
+/// latched (nothing moved).
+#[test]
+fn a_start_er_answered_with_garbage_or_not_at_all_is_refused_naming_it() {
+    let d = Dir::new();
+    let transcript = d.path("t.txt");
+    let out = d.run(
+        "garbage.toml",
+        "[sim.rig.controller.faults]\ngarbage_reply_at_command = 0\n",
+        &transcript,
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("reply not understood: \"#?\\xfe*E\"")
+            && err.contains("expected one ER code per request")
+            && err.contains("nothing was moved"),
+        "{err}"
+    );
+    assert_eq!(fs::read_to_string(&transcript).unwrap_or_default(), "ER\n");
+    assert_eq!(latch_content(&d), None, "nothing moved: no fault latched");
+
+    let out = d.run(
+        "silent.toml",
+        "[serial]\nhandshake_timeout_ms = 300\n[sim.rig.controller.faults]\nignore_er_after_command = 0\n",
+        &transcript,
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no reply to ER")
+            && err.contains("within 300 ms")
+            && err.contains("expected an error code (decimal digits, 0 = no error) ending in CR"),
+        "{err}"
+    );
+    assert_eq!(fs::read_to_string(&transcript).unwrap_or_default(), "ER\n");
+    assert_eq!(latch_content(&d), None);
+}

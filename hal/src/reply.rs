@@ -109,6 +109,12 @@ fn trim_spaces(mut s: &[u8]) -> &[u8] {
     s
 }
 
+/// What an `ER` reply should be, for operators' messages.
+pub const ER_EXPECTED: &str = "an error code (decimal digits, 0 = no error)";
+/// What a `WH` reply should be, for operators' messages.
+pub const WH_EXPECTED: &str = "5 to 8 comma-separated numbers then the posture flags (e.g. \
+                               \"+657.01,+0.00,+340.20,-30.00,+0.00,R,A,O\")";
+
 /// Parse the reply to `ER` (one line without its terminator).
 pub fn parse_er(line: &[u8]) -> Result<ErReply, ReplyError> {
     let s = trim_spaces(line);

@@ -403,17 +403,32 @@ fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
                     pending.escape_ascii().to_string()
                 )
             };
-            return Err(StartError::Runtime(format!(
-                "no reply to ER from the arm controller on {} within {} ms{got} (cable, baud, power?)",
+            // Before any motion: a config-class refusal (exit 2: port, baud, cable, power).
+            return Err(StartError::Config(format!(
+                "no reply to ER from the arm controller on {} within {} ms{got}; expected {} \
+                 ending in CR (cable, baud, parity, power?)",
                 parts.seams.link().path(),
-                timeout.as_millis()
+                timeout.as_millis(),
+                servo_hal::reply::ER_EXPECTED
             )));
         }
         let wait_us = left.as_micros().min(u128::from(u32::MAX)) as u32;
         match parts.seams.wait_reply(wait_us) {
             Ok(Some(r)) => return Ok(r.code),
             Ok(None) => {}
-            Err(_) => return Err(StartError::Runtime(failure_text(parts))),
+            // A reply that is not one (garbage, a wrong line, another device): before any
+            // motion, a config-class refusal naming the bytes; a port I/O error stays a
+            // runtime fault (exit 1).
+            Err(_) => {
+                let text = failure_text(parts);
+                return Err(match parts.seams.failure() {
+                    Some(servo::runner::Failure::Reply(_)) => StartError::Config(format!(
+                        "{text}, on {} at start; nothing was moved",
+                        parts.seams.link().path()
+                    )),
+                    _ => StartError::Runtime(text),
+                });
+            }
         }
     }
 }

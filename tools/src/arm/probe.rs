@@ -23,9 +23,7 @@ pub fn run(args: Args) -> ExitCode {
     finish("probe", probe(&args))
 }
 
-const ER_EXPECTED: &str = "an error code (decimal digits, 0 = no error)";
-const WH_EXPECTED: &str = "5 to 8 comma-separated numbers then the posture flags (e.g. \
-                           \"+657.01,+0.00,+340.20,-30.00,+0.00,R,A,O\")";
+use servo_hal::reply::{ER_EXPECTED, WH_EXPECTED};
 
 fn probe(args: &Args) -> Result<(), Failure> {
     let (cfg, settings) = load(&args.config.config)?;
