@@ -229,3 +229,36 @@ fn no_origin(name: &str) -> Scenario {
     });
     s
 }
+
+/// Every habit at once, the way a real controller might combine them: CR LF replies 3 ms late
+/// and split across frames, ER answered at once, a trapezoidal motion with overshoot, no
+/// origin until NT (sent at start, then the move to the taught start pose), and 0.1° MJ
+/// resolution (the default of both sides). With the shortest move time measured for this
+/// motion (see the trapezoid test above) the run converges with every check of the harness.
+/// Measured with `cargo test -p servo --test hil_controller_modes -- --nocapture`: 10
+/// iterations, 3.6 px, 1448 frames — of which about 1220 are the start moves: their travel is
+/// unknown to the firmware, so each waits the shortest time of the widest joint range
+/// (0.36 s + 50 ms/° × 400°, the roll joint's range) before start-up goes on.
+#[test]
+fn the_thesis_scenario_converges_with_every_habit_at_once() {
+    let mut s = trapezoid_with_early_er("every habit at once");
+    s.name = "every habit at once".into();
+    s.rig.controller.reply_terminator = ReplyTerminator::CrLf;
+    s.rig.controller.reply_delivery = ReplyDelivery {
+        latency_us: 3_000,
+        split_after_bytes: 1,
+        split_delay_us: 40_000,
+    };
+    s.rig.controller.origin_set_at_power_on = false;
+    s.rig.controller.taught = Some(TaughtPosition {
+        number: 1,
+        joints: START_POSE,
+    });
+    s.origin_on_start = true;
+    s.start_position = Some(1);
+    s.control.motion_base_us = 360_000;
+    s.control.motion_us_per_degree = 50_000;
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    expect_converged_as_measured(&r, 10, 1448, 3.6);
+}

@@ -331,15 +331,12 @@ fn check_start_pose(
 /// motion: the built-in rig's time moves only with frames). Its travel is not known (the
 /// target's joints are the controller's), so its deadline is the runner's rule for the widest
 /// joint range: `reply_timeout_base_us + reply_timeout_per_degree_us × widest range`, in frame
-/// time.
+/// time, and the start-up goes on no sooner than the shortest move time of that range
+/// (`control.motion_base_us` + `motion_us_per_degree`: 0 unless the lab measured them, for a
+/// controller that answers `ER` before the move ends).
 fn start_move(cfg: &Config, parts: &mut Parts, cmd: Command) -> Result<(), StartError> {
     let c = cfg.control_settings();
-    let widest_cd = c
-        .joint_limits_deg
-        .iter()
-        .map(|(lo, hi)| (f64::from(hi - lo) * 100.0) as u32)
-        .max()
-        .unwrap_or(0);
+    let widest_cd = c.widest_range_centideg();
     let line = cmd
         .encode()
         .map_err(|e| StartError::Runtime(format!("cannot encode {cmd:?}: {e:?}")))?;
@@ -354,6 +351,8 @@ fn start_move(cfg: &Config, parts: &mut Parts, cmd: Command) -> Result<(), Start
         &line,
         c.reply_timeout.span_us(widest_cd),
         c.settle_frames,
+        // Its travel is not known: no decision before the shortest time of the widest one.
+        c.shortest_motion_us(widest_cd),
         frame_timeout_us,
     ) {
         Ok(()) => Ok(()),

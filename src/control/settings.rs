@@ -358,8 +358,9 @@ impl ControlSettings {
     }
 
     /// The shortest move time ([`ControlSettings::shortest_motion_us`]) must stay below the
-    /// reply deadline for every move the step bounds allow. Both are linear in the travel, so
-    /// checking no travel and the largest bound suffices.
+    /// reply deadline for every move the step bounds allow, and for a start move (`NT`,
+    /// `MO n`: any travel up to the widest joint range). Both are linear in the travel, so
+    /// checking no travel and the largest one suffices.
     fn check_shortest_motion(&self) -> Result<(), SettingsError> {
         let largest_cd = self
             .step_bound_centideg()
@@ -368,6 +369,7 @@ impl ControlSettings {
             .chain(core::iter::once(
                 libm::floor(f64::from(self.plane_step_bound_deg) * 100.0) as u32,
             ))
+            .chain(core::iter::once(self.widest_range_centideg()))
             .max()
             .unwrap_or(0);
         for (cd, field) in [(0, "motion_base_us"), (largest_cd, "motion_us_per_degree")] {
@@ -376,6 +378,16 @@ impl ControlSettings {
             }
         }
         Ok(())
+    }
+
+    /// The widest joint range (max − min), in whole centidegrees: the largest travel of a move
+    /// whose target the firmware does not know (`NT`, `MO n`).
+    pub fn widest_range_centideg(&self) -> u32 {
+        self.joint_limits_deg
+            .iter()
+            .map(|&(lo, hi)| libm::floor((f64::from(hi) - f64::from(lo)) * 100.0).max(0.0) as u32)
+            .max()
+            .unwrap_or(0)
     }
 
     /// The shortest time a move whose largest increment is `max_centideg` (0.01°) can take:

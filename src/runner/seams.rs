@@ -8,9 +8,10 @@
 //! keeps the first failure for the operator.
 //! Also the frame-paced request of a host that moves the arm outside the controller
 //! ([`Seams::request`], used by `collect`): one guarded line + `ER`, frames pulled until the
-//! reply under the [`Exchange`] rules (deadline, settle frames), as the controller waits —
-//! but without the image's stop check (these frames are not passed to perception), so with a
-//! controller that answers `ER` before the move ends, settle frames are its only margin.
+//! reply under the [`Exchange`] rules (deadline, settle frames, the move's shortest time), as
+//! the controller waits — but without the image's stop check (these frames are not passed to
+//! perception), so with a controller that answers `ER` before the move ends, the shortest
+//! move time (`control.motion_base_us` + `motion_us_per_degree`) is its margin.
 //! Never: allocates, blocks except in the camera call or an explicit `wait_reply`, or sends
 //! a byte it was not given (the guards decide what is sent; this only writes it).
 
@@ -167,14 +168,18 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
     /// A request outside the controller: writes `line` (a guarded command line, or empty for
     /// a bare `ER`) followed by `ER` in one write, then pulls frames until the reply arrived
     /// and `settle_frames` more have passed ([`Exchange`] rules; the deadline is `span_us` of
-    /// frame time from the last frame pulled before the write). The next frame pulled is the
-    /// first one the host may measure on. A non-zero code is a fault (`arm_error`, the code
-    /// kept in the failure); a line that does not fit one batch is `guard`.
+    /// frame time from the last frame pulled before the write), and at least `min_motion_us`
+    /// of frame time since the write (the move's shortest time: a controller that answers
+    /// `ER` at once is not trusted before it; not so by the deadline → `no_stop`). The next
+    /// frame pulled is the first one the host may measure on. A non-zero code is a fault
+    /// (`arm_error`, the code kept in the failure); a line that does not fit one batch is
+    /// `guard`.
     pub fn request(
         &mut self,
         line: &[u8],
         span_us: u64,
         settle_frames: u16,
+        min_motion_us: u64,
         frame_timeout_us: u32,
     ) -> Result<(), FaultReason> {
         let mut batch: Batch = Batch::new();
@@ -185,20 +190,24 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         let mut exchange = Exchange::new();
         let mut sent_at: Option<u64> = self.last_t_us;
         if let Some(t) = sent_at {
-            exchange.sent(t, span_us, 0);
+            exchange.sent(t, span_us, min_motion_us);
         }
         loop {
             let t_us = self.next_frame(frame_timeout_us)?.t_us;
             if sent_at.is_none() {
                 // No frame before the write: the deadline counts from the first one after.
                 sent_at = Some(t_us);
-                exchange.sent(t_us, span_us, 0);
+                exchange.sent(t_us, span_us, min_motion_us);
             }
+            let earliest = sent_at.unwrap_or(t_us).saturating_add(min_motion_us);
             let reply = self.poll_reply()?;
-            // The frames are not looked at here: settle frames only (see the module doc).
+            // The frames are not looked at here: settle frames and the shortest move time
+            // only (see the module doc).
             match exchange.frame(t_us, reply, None, &StopRule::settle(settle_frames)) {
                 // The next frame the host pulls is the first decision frame.
-                Ok(Phase::Replied | Phase::Settling) if exchange.settle_left() == 0 => {
+                Ok(Phase::Replied | Phase::Settling)
+                    if exchange.settle_left() == 0 && t_us >= earliest =>
+                {
                     return Ok(())
                 }
                 Ok(Phase::Ready) => return Ok(()),

@@ -359,7 +359,7 @@ fn a_request_outside_the_controller_waits_for_its_reply_and_the_settle_frames() 
         nothing(),
     ];
     let mut s = Seams::new(ScriptedCamera::new(camera), ScriptedLink::new(link));
-    assert_eq!(s.request(b"MJ 0,2,0,0,0\r", 1_000_000, 2, 1000), Ok(()));
+    assert_eq!(s.request(b"MJ 0,2,0,0,0\r", 1_000_000, 2, 0, 1000), Ok(()));
     assert_eq!(s.frames(), 4);
     let (camera, link) = s.into_parts();
     camera.done();
@@ -371,7 +371,7 @@ fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
     let link = std::vec![LinkStep::write("ER\r"), LinkStep::read("2\r")];
     let mut s = Seams::new(ScriptedCamera::new(frames(1, &[])), ScriptedLink::new(link));
     assert_eq!(
-        s.request(b"", 1_000_000, 0, 1000),
+        s.request(b"", 1_000_000, 0, 0, 1000),
         Err(FaultReason::ArmError)
     );
     assert_eq!(
@@ -384,7 +384,7 @@ fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
     let mut s = Seams::new(ScriptedCamera::new(frames(4, &[])), ScriptedLink::new(link));
     // Deadline 2 frame periods after the first frame: frame 4 is past it.
     assert_eq!(
-        s.request(b"", 2 * PERIOD_US, 0, 1000),
+        s.request(b"", 2 * PERIOD_US, 0, 0, 1000),
         Err(FaultReason::ReplyTimeout)
     );
     assert!(s

@@ -267,6 +267,8 @@ impl Jog {
                 line,
                 span,
                 self.control.settle_frames,
+                // A lower bound at `control.speed` is one at jog's lower speed too.
+                self.control.shortest_motion_us(max_centideg),
                 self.frame_timeout_us,
             )
             .map_err(|reason| {

@@ -144,6 +144,7 @@ impl<L: ByteLink, F: FrameSource> LinkArm<L, F> {
                 line,
                 span_us,
                 self.settings.settle_frames,
+                self.settings.shortest_motion_us(max_centideg),
                 self.frame_timeout_us,
             )
             .map_err(|reason| {
