@@ -99,33 +99,27 @@ fn probe_prints_the_settings_the_raw_replies_the_status_by_name_and_the_pose() {
 #[test]
 fn probe_of_a_port_that_answers_nothing_or_garbage_is_one_line_and_exit_2() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let silent = start_rig(|c| c.controller.faults.ignore_er_after_command = Some(0));
-    let cfg = config(
-        dir.path(),
-        &silent.serial_path().display().to_string(),
-        silent.camera_path(),
-        "",
-    );
-    let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
-    one_line_exit_2(
-        &out,
+    // Probes a rig with `fault` set: one line naming `names`, exit 2, nothing after the ER.
+    let probe_faulty = |fault: fn(&mut RigConfig), names: &[&str]| {
+        let rig = start_rig(fault);
+        let cfg = config(
+            dir.path(),
+            &rig.serial_path().display().to_string(),
+            rig.camera_path(),
+            "",
+        );
+        let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
+        one_line_exit_2(&out, names);
+        assert_eq!(received(&rig), ["ER"], "nothing after the ER");
+    };
+    probe_faulty(
+        |c| c.controller.faults.ignore_er_after_command = Some(0),
         &["no reply to ER", "within 400 ms", "expected an error code"],
     );
-    assert_eq!(received(&silent), ["ER"], "nothing after the unanswered ER");
-
-    let garbage = start_rig(|c| c.controller.faults.garbage_reply_at_command = Some(0));
-    let cfg = config(
-        dir.path(),
-        &garbage.serial_path().display().to_string(),
-        garbage.camera_path(),
-        "",
-    );
-    let out = arm(&["probe", "--config", cfg.to_str().expect("utf-8")], "");
-    one_line_exit_2(
-        &out,
+    probe_faulty(
+        |c| c.controller.faults.garbage_reply_at_command = Some(0),
         &[r##"received "#?\xfe*E\r""##, "expected an error code"],
     );
-    assert_eq!(received(&garbage), ["ER"]);
 }
 
 #[test]
