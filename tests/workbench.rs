@@ -54,6 +54,16 @@ fn received(rig: &Rig) -> Vec<String> {
     rig.transcript().into_iter().map(|e| e.line).collect()
 }
 
+/// Invariant 6 holds with the prompt too: the `loop:` line (stderr) counts no allocation.
+fn assert_no_loop_allocations(out: &Output) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("loop: "))
+        .unwrap_or_else(|| panic!("no loop: line on stderr: {err}"));
+    assert!(line.contains(" allocations=0 "), "{line}");
+}
+
 fn is_motion(line: &str) -> bool {
     servo_hal::command::Command::parse(line.as_bytes()).is_ok_and(|c| c.is_motion())
 }
@@ -95,6 +105,7 @@ fn dry_run_sends_only_er_and_wh_and_prints_the_first_motion_it_would_send() {
         !stdout.contains("\niteration "),
         "no move was made: {stdout}"
     );
+    assert_no_loop_allocations(&out);
 }
 
 #[test]
@@ -134,6 +145,7 @@ fn step_sends_one_motion_batch_per_enter_and_nothing_after_q() {
             "every motion shown first, the last one held: {stdout}"
         );
         assert!(stdout.contains("step: stopped by the operator"), "{stdout}");
+        assert_no_loop_allocations(&out);
         assert!(
             stdout.contains(&format!("result: failed reason=stopped iterations={k} ")),
             "{stdout}"

@@ -105,6 +105,8 @@ pub fn run<F: FrameSource, L: ByteLink>(
     let mut dropped: u64 = 0;
     let start = Instant::now();
 
+    // The step prompt's stdin and stdout buffers exist before the count starts.
+    super::workbench::prepare(options.gate);
     alloc_count::count_this_thread(true);
     let before = alloc_count::counted();
     loop {

@@ -104,7 +104,7 @@ impl Sinks {
         // A move that was not written (held back by --dry-run or --step's `q`, or a failed
         // write) was not made: no iteration line for it.
         if self.iterations && t.sent_deg.is_some() && !r.batch().is_empty() {
-            println!("{}", iteration_line(t));
+            println!("{}", IterationLine(t));
         }
         Ok(())
     }
@@ -129,31 +129,39 @@ fn write_transcript(w: &mut impl Write, bytes: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
-/// `iteration 3: approach zone=1 error=(+12.3, -4.5) px |e|=12.8 px move=+0.00,+1.25,…`
-pub fn iteration_line(t: &Telemetry) -> String {
-    let mut s = format!("iteration {}: {}", t.iteration, t.state.as_str());
-    if let Some(z) = t.zone {
-        s += &format!(" zone={}", u32::from(z) + 1);
+/// `iteration 3: approach zone=1 error=(+12.3, -4.5) px |e|=12.8 px move=[+0.00, +1.25, …]`,
+/// written without allocating (the step prompt prints it on the loop thread).
+pub struct IterationLine<'a>(pub &'a Telemetry);
+
+impl std::fmt::Display for IterationLine<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.0;
+        write!(f, "iteration {}: {}", t.iteration, t.state.as_str())?;
+        if let Some(z) = t.zone {
+            write!(f, " zone={}", u32::from(z) + 1)?;
+        }
+        if let Some(target) = t.theta1_target_deg {
+            write!(f, " theta1_target={target:.2}")?;
+        }
+        if let Some([eu, ev]) = t.error_px {
+            write!(
+                f,
+                " error=({eu:+.1}, {ev:+.1}) px |e|={:.1} px",
+                (eu * eu + ev * ev).sqrt()
+            )?;
+        }
+        if let Some(d) = t.sent_deg {
+            write!(
+                f,
+                " move=[{:+.2}, {:+.2}, {:+.2}, {:+.2}, {:+.2}]",
+                d[0], d[1], d[2], d[3], d[4]
+            )?;
+        }
+        if !t.guards.is_empty() {
+            write!(f, " guard=0x{:02x}", t.guards.flags)?;
+        }
+        Ok(())
     }
-    if let Some(target) = t.theta1_target_deg {
-        s += &format!(" theta1_target={target:.2}");
-    }
-    if let Some([eu, ev]) = t.error_px {
-        s += &format!(
-            " error=({eu:+.1}, {ev:+.1}) px |e|={:.1} px",
-            (eu * eu + ev * ev).sqrt()
-        );
-    }
-    if let Some(d) = t.sent_deg {
-        s += &format!(
-            " move=[{:+.2}, {:+.2}, {:+.2}, {:+.2}, {:+.2}]",
-            d[0], d[1], d[2], d[3], d[4]
-        );
-    }
-    if !t.guards.is_empty() {
-        s += &format!(" guard=0x{:02x}", t.guards.flags);
-    }
-    s
 }
 
 /// The logger thread's body: drain until `done` is set and the queue is empty.

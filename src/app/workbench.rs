@@ -21,7 +21,7 @@ use std::io::{BufRead, Write};
 use servo::control::Telemetry;
 use servo::runner::Release;
 
-use super::logger::iteration_line;
+use super::logger::IterationLine;
 
 /// Which batches the loop writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,7 +43,7 @@ impl Gate {
             Gate::Run => Release::Send,
             Gate::DryRun | Gate::Step if !motion => Release::Send,
             Gate::DryRun => {
-                println!("decision: {}", iteration_line(t));
+                println!("decision: {}", IterationLine(t));
                 println!(
                     "would send: \"{}\" (dry run: not sent)",
                     batch.escape_ascii()
@@ -51,7 +51,7 @@ impl Gate {
                 Release::Stop
             }
             Gate::Step => {
-                println!("decision: {}", iteration_line(t));
+                println!("decision: {}", IterationLine(t));
                 ask(batch)
             }
         }
@@ -59,18 +59,19 @@ impl Gate {
 }
 
 /// Prints the batch and waits for the operator's line: empty sends, `q` (or end of input, or
-/// an unreadable stdin) stops.
+/// an unreadable stdin) stops. Reads into a fixed buffer (no allocation on the loop thread;
+/// stdin's own buffer was made before the loop: [`prepare`]).
 fn ask(batch: &[u8]) -> Release {
-    let mut line = String::with_capacity(16);
+    let mut line = [0u8; 64];
     loop {
         println!(
             "step: \"{}\" — Enter sends it, q + Enter stops",
             batch.escape_ascii()
         );
         let _ = std::io::stdout().flush();
-        line.clear();
-        match std::io::stdin().lock().read_line(&mut line) {
-            Ok(0) => {
+        let got = match read_line(&mut line) {
+            Ok(Some(n)) => n,
+            Ok(None) => {
                 println!("step: end of input: stopping, nothing more is sent");
                 return Release::Stop;
             }
@@ -78,15 +79,54 @@ fn ask(batch: &[u8]) -> Release {
                 println!("step: cannot read stdin ({e}): stopping, nothing more is sent");
                 return Release::Stop;
             }
-            Ok(_) => {}
-        }
-        match line.trim() {
-            "" => return Release::SendAfterPause,
-            "q" | "Q" => {
+        };
+        match line[..got].trim_ascii() {
+            b"" => return Release::SendAfterPause,
+            b"q" | b"Q" => {
                 println!("step: stopped by the operator, nothing more is sent");
                 return Release::Stop;
             }
-            other => println!("step: {other:?} is neither an empty line nor q"),
+            other => println!(
+                "step: \"{}\" is neither an empty line nor q",
+                other.escape_ascii()
+            ),
         }
+    }
+}
+
+/// One line of stdin into `buf` (what does not fit is read and dropped): its length, or
+/// `None` at end of input.
+fn read_line(buf: &mut [u8]) -> std::io::Result<Option<usize>> {
+    let mut stdin = std::io::stdin().lock();
+    let mut n = 0;
+    loop {
+        let available = match stdin.fill_buf() {
+            Ok(a) => a,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if available.is_empty() {
+            return Ok(if n == 0 { None } else { Some(n) });
+        }
+        let (take, end) = match available.iter().position(|&b| b == b'\n') {
+            Some(i) => (i + 1, true),
+            None => (available.len(), false),
+        };
+        let keep = take.min(buf.len() - n);
+        buf[n..n + keep].copy_from_slice(&available[..keep]);
+        n += keep;
+        stdin.consume(take);
+        if end {
+            return Ok(Some(n));
+        }
+    }
+}
+
+/// Makes stdin's and stdout's buffers (each allocated once, on first use) before the loop
+/// counts allocations.
+pub fn prepare(gate: Gate) {
+    if gate != Gate::Run {
+        let _ = std::io::stdin();
+        let _ = std::io::stdout().flush();
     }
 }
