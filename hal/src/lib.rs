@@ -17,6 +17,8 @@ pub mod reply;
 #[cfg(feature = "std")]
 pub mod boxed;
 #[cfg(feature = "std")]
+pub mod camera_controls;
+#[cfg(feature = "std")]
 pub mod camera_link;
 #[cfg(feature = "std")]
 pub mod mock;

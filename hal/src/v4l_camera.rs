@@ -2,27 +2,51 @@
 //!
 //! Owns: opening the device, checking it can capture and stream, negotiating YUYV at the
 //! requested size (and frame rate, if asked) with an error that says what the driver offered
-//! instead, memory-mapped streaming (buffers mapped once at open), and turning each dequeued
-//! buffer into a [`Frame`] with the driver's sequence number and timestamp.
+//! instead, setting the configured controls at open (through [`crate::camera_controls`]; a
+//! required one missing or refused fails the open, each outcome is kept for the caller to
+//! log), memory-mapped streaming (buffers mapped once at open), turning each dequeued buffer
+//! into a [`Frame`] with the driver's sequence number and timestamp, and stopping the stream
+//! without a panic.
 //! Never: converts or copies pixels (the frame borrows the mapped buffer until the next call),
-//! allocates per frame, or hands out a buffer the driver flagged as corrupt or short.
+//! allocates per frame, or hands out a buffer the driver flagged as corrupt or short (those
+//! are [`V4lError::BadFrame`], which [`FrameSource::is_bad_frame`] reports as skippable).
 //!
-//! Timestamps: `t_us` is the driver's buffer timestamp (usually CLOCK_MONOTONIC) in µs.
+//! Timestamps: `t_us` is the driver's buffer timestamp in µs, which must come from
+//! CLOCK_MONOTONIC (`V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC`; any other clock is
+//! [`V4lError::Clock`] on the first frame). Sequence: `Frame::seq` is the driver's buffer
+//! sequence, so a frame the driver dropped shows as a gap.
 //! Timeouts: the device fd is polled with the caller's timeout before a buffer is dequeued, so
 //! a timeout never leaves the stream in a state the `v4l` crate would trip over (its own
-//! dequeue timeout re-queues a buffer twice). A timeout before the very first frame restarts
-//! the stream on the next call.
+//! dequeue timeout re-queues a buffer twice). A timeout before the very first frame (the
+//! crate's own dequeue timeout, since a device that is not streaming cannot be polled) leaves
+//! every buffer queued and none held: the stream is then turned off (`VIDIOC_STREAMOFF`
+//! returns every buffer to the application) and the next call queues them all and turns it on
+//! again, with the same mapped buffers. The earlier restart built a new stream
+//! (`VIDIOC_REQBUFS`) while the old one was still streaming and mapped, which vb2 refuses
+//! with EBUSY ("streaming active"), as do pre-vb2 drivers while buffers are mapped.
+//!
+//! Closing: the `v4l` crate's stream panics in its Drop when `VIDIOC_STREAMOFF` fails (any
+//! errno but ENODEV), and its buffer arena when unmapping or freeing fails. Dropping a
+//! [`V4lCamera`] therefore turns streaming off itself first: if that works, the crate's drop
+//! repeats a STREAMOFF that cannot fail on a stopped queue and frees the buffers; if it fails,
+//! the stream (mappings and its handle on the device) is deliberately leaked instead of
+//! dropped — the kernel reclaims both when the process exits, which a camera failure leads
+//! to anyway — so that a failing camera ends in a clean exit, never a panic (or an abort, if
+//! the drop runs while unwinding). [`V4lCamera::close`] does the same and returns the error.
 
+use crate::camera_controls::{self, ControlOutcome, ControlRequest};
 use crate::link::{Frame, FrameSource, PixelFormat};
 use std::format;
 use std::io;
+use std::mem::ManuallyDrop;
+use std::os::fd::BorrowedFd;
 use std::path::{Path, PathBuf};
 use std::string::{String, ToString};
 use std::vec::Vec;
 use v4l::buffer::{Flags, Type};
 use v4l::capability::Flags as CapFlags;
 use v4l::io::mmap::Stream;
-use v4l::io::traits::CaptureStream;
+use v4l::io::traits::{CaptureStream, Stream as _};
 use v4l::video::capture::Parameters;
 use v4l::video::Capture;
 use v4l::{Device, Format, FourCC};
@@ -41,6 +65,9 @@ pub struct V4lSettings {
     pub buffers: u32,
     /// Frames per second to ask for; `None` keeps the driver's setting.
     pub frame_rate: Option<u32>,
+    /// Controls to set at open (the firmware's `[camera.controls]`).
+    #[serde(skip)]
+    pub controls: Vec<ControlRequest>,
 }
 
 impl Default for V4lSettings {
@@ -51,6 +78,7 @@ impl Default for V4lSettings {
             height: 480,
             buffers: 4,
             frame_rate: None,
+            controls: Vec::new(),
         }
     }
 }
@@ -87,6 +115,20 @@ pub enum V4lError {
         wanted: String,
         /// What the driver chose instead and what it offers.
         offered: String,
+    },
+    /// A required control is missing or was refused (every failure, one per `; `).
+    Control {
+        /// Device path.
+        path: PathBuf,
+        /// What failed, each naming `camera.controls.<name>`.
+        problem: String,
+    },
+    /// The driver's timestamps are not from CLOCK_MONOTONIC.
+    Clock {
+        /// Device path.
+        path: PathBuf,
+        /// The buffer's timestamp flags (`flags & V4L2_BUF_FLAG_TIMESTAMP_MASK`).
+        flags: u32,
     },
     /// No frame within the timeout.
     Timeout {
@@ -134,6 +176,16 @@ impl core::fmt::Display for V4lError {
                 "camera {} cannot deliver {wanted}: {offered}",
                 path.display()
             ),
+            V4lError::Control { path, problem } => {
+                write!(f, "camera {}: {problem}", path.display())
+            }
+            V4lError::Clock { path, flags } => write!(
+                f,
+                "camera {}: the driver's frame timestamps are not from the monotonic clock \
+                 (timestamp flags {flags:#06x}, expected {TIMESTAMP_MONOTONIC:#06x}): frame \
+                 times could jump with the wall clock; this driver cannot be used",
+                path.display()
+            ),
             V4lError::Timeout { timeout_us } => write!(f, "no camera frame within {timeout_us} µs"),
             V4lError::BadFrame {
                 seq,
@@ -158,18 +210,31 @@ impl core::fmt::Display for V4lError {
 
 impl std::error::Error for V4lError {}
 
+/// `V4L2_BUF_FLAG_TIMESTAMP_MASK` and `V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC` (videodev2.h).
+const TIMESTAMP_MASK: u32 = 0xe000;
+const TIMESTAMP_MONOTONIC: u32 = 0x2000;
+
+/// True when a buffer's flags say its timestamp is from CLOCK_MONOTONIC.
+pub fn timestamp_is_monotonic(flags: u32) -> bool {
+    flags & TIMESTAMP_MASK == TIMESTAMP_MONOTONIC
+}
+
 /// A V4L2 camera delivering YUYV frames.
 pub struct V4lCamera {
     path: PathBuf,
+    /// Dropped by hand (see the module doc, "Closing"): never by the `v4l` crate alone.
+    stream: ManuallyDrop<Stream<'static>>,
+    /// Declared after `stream`: the device outlives it.
     device: Device,
-    buffers: u32,
-    stream: Stream<'static>,
     /// True once a frame has been dequeued (the stream is running and consistent).
     streaming: bool,
-    /// The first dequeue timed out inside the stream: rebuild it before the next try.
+    /// The first dequeue timed out inside the stream: turn streaming off before the next try.
     restart: bool,
+    /// The stream was already stopped (and dropped or leaked) by `close`.
+    closed: bool,
     width: u16,
     height: u16,
+    controls: Vec<ControlOutcome>,
 }
 
 impl core::fmt::Debug for V4lCamera {
@@ -307,6 +372,7 @@ impl V4lCamera {
                 });
             }
         }
+        let controls = set_controls(&device, &path, &settings.controls)?;
         let stream = Stream::with_buffers(&device, Type::VideoCapture, settings.buffers).map_err(
             |source| V4lError::Stream {
                 path: path.clone(),
@@ -315,14 +381,55 @@ impl V4lCamera {
         )?;
         Ok(V4lCamera {
             path,
+            stream: ManuallyDrop::new(stream),
             device,
-            buffers: settings.buffers,
-            stream,
             streaming: false,
             restart: false,
+            closed: false,
             width: settings.width,
             height: settings.height,
+            controls,
         })
+    }
+
+    /// What became of each configured control (set and read back, or an optional one
+    /// missing or refused), in the order they were written: for the caller's log.
+    pub fn controls(&self) -> &[ControlOutcome] {
+        &self.controls
+    }
+
+    /// The device, e.g. for listing its formats and controls.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Turns streaming off and frees the buffers; a failing STREAMOFF is returned (the
+    /// buffers are then leaked to the process's exit, see the module doc), never a panic.
+    pub fn close(mut self) -> Result<(), V4lError> {
+        self.stop_and_release()
+    }
+
+    fn stop_and_release(&mut self) -> Result<(), V4lError> {
+        if self.closed {
+            return Ok(());
+        }
+        self.closed = true;
+        match self.stream.stop() {
+            Ok(()) => {
+                // SAFETY: `closed` was false, so the stream was never dropped, and it is set
+                // now, so it is never touched (nor dropped) again.
+                unsafe { ManuallyDrop::drop(&mut self.stream) };
+                Ok(())
+            }
+            // ENODEV: the device is gone; the crate's drop ignores this errno itself.
+            Err(e) if e.raw_os_error() == Some(nix::libc::ENODEV) => {
+                // SAFETY: as above.
+                unsafe { ManuallyDrop::drop(&mut self.stream) };
+                Ok(())
+            }
+            // Leaked on purpose (ManuallyDrop is simply not dropped): see "Closing".
+            Err(source) => Err(self.stream_err(source)),
+        }
     }
 
     /// The device path.
@@ -351,6 +458,47 @@ impl V4lCamera {
     }
 }
 
+/// Lists the device's controls and writes the requested ones; every required control that is
+/// missing or refused is named in the error.
+fn set_controls(
+    device: &Device,
+    path: &Path,
+    requests: &[ControlRequest],
+) -> Result<Vec<ControlOutcome>, V4lError> {
+    if requests.is_empty() {
+        return Ok(Vec::new());
+    }
+    let handle = device.handle();
+    // SAFETY: the fd belongs to `handle` (an Arc held for this whole function) and stays open
+    // for the borrow's lifetime, which ends with this function.
+    let fd = unsafe { BorrowedFd::borrow_raw(handle.fd()) };
+    let listed = camera_controls::query_all(fd).map_err(|e| V4lError::Control {
+        path: path.to_path_buf(),
+        problem: format!("cannot list the camera's controls (VIDIOC_QUERYCTRL): {e}"),
+    })?;
+    let outcomes = camera_controls::apply(fd, &listed, requests);
+    let failures: Vec<String> = outcomes
+        .iter()
+        .filter(|o| o.is_failure())
+        .map(ToString::to_string)
+        .collect();
+    if failures.is_empty() {
+        Ok(outcomes)
+    } else {
+        Err(V4lError::Control {
+            path: path.to_path_buf(),
+            problem: failures.join("; "),
+        })
+    }
+}
+
+impl Drop for V4lCamera {
+    fn drop(&mut self) {
+        // The error cannot be returned from here; `close` returns it.
+        let _ = self.stop_and_release();
+    }
+}
+
 impl FrameSource for V4lCamera {
     type Error = V4lError;
 
@@ -358,12 +506,23 @@ impl FrameSource for V4lCamera {
         matches!(error, V4lError::Timeout { .. })
     }
 
+    /// A buffer the driver flagged (`V4L2_BUF_FLAG_ERROR`) or whose size is wrong: the next
+    /// buffer may be fine.
+    fn is_bad_frame(error: &V4lError) -> bool {
+        matches!(error, V4lError::BadFrame { .. })
+    }
+
     fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, V4lError> {
+        if self.closed {
+            return Err(self.stream_err(io::Error::new(
+                io::ErrorKind::NotConnected,
+                "the stream was closed",
+            )));
+        }
         if self.restart {
-            // Dropping the old stream turns streaming off and unmaps its buffers.
-            let fresh = Stream::with_buffers(&self.device, Type::VideoCapture, self.buffers)
-                .map_err(|e| self.stream_err(e))?;
-            self.stream = fresh;
+            // Every buffer is queued and none is held: STREAMOFF hands them all back, so that
+            // the crate's start path below can queue them again and turn streaming on.
+            self.stream.stop().map_err(|e| self.stream_err(e))?;
             self.restart = false;
         }
         if self.streaming {
@@ -393,6 +552,13 @@ impl FrameSource for V4lCamera {
             Err(source) => return Err(V4lError::Stream { path, source }),
         };
         self.streaming = true;
+        let flags = meta.flags.bits();
+        if !timestamp_is_monotonic(flags) {
+            return Err(V4lError::Clock {
+                path,
+                flags: flags & TIMESTAMP_MASK,
+            });
+        }
         let used = (meta.bytesused as usize).min(bytes.len());
         let flagged = meta.flags.contains(Flags::ERROR);
         if flagged || used != expected {
@@ -439,6 +605,50 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("camera.buffers"));
+    }
+
+    #[test]
+    fn only_monotonic_timestamps_are_accepted() {
+        // V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC, with other flags (DONE, ERROR, SOE source).
+        assert!(timestamp_is_monotonic(0x2000));
+        assert!(timestamp_is_monotonic(0x2000 | 0x40 | 0x4 | 0x1_0000));
+        // Unknown (0) and COPY (0x4000) are not.
+        assert!(!timestamp_is_monotonic(0x0004));
+        assert!(!timestamp_is_monotonic(0x4000));
+        assert!(!timestamp_is_monotonic(0x6000));
+        let e = V4lError::Clock {
+            path: PathBuf::from("/dev/video9"),
+            flags: 0x4000,
+        };
+        assert!(e.to_string().contains("monotonic"), "{e}");
+        assert!(!V4lCamera::is_bad_frame(&e), "a wrong clock is fatal");
+    }
+
+    #[test]
+    fn flagged_and_short_buffers_are_bad_frames_and_nothing_else_is() {
+        let flagged = V4lError::BadFrame {
+            seq: 7,
+            bytes: 614_400,
+            expected: 614_400,
+            flagged: true,
+        };
+        let short = V4lError::BadFrame {
+            seq: 8,
+            bytes: 1000,
+            expected: 614_400,
+            flagged: false,
+        };
+        assert!(V4lCamera::is_bad_frame(&flagged));
+        assert!(V4lCamera::is_bad_frame(&short));
+        assert!(flagged.to_string().contains("flagged corrupt"), "{flagged}");
+        let timeout = V4lError::Timeout { timeout_us: 1 };
+        assert!(!V4lCamera::is_bad_frame(&timeout));
+        assert!(V4lCamera::is_timeout(&timeout));
+        let gone = V4lError::Stream {
+            path: PathBuf::from("/dev/video0"),
+            source: io::Error::from_raw_os_error(nix::libc::ENODEV),
+        };
+        assert!(!V4lCamera::is_bad_frame(&gone));
     }
 
     #[test]
