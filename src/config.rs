@@ -11,12 +11,14 @@
 //! the same errors.
 use std::prelude::rust_2021::*;
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
 use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
 use serde::{Deserialize, Serialize};
+use servo_hal::camera_controls::{self, ControlRequest};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;
 
@@ -96,6 +98,82 @@ pub struct CameraConfig {
     pub yuv_range: YuvRangeConfig,
     /// Camera watchdog: longest wait for one frame.
     pub timeout_ms: u32,
+    /// V4L2 controls set when the camera opens (backend `v4l`).
+    pub controls: CameraControlsConfig,
+}
+
+/// `[camera.controls]`: V4L2 controls written when the camera is opened, read back and
+/// logged, by the driver's name as `v4l2-ctl --list-ctrls` prints it (any case; the names
+/// older and newer kernels give the same control are aliases: `exposure_auto` is
+/// `auto_exposure`, `exposure_absolute` is `exposure_time_absolute`,
+/// `white_balance_temperature_auto` is `white_balance_automatic`). Each is `name = value`
+/// (required: missing or refused, servo exits 2 naming it) or
+/// `name = { value = N, optional = true }` (a warning). Automatic modes are written first.
+/// `servo-tools camera probe` lists a camera's controls with their ranges.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct CameraControlsConfig(pub BTreeMap<String, toml::Value>);
+
+impl CameraControlsConfig {
+    /// The controls as requests, each name and value checked (errors name
+    /// `camera.controls.<name>`).
+    pub fn requests(&self) -> Result<Vec<ControlRequest>, String> {
+        let mut out: Vec<ControlRequest> = Vec::with_capacity(self.0.len());
+        for (name, v) in &self.0 {
+            let key = format!("camera.controls.{name}");
+            camera_controls::check_name(name).map_err(|e| format!("{key}: {e}"))?;
+            let shape = || {
+                format!(
+                    "{key}: expected an integer (`{name} = 1`) or                      `{name} = {{ value = 1, optional = true }}`, got {v}"
+                )
+            };
+            let (value, optional) = match v {
+                toml::Value::Integer(i) => (*i, false),
+                toml::Value::Boolean(b) => (i64::from(*b), false),
+                toml::Value::Table(t) => {
+                    if let Some(extra) = t.keys().find(|k| *k != "value" && *k != "optional") {
+                        return Err(format!(
+                            "{key}: unknown key `{extra}` (known: value, optional)"
+                        ));
+                    }
+                    let value = match t.get("value") {
+                        Some(toml::Value::Integer(i)) => *i,
+                        Some(toml::Value::Boolean(b)) => i64::from(*b),
+                        _ => return Err(shape()),
+                    };
+                    let optional = match t.get("optional") {
+                        None => false,
+                        Some(toml::Value::Boolean(b)) => *b,
+                        Some(_) => return Err(format!("{key}.optional: expected true or false")),
+                    };
+                    (value, optional)
+                }
+                _ => return Err(shape()),
+            };
+            if i32::try_from(value).is_err() {
+                return Err(format!(
+                    "{key}: {value} is outside the range of a V4L2 control ({}..={})",
+                    i32::MIN,
+                    i32::MAX
+                ));
+            }
+            if let Some(other) = out
+                .iter()
+                .find(|r| camera_controls::same_control(&r.name, name))
+            {
+                return Err(format!(
+                    "{key}: the same control as camera.controls.{} (one name per control)",
+                    other.name
+                ));
+            }
+            out.push(ControlRequest {
+                name: name.clone(),
+                value,
+                optional,
+            });
+        }
+        Ok(out)
+    }
 }
 
 impl Default for CameraConfig {
@@ -110,6 +188,7 @@ impl Default for CameraConfig {
             frame_rate: 30,
             yuv_range: YuvRangeConfig::Limited,
             timeout_ms: 1000,
+            controls: CameraControlsConfig::default(),
         }
     }
 }
@@ -461,6 +540,7 @@ impl Config {
                 self.camera.frame_rate
             ));
         }
+        self.camera.controls.requests()?;
         if self.camera.timeout_ms == 0 {
             return Err("camera.timeout_ms: must be greater than zero".into());
         }
@@ -656,5 +736,70 @@ pub fn backend_name(b: CameraBackend) -> &'static str {
         CameraBackend::Builtin => "builtin",
         CameraBackend::Sim => "sim",
         CameraBackend::V4l => "v4l",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn controls(text: &str) -> Result<Vec<ControlRequest>, String> {
+        let cfg = parse(text, "t.toml").map_err(|e| e.0)?;
+        cfg.camera.controls.requests()
+    }
+
+    #[test]
+    fn camera_controls_are_required_unless_marked_optional() {
+        let r = controls(
+            "[camera.controls]\nexposure_auto = 1\nGain = { value = 4, optional = true }\n\
+             white_balance_automatic = false\n",
+        )
+        .expect("valid");
+        let by = |n: &str| r.iter().find(|c| c.name == n).expect(n).clone();
+        assert_eq!(
+            (by("exposure_auto").value, by("exposure_auto").optional),
+            (1, false)
+        );
+        assert_eq!((by("Gain").value, by("Gain").optional), (4, true));
+        assert_eq!(by("white_balance_automatic").value, 0);
+        assert!(controls("").expect("none").is_empty());
+    }
+
+    #[test]
+    fn bad_camera_controls_are_named() {
+        for (text, needle) in [
+            (
+                "exposure_absolute = 3000000000",
+                "camera.controls.exposure_absolute: 3000000000 is outside",
+            ),
+            (
+                "\"exposure (absolute)\" = 3",
+                "camera.controls.exposure (absolute): a control name has only",
+            ),
+            (
+                "gain = \"high\"",
+                "camera.controls.gain: expected an integer",
+            ),
+            (
+                "gain = { value = 1, optinal = true }",
+                "unknown key `optinal`",
+            ),
+            (
+                "gain = { value = 1, optional = 1 }",
+                "camera.controls.gain.optional",
+            ),
+            (
+                "gain = { optional = true }",
+                "camera.controls.gain: expected an integer",
+            ),
+            (
+                "auto_exposure = 1\nexposure_auto = 1",
+                "the same control as camera.controls.auto_exposure",
+            ),
+        ] {
+            let e = controls(&format!("[camera.controls]\n{text}\n")).unwrap_err();
+            assert!(e.contains(needle), "{text}: {e}");
+            assert!(e.starts_with("config t.toml: "), "{e}");
+        }
     }
 }

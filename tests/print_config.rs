@@ -98,6 +98,19 @@ fn print_config_of_the_lab_config_reads_back() {
         .map(|v| v.as_float().expect("float"))
         .collect();
     assert_eq!(w, vec![-150.0, 150.0], "lab.toml's W limits survive");
+    // The locked exposure and white balance survive, required and optional alike.
+    assert_eq!(
+        get(&t, "camera.controls.exposure_auto").as_integer(),
+        Some(1)
+    );
+    assert_eq!(
+        get(&t, "camera.controls.white_balance_temperature_auto").as_integer(),
+        Some(0)
+    );
+    assert_eq!(
+        get(&t, "camera.controls.gain.optional").as_bool(),
+        Some(true)
+    );
     assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
 }
 

@@ -51,4 +51,14 @@ impl FrameSource for Camera {
             CameraError::V4l(e) => servo_hal::v4l_camera::V4lCamera::is_timeout(e),
         }
     }
+
+    /// A flagged or short V4L2 buffer (skipped and counted by the runner) as opposed to a
+    /// broken camera; the sim link's errors are each fatal.
+    fn is_bad_frame(error: &CameraError) -> bool {
+        match error {
+            CameraError::Sim(e) => CameraLinkClient::is_bad_frame(e),
+            #[cfg(feature = "v4l")]
+            CameraError::V4l(e) => servo_hal::v4l_camera::V4lCamera::is_bad_frame(e),
+        }
+    }
 }

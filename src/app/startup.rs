@@ -143,17 +143,28 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
 
 #[cfg(feature = "v4l")]
 fn open_v4l(cfg: &Config) -> Result<Camera, StartError> {
+    use servo_hal::camera_controls::ControlOutcome;
     use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
     let c = &cfg.camera;
-    V4lCamera::open(&V4lSettings {
+    // Checked by the config loader already; an error here would be a loader bug.
+    let controls = c.controls.requests().map_err(StartError::Config)?;
+    let camera = V4lCamera::open(&V4lSettings {
         device: c.device.clone().into(),
         width: c.width,
         height: c.height,
         frame_rate: Some(c.frame_rate),
+        controls,
         ..V4lSettings::default()
     })
-    .map(Camera::V4l)
-    .map_err(|e| StartError::Config(format!("camera.device {}: {e}", c.device)))
+    .map_err(|e| StartError::Config(format!("camera.device {}: {e}", c.device)))?;
+    // Every control as the camera has it now: the log of what the run saw with.
+    for outcome in camera.controls() {
+        match outcome {
+            ControlOutcome::Set { .. } => eprintln!("servo: camera: {outcome}"),
+            _ => eprintln!("servo: warning: {outcome}"),
+        }
+    }
+    Ok(Camera::V4l(camera))
 }
 
 #[cfg(not(feature = "v4l"))]
