@@ -458,6 +458,25 @@ impl V4lCamera {
     }
 }
 
+/// Every control of `device` with its current value (`None`: it cannot be read, e.g.
+/// write-only), for `servo-tools camera probe`.
+pub fn list_controls(
+    device: &Device,
+) -> io::Result<Vec<(camera_controls::ControlInfo, Option<i32>)>> {
+    let handle = device.handle();
+    // SAFETY: the fd belongs to `handle` (an Arc held for this whole function) and stays open
+    // for the borrow's lifetime, which ends with this function.
+    let fd = unsafe { BorrowedFd::borrow_raw(handle.fd()) };
+    let listed = camera_controls::query_all(fd)?;
+    Ok(listed
+        .into_iter()
+        .map(|c| {
+            let current = camera_controls::get(fd, c.id).ok();
+            (c, current)
+        })
+        .collect())
+}
+
 /// Lists the device's controls and writes the requested ones; every required control that is
 /// missing or refused is named in the error.
 fn set_controls(

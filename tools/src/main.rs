@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 mod arm;
 mod babble;
+mod camera;
 mod collect;
 mod controllers;
 mod dataset;
@@ -45,6 +46,9 @@ enum Command {
     /// The serial workbench at the real arm: `arm probe` (ER, WH) and `arm jog` (one joint,
     /// small steps, each confirmed), with the firmware's own config file.
     Arm(arm::Args),
+    /// The camera workbench: `camera probe` (formats, sizes, rates, controls of a V4L2
+    /// camera) and `camera grab` (one frame as a PNG with the detected blobs drawn).
+    Camera(camera::Args),
     /// Evaluate every controller on the same random episodes and the thesis experiments.
     Eval(eval::Args),
 }
@@ -58,5 +62,6 @@ fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Arm(a) => arm::run(a),
+        Command::Camera(a) => camera::run(a),
     }
 }
