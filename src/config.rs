@@ -120,11 +120,16 @@ impl CameraControlsConfig {
     pub fn requests(&self) -> Result<Vec<ControlRequest>, String> {
         let mut out: Vec<ControlRequest> = Vec::with_capacity(self.0.len());
         for (name, v) in &self.0 {
+            // Escaped: a quoted TOML key may hold any character, a line break included, and
+            // errors are one line.
+            camera_controls::check_name(name)
+                .map_err(|e| format!("camera.controls.{}: {e}", name.escape_debug()))?;
             let key = format!("camera.controls.{name}");
-            camera_controls::check_name(name).map_err(|e| format!("{key}: {e}"))?;
-            let shape = || {
+            let shape = |got: &toml::Value| {
                 format!(
-                    "{key}: expected an integer (`{name} = 1`) or                      `{name} = {{ value = 1, optional = true }}`, got {v}"
+                    "{key}: expected an integer (`{name} = 1`) or \
+                     `{name} = {{ value = 1, optional = true }}`, got a TOML {}",
+                    got.type_str()
                 )
             };
             let (value, optional) = match v {
@@ -133,13 +138,19 @@ impl CameraControlsConfig {
                 toml::Value::Table(t) => {
                     if let Some(extra) = t.keys().find(|k| *k != "value" && *k != "optional") {
                         return Err(format!(
-                            "{key}: unknown key `{extra}` (known: value, optional)"
+                            "{key}: unknown key `{}` (known: value, optional)",
+                            extra.escape_debug()
                         ));
                     }
                     let value = match t.get("value") {
                         Some(toml::Value::Integer(i)) => *i,
                         Some(toml::Value::Boolean(b)) => i64::from(*b),
-                        _ => return Err(shape()),
+                        Some(other) => return Err(shape(other)),
+                        None => {
+                            return Err(format!(
+                            "{key}: `value` missing (`{name} = {{ value = 1, optional = true }}`)"
+                        ))
+                        }
                     };
                     let optional = match t.get("optional") {
                         None => false,
@@ -148,7 +159,7 @@ impl CameraControlsConfig {
                     };
                     (value, optional)
                 }
-                _ => return Err(shape()),
+                other => return Err(shape(other)),
             };
             if i32::try_from(value).is_err() {
                 return Err(format!(
@@ -790,8 +801,11 @@ mod tests {
             ),
             (
                 "gain = { optional = true }",
-                "camera.controls.gain: expected an integer",
+                "camera.controls.gain: `value` missing",
             ),
+            ("gain = { value = { x = 1 } }", "got a TOML table"),
+            ("gain = [1, 2]", "got a TOML array"),
+            ("\"a\\nb\" = 1", "camera.controls.a\\nb: a control name"),
             (
                 "auto_exposure = 1\nexposure_auto = 1",
                 "the same control as camera.controls.auto_exposure",
@@ -800,6 +814,7 @@ mod tests {
             let e = controls(&format!("[camera.controls]\n{text}\n")).unwrap_err();
             assert!(e.contains(needle), "{text}: {e}");
             assert!(e.starts_with("config t.toml: "), "{e}");
+            assert!(!e.contains('\n'), "one line: {e:?}");
         }
     }
 }
