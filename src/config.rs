@@ -15,6 +15,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
+use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
 use serde::{Deserialize, Serialize};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
@@ -96,6 +97,27 @@ pub struct CameraConfig {
     pub yuv_range: YuvRangeConfig,
     /// Camera watchdog: longest wait for one frame.
     pub timeout_ms: u32,
+    /// Longest wait for the first frame of a run (a camera warming up: exposure settling,
+    /// USB bandwidth negotiated); at least `timeout_ms`.
+    pub first_frame_timeout_ms: u32,
+    /// Bad frames (flagged or short buffers, skipped) tolerated in `bad_frame_window`
+    /// frames pulled; one more is Fault `camera`. Less than `bad_frame_window`.
+    pub max_bad_frames: u16,
+    /// Frames pulled (good and bad) the bad-frame count spans, 1..=256.
+    pub bad_frame_window: u16,
+}
+
+impl CameraConfig {
+    /// The runner's camera limits (bad frames, first-frame timeout) of this section.
+    pub fn limits(&self) -> CameraLimits {
+        CameraLimits {
+            bad_frames: BadFrameLimit {
+                max: self.max_bad_frames,
+                window: self.bad_frame_window,
+            },
+            first_frame_timeout_us: self.first_frame_timeout_ms.saturating_mul(1000),
+        }
+    }
 }
 
 impl Default for CameraConfig {
@@ -110,6 +132,9 @@ impl Default for CameraConfig {
             frame_rate: 30,
             yuv_range: YuvRangeConfig::Limited,
             timeout_ms: 1000,
+            first_frame_timeout_ms: 5000,
+            max_bad_frames: BadFrameLimit::DEFAULT.max,
+            bad_frame_window: BadFrameLimit::DEFAULT.window,
         }
     }
 }
@@ -463,6 +488,24 @@ impl Config {
         }
         if self.camera.timeout_ms == 0 {
             return Err("camera.timeout_ms: must be greater than zero".into());
+        }
+        if self.camera.first_frame_timeout_ms < self.camera.timeout_ms {
+            return Err(format!(
+                "camera.first_frame_timeout_ms: must be at least camera.timeout_ms ({}), not {}",
+                self.camera.timeout_ms, self.camera.first_frame_timeout_ms
+            ));
+        }
+        if !(1..=MAX_BAD_FRAME_WINDOW).contains(&self.camera.bad_frame_window) {
+            return Err(format!(
+                "camera.bad_frame_window: must be 1..={MAX_BAD_FRAME_WINDOW}, not {}",
+                self.camera.bad_frame_window
+            ));
+        }
+        if self.camera.max_bad_frames >= self.camera.bad_frame_window {
+            return Err(format!(
+                "camera.max_bad_frames: must be less than camera.bad_frame_window ({}), not {}",
+                self.camera.bad_frame_window, self.camera.max_bad_frames
+            ));
         }
         if self.serial.handshake_timeout_ms == 0 {
             return Err("serial.handshake_timeout_ms: must be greater than zero".into());

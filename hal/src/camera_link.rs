@@ -11,9 +11,13 @@
 //! Protocol (all little endian), one request then one response, repeated:
 //! - request, client → rig, 12 bytes: `b"FRQ1"`, u64 `tx_total` (bytes the client has written
 //!   to the serial link so far: the rig first waits until its controller has received them);
-//! - response, rig → client, 28 bytes then the payload: `b"FRM1"`, u32 seq, u64 t_us
+//! - response, rig → client, 32 bytes then the payload: `b"FRM2"`, u32 seq, u64 t_us
 //!   (simulated time), u16 width, u16 height, 4-byte fourcc (`b"YUYV"`), u32 payload_len
-//!   (= width·height·2 for YUYV), payload.
+//!   (= width·height·2 for YUYV), u32 flags, payload. Flags: bit 0 [`FLAG_ERROR`] = the
+//!   buffer is flagged bad (as V4L2's `V4L2_BUF_FLAG_ERROR`): the payload is still sent in
+//!   full, so the stream stays in step, and the client answers the call with
+//!   [`CameraLinkError::FlaggedBuffer`] (a bad frame: [`FrameSource::is_bad_frame`]). Other
+//!   bits are reserved and refused.
 
 use crate::link::{Frame, FrameSource, PixelFormat};
 use crate::serial::TxCounter;
@@ -30,12 +34,16 @@ use std::{
 
 /// Magic of a frame request.
 pub const REQUEST_MAGIC: [u8; 4] = *b"FRQ1";
-/// Magic of a frame response.
-pub const RESPONSE_MAGIC: [u8; 4] = *b"FRM1";
+/// Magic of a frame response (version 2: with flags).
+pub const RESPONSE_MAGIC: [u8; 4] = *b"FRM2";
 /// Bytes of a frame request.
 pub const REQUEST_LEN: usize = 12;
 /// Bytes of a frame response header.
-pub const HEADER_LEN: usize = 28;
+pub const HEADER_LEN: usize = 32;
+/// Header flag: the buffer is flagged bad (its payload follows all the same).
+pub const FLAG_ERROR: u32 = 1;
+/// Every flag the protocol defines.
+pub const KNOWN_FLAGS: u32 = FLAG_ERROR;
 /// Largest payload the protocol accepts at all (3840×2160 YUYV).
 pub const PROTOCOL_MAX_PAYLOAD: usize = 3840 * 2160 * 2;
 
@@ -44,7 +52,7 @@ pub const PROTOCOL_MAX_PAYLOAD: usize = 3840 * 2160 * 2;
 pub enum ProtocolError {
     /// A request did not start with `FRQ1`.
     BadRequestMagic([u8; 4]),
-    /// A response did not start with `FRM1`.
+    /// A response did not start with `FRM2`.
     BadResponseMagic([u8; 4]),
     /// The fourcc is not a format we know.
     UnknownFourcc([u8; 4]),
@@ -62,6 +70,8 @@ pub enum ProtocolError {
         /// What width·height·2 gives.
         expected: usize,
     },
+    /// Flag bits the protocol does not define.
+    UnknownFlags(u32),
     /// payload_len exceeds the receiver's maximum.
     PayloadTooLarge {
         /// payload_len from the header.
@@ -96,7 +106,7 @@ impl core::fmt::Display for ProtocolError {
             ProtocolError::BadResponseMagic(m) => {
                 write!(
                     f,
-                    "response magic is \"{}\", expected \"FRM1\"",
+                    "response magic is \"{}\", expected \"FRM2\"",
                     printable(m)
                 )
             }
@@ -118,6 +128,9 @@ impl core::fmt::Display for ProtocolError {
                 f,
                 "payload_len {payload_len} does not match width x height x 2 = {expected}"
             ),
+            ProtocolError::UnknownFlags(bits) => {
+                write!(f, "flags {bits:#x} hold bits the protocol does not define (known: {KNOWN_FLAGS:#x})")
+            }
             ProtocolError::PayloadTooLarge { payload_len, max } => {
                 write!(
                     f,
@@ -164,6 +177,8 @@ pub struct FrameHeader {
     pub format: PixelFormat,
     /// Payload bytes following the header.
     pub payload_len: u32,
+    /// [`FLAG_ERROR`] or 0.
+    pub flags: u32,
 }
 
 impl FrameHeader {
@@ -178,10 +193,16 @@ impl FrameHeader {
             format,
             // ≤ 65535² · 2 < 2³³: saturate rather than wrap (decode then rejects it).
             payload_len: u32::try_from(len).unwrap_or(u32::MAX),
+            flags: 0,
         }
     }
 
-    /// The 28 header bytes.
+    /// The same header with `flags`.
+    pub fn with_flags(self, flags: u32) -> FrameHeader {
+        FrameHeader { flags, ..self }
+    }
+
+    /// The 32 header bytes.
     pub fn encode(&self) -> [u8; HEADER_LEN] {
         let mut b = [0u8; HEADER_LEN];
         b[0..4].copy_from_slice(&RESPONSE_MAGIC);
@@ -191,6 +212,7 @@ impl FrameHeader {
         b[18..20].copy_from_slice(&self.height.to_le_bytes());
         b[20..24].copy_from_slice(&self.format.fourcc());
         b[24..28].copy_from_slice(&self.payload_len.to_le_bytes());
+        b[28..32].copy_from_slice(&self.flags.to_le_bytes());
         b
     }
 
@@ -212,6 +234,10 @@ impl FrameHeader {
         let format =
             PixelFormat::from_fourcc(fourcc).ok_or(ProtocolError::UnknownFourcc(fourcc))?;
         let payload_len = u32::from_le_bytes(field4(24));
+        let flags = u32::from_le_bytes(field4(28));
+        if flags & !KNOWN_FLAGS != 0 {
+            return Err(ProtocolError::UnknownFlags(flags));
+        }
         if width == 0 || height == 0 || width % 2 != 0 {
             return Err(ProtocolError::BadSize { width, height });
         }
@@ -235,6 +261,7 @@ impl FrameHeader {
             height,
             format,
             payload_len,
+            flags,
         })
     }
 }
@@ -268,6 +295,12 @@ pub enum CameraLinkError {
         /// Bytes received before the connection closed.
         got: usize,
     },
+    /// The rig flagged frame `seq`'s buffer as bad ([`FLAG_ERROR`]); the stream is in step,
+    /// the next call gets the next frame.
+    FlaggedBuffer {
+        /// The flagged frame's sequence number.
+        seq: u32,
+    },
     /// An earlier error left the stream out of step; reconnect.
     Broken,
     /// Any other socket error.
@@ -295,6 +328,9 @@ impl core::fmt::Display for CameraLinkError {
                 f,
                 "frame truncated: connection closed after {got} of {expected} bytes"
             ),
+            CameraLinkError::FlaggedBuffer { seq } => {
+                write!(f, "frame {seq} came flagged as a bad buffer")
+            }
             CameraLinkError::Broken => {
                 f.write_str("camera link out of step after an earlier error; reconnect")
             }
@@ -522,6 +558,9 @@ impl FrameSource for CameraLinkClient {
     /// `timeout_us` for the whole frame.
     fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, CameraLinkError> {
         let h = self.pull(timeout_us)?;
+        if h.flags & FLAG_ERROR != 0 {
+            return Err(CameraLinkError::FlaggedBuffer { seq: h.seq });
+        }
         Ok(Frame {
             seq: h.seq,
             t_us: h.t_us,
@@ -534,6 +573,10 @@ impl FrameSource for CameraLinkClient {
 
     fn is_timeout(error: &CameraLinkError) -> bool {
         matches!(error, CameraLinkError::Timeout { .. })
+    }
+
+    fn is_bad_frame(error: &CameraLinkError) -> bool {
+        matches!(error, CameraLinkError::FlaggedBuffer { .. })
     }
 }
 
@@ -560,7 +603,19 @@ mod tests {
     fn header_round_trip_and_layout() {
         let h = FrameHeader::new(7, 233_333, 640, 480, PixelFormat::Yuyv);
         let b = h.encode();
-        assert_eq!(&b[..4], b"FRM1");
+        assert_eq!(&b[..4], b"FRM2");
+        assert_eq!(b.len(), 32);
+        assert_eq!(&b[28..32], &[0; 4], "no flags by default");
+        let flagged = h.with_flags(FLAG_ERROR);
+        assert_eq!(
+            FrameHeader::decode(&flagged.encode(), 614_400),
+            Ok(flagged)
+        );
+        let mut bad = flagged.encode();
+        bad[28] = 0x3;
+        let e = FrameHeader::decode(&bad, 614_400).unwrap_err();
+        assert_eq!(e, ProtocolError::UnknownFlags(3));
+        assert!(e.to_string().contains("0x3"), "{e}");
         assert_eq!(&b[20..24], b"YUYV");
         assert_eq!(u32::from_le_bytes([b[24], b[25], b[26], b[27]]), 614_400);
         assert_eq!(FrameHeader::decode(&b, 614_400), Ok(h));
@@ -595,7 +650,7 @@ mod tests {
         assert!(FrameHeader::decode(&b, usize::MAX)
             .unwrap_err()
             .to_string()
-            .contains("\\x00RM1"));
+            .contains("\\x00RM2"));
         let odd = FrameHeader::new(1, 0, 3, 2, PixelFormat::Yuyv);
         assert_eq!(
             FrameHeader::decode(&odd.encode(), usize::MAX),
@@ -681,6 +736,33 @@ mod tests {
     }
 
     #[test]
+    fn a_flagged_buffer_is_a_bad_frame_and_the_stream_stays_in_step() {
+        let path = socket_path("flagged");
+        let server = serve(&path, |k, _| {
+            let header = FrameHeader::new(k + 1, 1000, 8, 2, PixelFormat::Yuyv);
+            let header = if k == 0 { header.with_flags(FLAG_ERROR) } else { header };
+            let mut v = header.encode().to_vec();
+            v.extend(std::iter::repeat_n(7, header.payload_len as usize));
+            Some((v, false))
+        });
+        let mut c = CameraLinkClient::connect(&path).unwrap();
+        let e = c.next_frame(1_000_000).unwrap_err();
+        assert!(matches!(e, CameraLinkError::FlaggedBuffer { seq: 1 }), "{e}");
+        assert!(CameraLinkClient::is_bad_frame(&e));
+        assert!(!CameraLinkClient::is_timeout(&e));
+        assert_eq!(e.to_string(), "frame 1 came flagged as a bad buffer");
+        // The flagged frame's payload was read: the next call is the next frame, whole.
+        let f = c.next_frame(1_000_000).unwrap();
+        assert_eq!((f.seq, f.data.len()), (2, 32));
+        assert!(f.data.iter().all(|&b| b == 7));
+        // No other error is a bad frame.
+        assert!(!CameraLinkClient::is_bad_frame(&CameraLinkError::Broken));
+        assert!(!CameraLinkClient::is_bad_frame(&CameraLinkError::Timeout { timeout_us: 1 }));
+        drop(c);
+        server.join().unwrap();
+    }
+
+    #[test]
     fn closed_truncated_and_oversized_frames_are_errors() {
         let path = socket_path("closed");
         let server = serve(&path, |_, _| None);
@@ -707,8 +789,8 @@ mod tests {
             matches!(
                 e,
                 CameraLinkError::Truncated {
-                    expected: 60,
-                    got: 38
+                    expected: 64,
+                    got: 42
                 }
             ),
             "{e}"

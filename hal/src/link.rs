@@ -88,6 +88,14 @@ pub trait FrameSource {
         let _ = error;
         false
     }
+    /// True when `error` means "this one frame is bad" (a buffer the driver flagged as
+    /// corrupted, a short buffer): the runner skips the frame and counts it; a camera that
+    /// keeps sending bad frames ends the run. Sources whose every error is fatal keep the
+    /// default.
+    fn is_bad_frame(error: &Self::Error) -> bool {
+        let _ = error;
+        false
+    }
 }
 
 impl<T: FrameSource + ?Sized> FrameSource for &mut T {
@@ -97,6 +105,9 @@ impl<T: FrameSource + ?Sized> FrameSource for &mut T {
     }
     fn is_timeout(error: &Self::Error) -> bool {
         T::is_timeout(error)
+    }
+    fn is_bad_frame(error: &Self::Error) -> bool {
+        T::is_bad_frame(error)
     }
 }
 

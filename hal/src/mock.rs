@@ -43,6 +43,12 @@ pub enum MockError {
         /// Index of the step in the script.
         step: usize,
     },
+    /// [`CameraStep::BadFrame`]: the driver flagged this one buffer as bad
+    /// ([`FrameSource::is_bad_frame`] is true).
+    BadFrame {
+        /// Index of the step in the script.
+        step: usize,
+    },
     /// [`CameraStep::Timeout`]: no frame within the caller's timeout.
     Timeout {
         /// The timeout the caller passed, µs.
@@ -61,12 +67,20 @@ impl MockError {
     pub fn is_timeout(&self) -> bool {
         matches!(self, MockError::Timeout { .. })
     }
+
+    /// True for a scripted bad frame, false for every other failure.
+    pub fn is_bad_frame(&self) -> bool {
+        matches!(self, MockError::BadFrame { .. })
+    }
 }
 
 impl fmt::Display for MockError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             MockError::Scripted { step } => write!(f, "mock: scripted failure (step {step})"),
+            MockError::BadFrame { step } => {
+                write!(f, "mock: scripted bad frame (flagged buffer, step {step})")
+            }
             MockError::Timeout { timeout_us } => {
                 write!(
                     f,
@@ -359,6 +373,8 @@ pub enum CameraStep {
     Timeout,
     /// The call fails with [`MockError::Scripted`].
     Error,
+    /// The call fails with [`MockError::BadFrame`] (a flagged buffer: skip it and go on).
+    BadFrame,
 }
 
 impl CameraStep {
@@ -465,6 +481,7 @@ impl ScriptedCamera {
                     CameraStep::Frame { seq, .. } => format!("frame seq {seq}"),
                     CameraStep::Timeout => "timeout".into(),
                     CameraStep::Error => "error".into(),
+                    CameraStep::BadFrame => "bad frame".into(),
                 }
             );
         }
@@ -476,6 +493,10 @@ impl FrameSource for ScriptedCamera {
 
     fn is_timeout(error: &MockError) -> bool {
         error.is_timeout()
+    }
+
+    fn is_bad_frame(error: &MockError) -> bool {
+        error.is_bad_frame()
     }
 
     fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, MockError> {
@@ -508,6 +529,7 @@ impl FrameSource for ScriptedCamera {
             }),
             CameraStep::Timeout => Err(MockError::Timeout { timeout_us }),
             CameraStep::Error => Err(MockError::Scripted { step }),
+            CameraStep::BadFrame => Err(MockError::BadFrame { step }),
         }
     }
 }

@@ -51,4 +51,13 @@ impl FrameSource for Camera {
             CameraError::V4l(e) => servo_hal::v4l_camera::V4lCamera::is_timeout(e),
         }
     }
+
+    /// One bad frame (a flagged or short buffer): skipped and counted by the runner.
+    fn is_bad_frame(error: &CameraError) -> bool {
+        match error {
+            CameraError::Sim(e) => CameraLinkClient::is_bad_frame(e),
+            #[cfg(feature = "v4l")]
+            CameraError::V4l(e) => servo_hal::v4l_camera::V4lCamera::is_bad_frame(e),
+        }
+    }
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use heapless::spsc::Producer;
 use servo::control::Telemetry;
-use servo::runner::{Edges, Release, RunResult, Runner, Step};
+use servo::runner::{CameraCounts, Edges, Release, RunResult, Runner, Step};
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 
 use super::alloc_count;
@@ -34,6 +34,8 @@ pub struct Summary {
     pub latency: LatencySummary,
     /// The camera, frame, link or reply failure that ended the loop, for the operator.
     pub failure: Option<String>,
+    /// Bad frames skipped, sequence gaps and frames dropped in them (the `loop:` line).
+    pub camera: CameraCounts,
 }
 
 pub struct LoopOptions {
@@ -137,5 +139,6 @@ pub fn run<F: FrameSource, L: ByteLink>(
         dropped_records: dropped,
         latency: edges.latency.summary(),
         failure: runner.failure().map(|f| f.to_string()),
+        camera: runner.camera_counts(),
     }
 }

@@ -127,6 +127,7 @@ pub fn run(cli: Cli) -> ExitCode {
         RunOptions {
             camera_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
             max_frames: cli.max_frames,
+            camera: cfg.camera.limits(),
         },
     );
     let summary = std::thread::scope(|s| {
@@ -246,9 +247,10 @@ fn report(s: &Summary) -> ExitCode {
         eprintln!("servo: {f}");
     }
     let l = &s.latency;
+    let c = &s.camera;
     eprintln!(
-        "loop: frames={} allocations={} dropped_records={} latency_samples={} latency_p50_us={:.1} latency_p99_us={:.1} latency_max_us={:.1}",
-        s.result.frames, s.loop_allocations, s.dropped_records, l.samples, l.p50_us, l.p99_us, l.max_us
+        "loop: frames={} allocations={} dropped_records={} latency_samples={} latency_p50_us={:.1} latency_p99_us={:.1} latency_max_us={:.1} bad_frames={} seq_gaps={} frames_dropped={}",
+        s.result.frames, s.loop_allocations, s.dropped_records, l.samples, l.p50_us, l.p99_us, l.max_us, c.bad_frames, c.gaps, c.dropped
     );
     if l.clamped > 0 {
         eprintln!(

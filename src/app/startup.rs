@@ -126,7 +126,12 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
 
     let mut parts = Parts {
         _rig: rig,
-        seams: Seams::new(camera, link),
+        seams: {
+            let mut seams = Seams::new(camera, link);
+            // The start moves pull the run's first frames: the warm-up timeout is theirs.
+            seams.set_camera_limits(cfg.camera.limits());
+            seams
+        },
         perception,
         controller,
         notifier,

@@ -88,6 +88,7 @@ struct Fixture {
 const OPTIONS: RunOptions = RunOptions {
     camera_timeout_us: 0,
     max_frames: None,
+    camera: servo::runner::CameraLimits::STRICT,
 };
 
 impl Fixture {

@@ -447,18 +447,28 @@ mod rendered {
         settings: &PerceptionSettings,
         poses: &[Joints],
     ) -> [(f64, f64); 3] {
+        check_in(scene, render, settings, poses, &Conditions::default())
+    }
+
+    /// [`check`] under `conditions` (lighting, white balance).
+    fn check_in(
+        scene: SceneConfig,
+        render: RenderSettings,
+        settings: &PerceptionSettings,
+        poses: &[Joints],
+        conditions: &Conditions,
+    ) -> [(f64, f64); 3] {
         let scene = Scene::new(Camera::thesis(), scene).unwrap();
         let mut r = Renderer::new(scene, render, 42).unwrap();
         let mut p = test_frames::perception(settings);
         let mut data = vec![0u8; r.frame_len()];
         let mut worst = [(0.0f64, 0.0f64); 3];
         for (k, joints) in poses.iter().enumerate() {
-            r.render(joints, k as u32, &Conditions::default(), &mut data)
-                .unwrap();
+            r.render(joints, k as u32, conditions, &mut data).unwrap();
             let f = p.process(&test_frames::frame(&data, W, H)).unwrap();
             assert_eq!(f.overflow, OverflowCounts::default());
             for m in SCENE_MARKERS {
-                let what = format!("{m:?} at {joints:?} ({render:?})");
+                let what = format!("{m:?} at {joints:?} ({render:?}, {conditions:?})");
                 let b = f.get(marker_of(m)).copied();
                 let outline = scene
                     .outline(m, tool_point(joints))
@@ -572,5 +582,68 @@ mod rendered {
             &PerceptionSettings::thesis_red_red(),
             &poses(5),
         );
+    }
+
+    /// The webcam's drift (`sim::webcam`): auto exposure ±30 % and the light's colour
+    /// temperature over 3000–6500 K (the camera balanced for the middle, 4105 K), at the
+    /// extremes and their corners, over 3 poses. Measured (worst over the 9 conditions):
+    /// see the numbers asserted below.
+    #[test]
+    fn exposure_and_white_balance_drift_keep_the_default_ranges_working() {
+        use servo_hal::sim::webcam::{reference_temperature, white_balance_gains};
+        let range = [3000.0, 6500.0];
+        let reference = reference_temperature(range);
+        let poses = poses(3);
+        let scene = Scene::new(Camera::thesis(), SceneConfig::default()).unwrap();
+        let mut r = Renderer::new(scene, RenderSettings::default(), 42).unwrap();
+        let mut p = test_frames::perception(&PerceptionSettings::default());
+        let mut data = vec![0u8; r.frame_len()];
+        // Worst (area error, centroid error) per marker, and where the area was worst.
+        let mut worst = [(0.0f64, 0.0f64); 3];
+        let mut worst_at = [(0.0f64, 0.0f64); 3];
+        for lighting in [0.7, 1.0, 1.3] {
+            for kelvin in [3000.0, reference, 6500.0] {
+                let conditions = Conditions {
+                    lighting,
+                    white_balance: white_balance_gains(kelvin, reference),
+                    ..Conditions::default()
+                };
+                for (k, joints) in poses.iter().enumerate() {
+                    r.render(joints, k as u32, &conditions, &mut data).unwrap();
+                    let f = p.process(&test_frames::frame(&data, W, H)).unwrap();
+                    for m in SCENE_MARKERS {
+                        let what = format!("{m:?} at {joints:?}, {lighting} × light, {kelvin} K");
+                        let b = f
+                            .get(marker_of(m))
+                            .copied()
+                            .unwrap_or_else(|| panic!("{what}: not found"));
+                        let t = sampled(&scene.outline(m, tool_point(joints)).unwrap());
+                        let da = (f64::from(b.area) - f64::from(t.area)).abs() / f64::from(t.area);
+                        let dc = (f64::from(b.cx) - t.cx).hypot(f64::from(b.cy) - t.cy);
+                        let w = &mut worst[m as usize];
+                        if da > w.0 {
+                            worst_at[m as usize] = (lighting, kelvin);
+                        }
+                        *w = (w.0.max(da), w.1.max(dc));
+                    }
+                }
+            }
+        }
+        for m in SCENE_MARKERS {
+            let (da, dc) = worst[m as usize];
+            std::println!(
+                "{m:?} under drift, worst: area {:.2} % (at {:?}), centroid {:.3} px",
+                da * 100.0,
+                worst_at[m as usize],
+                dc
+            );
+            assert!(dc <= 0.3, "{m:?}: centroid off by {dc} px under drift");
+        }
+        // The areas a decision uses (the plane's object/fixed ratio) stay as exact as under
+        // the ideal camera; the effector's grows at the warm end (the red-cast grey of its
+        // edge pixels reaches red's saturation), and no decision uses it.
+        assert!(worst[SceneMarker::Object as usize].0 <= 0.03);
+        assert!(worst[SceneMarker::Fixed as usize].0 <= 0.03);
+        assert!(worst[SceneMarker::Effector as usize].0 <= 0.16);
     }
 }

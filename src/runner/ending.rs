@@ -47,6 +47,14 @@ impl Ending {
 pub enum Failure<CameraError, LinkError> {
     /// The camera call failed (its timeout is the camera watchdog).
     Camera(CameraError),
+    /// More than `max` of the last `window` frames pulled were bad (flagged or short
+    /// buffers); `last` is the driver's error for the last of them.
+    BadFrames {
+        bad: u16,
+        window: u16,
+        max: u16,
+        last: CameraError,
+    },
     /// Perception refused frame `seq` (wrong size, truncated, not YUYV).
     Frame { seq: u32, error: FrameError },
     /// The serial link failed (read or write).
@@ -63,6 +71,15 @@ impl<C: fmt::Display, L: fmt::Display> fmt::Display for Failure<C, L> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Camera(e) => write!(f, "camera: {e}"),
+            Failure::BadFrames {
+                bad,
+                window,
+                max,
+                last,
+            } => write!(
+                f,
+                "camera: {bad} bad frames in the last {window} pulled (at most {max} allowed); the last: {last}"
+            ),
             Failure::Frame { seq, error } => write!(f, "frame {seq}: {error}"),
             Failure::Link(e) => write!(f, "serial: {e}"),
             Failure::Reply(t) => write!(f, "serial: {t}"),

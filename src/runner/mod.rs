@@ -5,7 +5,8 @@
 //! whole run) → [`Controller::step`] → the guarded batch written to the link — and the end of
 //! a run ([`Ending`], [`RunResult`] with the result line, the [`Failure`] behind a fault). A
 //! camera, frame, link or reply failure puts the controller in Fault, so nothing is sent
-//! again. Hosts add only their edges, through [`Edges`] (which may hold a batch back:
+//! again. A bad frame (a flagged or short buffer) is skipped before perception and counted;
+//! too many in a window are a camera failure ([`CameraLimits`], kept by the seams). Hosts add only their edges, through [`Edges`] (which may hold a batch back:
 //! [`Release`]) and the [`FrameReport`] each step
 //! returns: the firmware its pacing, latency clock, telemetry queue, signals and systemd;
 //! `servo-tools sim`/`eval` the invariant checker and episode records; `collect` its babbling
@@ -20,7 +21,9 @@ pub mod seams;
 
 pub use ending::{Ending, Failure, RunResult};
 pub use intake::{ReplyIntake, ReplyTrouble};
-pub use seams::{Seams, ER_LINE};
+pub use seams::{
+    BadFrameLimit, CameraCounts, CameraLimits, Seams, ER_LINE, MAX_BAD_FRAME_WINDOW,
+};
 
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 use servo_hal::reply::ErReply;
@@ -75,6 +78,10 @@ pub struct RunOptions {
     pub camera_timeout_us: u32,
     /// End with [`Ending::MaxFrames`] after this many frames.
     pub max_frames: Option<u64>,
+    /// Bad frames tolerated and the first frame's timeout, given to the seams when the run
+    /// is built ([`Seams::set_camera_limits`]; the first-frame timeout applies only if no
+    /// frame was pulled through the seams yet).
+    pub camera: CameraLimits,
 }
 
 /// What one frame did.
@@ -125,6 +132,8 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
         controller: Controller<A, P>,
         options: RunOptions,
     ) -> Self {
+        let mut seams = seams;
+        seams.set_camera_limits(options.camera);
         Runner {
             seams,
             perception,
@@ -182,6 +191,11 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
         }
     }
 
+    /// Bad frames skipped, sequence gaps and frames dropped in them, so far.
+    pub fn camera_counts(&self) -> CameraCounts {
+        self.seams.camera_counts()
+    }
+
     /// The failure behind a camera, frame, link or reply fault.
     pub fn failure(&self) -> Option<&seams::SeamFailure<F, L>> {
         self.seams.failure()
@@ -215,15 +229,16 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
             return self.end(Ending::MaxFrames);
         }
 
-        // 1. The next frame, 2. perception.
-        let features = {
+        // 1. The next frame (bad frames skipped and counted by the seams), 2. perception.
+        let features = loop {
             let frame = match self.seams.next_frame(self.options.camera_timeout_us) {
-                Ok(f) => f,
+                Ok(Some(f)) => f,
+                Ok(None) => continue,
                 Err(reason) => return self.fault_before_frame(reason),
             };
             edges.frame_arrived(&frame);
             match self.perception.process(&frame) {
-                Ok(f) => f,
+                Ok(f) => break f,
                 Err(error) => {
                     let seq = frame.seq;
                     self.seams.record(Failure::Frame { seq, error });

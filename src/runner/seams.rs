@@ -6,6 +6,12 @@
 //! call maps a driver error to the [`FaultReason`] the run ends with (camera timeout →
 //! `frame_timeout`, other camera errors → `camera`, link errors and bad replies → `link`) and
 //! keeps the first failure for the operator.
+//! Camera habits: a bad frame ([`FrameSource::is_bad_frame`]: a flagged or short buffer) is
+//! skipped and counted, and the run faults (`camera`) only when more than
+//! [`BadFrameLimit::max`] of the last [`BadFrameLimit::window`] pulls were bad; a sequence gap
+//! (`seq` jumping by more than one: frames the camera dropped) is counted, never a fault; the
+//! very first frame of the seams gets its own, longer timeout (a camera warming up). The
+//! counts are [`CameraCounts`].
 //! Also the frame-paced request of a host that moves the arm outside the controller
 //! ([`Seams::request`], used by `collect`): one guarded line + `ER`, frames pulled until the
 //! reply under the [`Exchange`] rules (deadline, settle frames), as the controller waits —
@@ -28,6 +34,97 @@ pub const RX_CHUNK: usize = 256;
 /// The `ER` line every request ends with.
 pub const ER_LINE: &[u8] = b"ER\r";
 
+/// The most bad frames tolerated in a sliding window of pulls: more than `max` bad frames in
+/// the last `window` pulls (good and bad alike) is a camera fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BadFrameLimit {
+    /// Bad frames tolerated in the window (`max < window`).
+    pub max: u16,
+    /// Pulls the window spans, `1..=MAX_BAD_FRAME_WINDOW`.
+    pub window: u16,
+}
+
+/// Largest [`BadFrameLimit::window`] (the window is a fixed bit set).
+pub const MAX_BAD_FRAME_WINDOW: u16 = 256;
+
+impl BadFrameLimit {
+    /// No bad frame tolerated: the first one is a fault (the behaviour before bad frames
+    /// were told apart).
+    pub const NONE: BadFrameLimit = BadFrameLimit { max: 0, window: 1 };
+    /// The firmware's default: up to 5 bad frames in any 100 pulls (a webcam flags one buffer
+    /// now and then; a cable or sensor going bad flags most of them).
+    pub const DEFAULT: BadFrameLimit = BadFrameLimit {
+        max: 5,
+        window: 100,
+    };
+}
+
+/// The camera's habits counted over the seams' life. A bad frame is taken to have used one
+/// sequence number (a flagged V4L2 buffer has its own): the numbers the bad frames since the
+/// last good one used are not counted as dropped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CameraCounts {
+    /// Bad frames skipped ([`FrameSource::is_bad_frame`]).
+    pub bad_frames: u64,
+    /// Sequence gaps: a frame whose `seq` is more than one past the previous frame's.
+    pub gaps: u64,
+    /// Frames missing in those gaps (the camera dropped them).
+    pub dropped: u64,
+}
+
+/// What the seams allow the camera (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CameraLimits {
+    /// The sliding window of bad frames.
+    pub bad_frames: BadFrameLimit,
+    /// Timeout of the first pull of the seams (µs); later pulls use the caller's timeout.
+    /// Taken only when it is longer than the caller's.
+    pub first_frame_timeout_us: u32,
+}
+
+impl CameraLimits {
+    /// No bad frame tolerated, no longer first-frame timeout.
+    pub const STRICT: CameraLimits = CameraLimits {
+        bad_frames: BadFrameLimit::NONE,
+        first_frame_timeout_us: 0,
+    };
+}
+
+/// The last [`MAX_BAD_FRAME_WINDOW`] pulls, one bit each (1 = bad).
+#[derive(Clone, Copy, Debug, Default)]
+struct PullWindow {
+    bits: [u64; (MAX_BAD_FRAME_WINDOW / 64) as usize],
+    /// Pulls recorded (the next bit to write is `pulls % window`).
+    pulls: u64,
+}
+
+impl PullWindow {
+    /// Records one pull; returns the bad pulls among the last `window`.
+    fn record(&mut self, bad: bool, window: u16) -> u16 {
+        let window = u64::from(window.clamp(1, MAX_BAD_FRAME_WINDOW));
+        let at = (self.pulls % window) as usize;
+        let (word, bit) = (at / 64, at % 64);
+        if bad {
+            self.bits[word] |= 1 << bit;
+        } else {
+            self.bits[word] &= !(1 << bit);
+        }
+        self.pulls += 1;
+        let live = self.pulls.min(window) as usize;
+        let mut n = 0u32;
+        for (k, w) in self.bits.iter().enumerate() {
+            let lo = k * 64;
+            if lo >= live {
+                break;
+            }
+            let span = (live - lo).min(64);
+            let mask = if span == 64 { u64::MAX } else { (1u64 << span) - 1 };
+            n += (w & mask).count_ones();
+        }
+        n as u16
+    }
+}
+
 /// The failure type of a run on `F` and `L`.
 pub type SeamFailure<F, L> = Failure<<F as FrameSource>::Error, <L as ByteLink>::Error>;
 
@@ -39,6 +136,13 @@ pub struct Seams<F: FrameSource, L: ByteLink> {
     rx: [u8; RX_CHUNK],
     frames: u64,
     last_t_us: Option<u64>,
+    last_seq: Option<u32>,
+    /// Bad frames pulled since the last good one (each had a sequence number of its own).
+    bad_since_good: u32,
+    pulled_any: bool,
+    limits: CameraLimits,
+    window: PullWindow,
+    counts: CameraCounts,
     failure: Option<SeamFailure<F, L>>,
 }
 
@@ -51,8 +155,30 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             rx: [0; RX_CHUNK],
             frames: 0,
             last_t_us: None,
+            last_seq: None,
+            bad_since_good: 0,
+            pulled_any: false,
+            limits: CameraLimits::STRICT,
+            window: PullWindow::default(),
+            counts: CameraCounts::default(),
             failure: None,
         }
+    }
+
+    /// What the camera is allowed from now on (bad frames, first-frame timeout).
+    pub fn set_camera_limits(&mut self, limits: CameraLimits) {
+        self.limits = limits;
+        self.window = PullWindow::default();
+    }
+
+    /// The limits in force.
+    pub fn camera_limits(&self) -> CameraLimits {
+        self.limits
+    }
+
+    /// Bad frames, sequence gaps and dropped frames so far.
+    pub fn camera_counts(&self) -> CameraCounts {
+        self.counts
     }
 
     pub fn camera(&self) -> &F {
@@ -94,13 +220,54 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
     }
 
-    /// The next frame, waiting up to `timeout_us` (the camera watchdog).
-    pub fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, FaultReason> {
+    /// The next frame, waiting up to `timeout_us` (the camera watchdog; the first pull of
+    /// the seams waits up to the longer first-frame timeout). `Ok(None)`: the camera gave a
+    /// bad frame, skipped and counted (pull again); `Err`: the run must end (a timeout, a
+    /// broken camera, or more bad frames in the window than the limit allows).
+    pub fn next_frame(&mut self, timeout_us: u32) -> Result<Option<Frame<'_>>, FaultReason> {
+        let timeout_us = if self.pulled_any {
+            timeout_us
+        } else {
+            timeout_us.max(self.limits.first_frame_timeout_us)
+        };
+        self.pulled_any = true;
+        let limit = self.limits.bad_frames;
         match self.camera.next_frame(timeout_us) {
             Ok(frame) => {
+                self.window.record(false, limit.window);
                 self.frames += 1;
                 self.last_t_us = Some(frame.t_us);
-                Ok(frame)
+                if let Some(last) = self.last_seq {
+                    let step = frame.seq.wrapping_sub(last);
+                    // Each bad frame pulled since `last` took one number; a step back (a
+                    // restarted stream) is not a gap.
+                    let missing = step.saturating_sub(1 + self.bad_since_good);
+                    if step < 1 << 31 && missing > 0 {
+                        self.counts.gaps += 1;
+                        self.counts.dropped += u64::from(missing);
+                    }
+                }
+                self.last_seq = Some(frame.seq);
+                self.bad_since_good = 0;
+                Ok(Some(frame))
+            }
+            Err(e) if F::is_bad_frame(&e) => {
+                self.counts.bad_frames += 1;
+                self.bad_since_good = self.bad_since_good.saturating_add(1);
+                let bad = self.window.record(true, limit.window);
+                if bad > limit.max {
+                    // Fields only: `frame` of the other arm still borrows the camera.
+                    if self.failure.is_none() {
+                        self.failure = Some(Failure::BadFrames {
+                            bad,
+                            window: limit.window,
+                            max: limit.max,
+                            last: e,
+                        });
+                    }
+                    return Err(FaultReason::Camera);
+                }
+                Ok(None)
             }
             Err(e) => {
                 let reason = if F::is_timeout(&e) {
@@ -188,7 +355,10 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             exchange.sent(t, span_us, 0);
         }
         loop {
-            let t_us = self.next_frame(frame_timeout_us)?.t_us;
+            let Some(frame) = self.next_frame(frame_timeout_us)? else {
+                continue;
+            };
+            let t_us = frame.t_us;
             if sent_at.is_none() {
                 // No frame before the write: the deadline counts from the first one after.
                 sent_at = Some(t_us);

@@ -85,6 +85,24 @@ fn runner<'p, A: ApproachPolicy>(
     approach: A,
     max_frames: Option<u64>,
 ) -> Runner<'p, ScriptedCamera, ScriptedLink, A, Still> {
+    runner_with(
+        camera,
+        link,
+        perception,
+        approach,
+        max_frames,
+        CameraLimits::STRICT,
+    )
+}
+
+fn runner_with<'p, A: ApproachPolicy>(
+    camera: Vec<CameraStep>,
+    link: Vec<LinkStep>,
+    perception: &'p mut Perception,
+    approach: A,
+    max_frames: Option<u64>,
+    limits: CameraLimits,
+) -> Runner<'p, ScriptedCamera, ScriptedLink, A, Still> {
     let controller = Controller::with_policies(&settings(), approach, Still).unwrap();
     Runner::new(
         Seams::new(ScriptedCamera::new(camera), ScriptedLink::new(link)),
@@ -93,6 +111,7 @@ fn runner<'p, A: ApproachPolicy>(
         RunOptions {
             camera_timeout_us: 1_000_000,
             max_frames,
+            camera: limits,
         },
     )
 }
@@ -458,4 +477,174 @@ fn a_pause_before_the_write_is_not_a_camera_or_reply_fault() {
     let mut r = runner(camera(5), link, &mut p, Nudge, Some(8));
     while let Step::Frame(_) = r.step() {}
     assert_eq!(r.ending(), Some(Ending::Fault(FaultReason::FrameTimeout)));
+}
+
+/// Frames `seqs` (all of the goal scene), at `seq · PERIOD_US`.
+fn frames_at(seqs: &[u32], data: &[u8]) -> Vec<CameraStep> {
+    seqs.iter()
+        .map(|&k| CameraStep::Frame {
+            seq: k,
+            t_us: u64::from(k) * PERIOD_US,
+            width: W as u16,
+            height: H as u16,
+            data: data.to_vec(),
+        })
+        .collect()
+}
+
+/// The link of a run on the goal scene: the start handshake, its reply, then 3 frames of
+/// settle and done (5 frames in all).
+fn goal_link() -> Vec<LinkStep> {
+    std::vec![
+        nothing(),
+        LinkStep::write("SP 4\rER\r"),
+        LinkStep::read("0\r"),
+        nothing(),
+        nothing(),
+        nothing(),
+    ]
+}
+
+fn limits(max: u16, window: u16) -> CameraLimits {
+    CameraLimits {
+        bad_frames: BadFrameLimit { max, window },
+        first_frame_timeout_us: 0,
+    }
+}
+
+#[test]
+fn bad_frames_within_the_limit_are_skipped_and_counted_and_the_run_converges() {
+    let mut p = perception();
+    let goal = scene(0.0);
+    // Two bad frames among the five good ones of the converging run (limit: 2 in 4 pulls).
+    let mut camera = frames_at(&[1, 2], &goal);
+    camera.push(CameraStep::BadFrame);
+    camera.extend(frames_at(&[4, 5], &goal));
+    camera.push(CameraStep::BadFrame);
+    camera.extend(frames_at(&[7], &goal));
+    let mut r = runner_with(camera, goal_link(), &mut p, Nudge, None, limits(2, 4));
+    let mut seqs = Vec::new();
+    while let Step::Frame(report) = r.step() {
+        seqs.push(report.telemetry.seq);
+    }
+    // The bad frames never reached perception or the controller.
+    assert_eq!(seqs, [1, 2, 4, 5, 7]);
+    let result = r.result();
+    assert_eq!((result.ending, result.frames), (Ending::Converged, 5));
+    // Seq 2 → 4 and 5 → 7 are not gaps: the camera sent those frames, flagged (one sequence
+    // number each).
+    assert_eq!(
+        r.camera_counts(),
+        CameraCounts {
+            bad_frames: 2,
+            gaps: 0,
+            dropped: 0
+        }
+    );
+    assert!(r.failure().is_none());
+    used_up(r);
+}
+
+#[test]
+fn a_burst_of_bad_frames_beyond_the_limit_is_a_camera_fault_naming_the_count_and_the_error() {
+    let mut p = perception();
+    let goal = scene(0.0);
+    let mut camera = frames_at(&[1], &goal);
+    camera.extend([CameraStep::BadFrame, CameraStep::BadFrame, CameraStep::BadFrame]);
+    let link = std::vec![nothing(), LinkStep::write("SP 4\rER\r")];
+    let limits = CameraLimits {
+        bad_frames: BadFrameLimit { max: 2, window: 4 },
+        first_frame_timeout_us: 0,
+    };
+    let mut r = runner_with(camera, link, &mut p, Nudge, None, limits);
+    assert!(matches!(r.step(), Step::Frame(_)));
+    // The third bad pull of the window of 4 ends the run, on that pull.
+    assert_eq!(r.step(), Step::Ended(Ending::Fault(FaultReason::Camera)));
+    assert_eq!(r.controller().fault_reason(), Some(FaultReason::Camera));
+    assert_eq!(r.camera_counts().bad_frames, 3);
+    let failure = r.failure().map(|f| f.to_string());
+    assert_eq!(
+        failure.as_deref(),
+        Some(
+            "camera: 3 bad frames in the last 4 pulled (at most 2 allowed); the last: mock: scripted bad frame (flagged buffer, step 3)"
+        )
+    );
+    assert_eq!(r.result().frames, 1);
+    used_up(r);
+}
+
+#[test]
+fn the_window_slides_bad_frames_further_apart_than_it_spans_never_add_up() {
+    // Bad at pulls 2 and 5 of 7: never 2 in any 3 consecutive pulls, but 2 in pulls 2..=5.
+    let camera = || {
+        let goal = scene(0.0);
+        let mut c = frames_at(&[1], &goal);
+        c.push(CameraStep::BadFrame);
+        c.extend(frames_at(&[3, 4], &goal));
+        c.push(CameraStep::BadFrame);
+        c.extend(frames_at(&[6, 7], &goal));
+        c
+    };
+    let mut p = perception();
+    let mut r = runner_with(camera(), goal_link(), &mut p, Nudge, None, limits(1, 3));
+    assert_eq!(r.run_to_end().ending, Ending::Converged);
+    assert_eq!(r.camera_counts().bad_frames, 2);
+    used_up(r);
+    // Negative control: a window of 4 holds both, the fifth pull ends the run.
+    let mut p = perception();
+    let mut r = runner_with(camera(), goal_link(), &mut p, Nudge, None, limits(1, 4));
+    let result = r.run_to_end();
+    assert_eq!(
+        (result.ending, result.frames),
+        (Ending::Fault(FaultReason::Camera), 3)
+    );
+    assert_eq!(r.seams().camera().remaining(), 2);
+}
+
+#[test]
+fn sequence_gaps_are_counted_not_faults() {
+    let mut p = perception();
+    let goal = scene(0.0);
+    // Seq 3 and 6, 7 dropped by the camera.
+    let camera = frames_at(&[1, 2, 4, 5, 8], &goal);
+    let mut r = runner(camera, goal_link(), &mut p, Nudge, None);
+    assert_eq!(r.run_to_end().ending, Ending::Converged);
+    assert_eq!(
+        r.camera_counts(),
+        CameraCounts {
+            bad_frames: 0,
+            gaps: 2,
+            dropped: 3
+        }
+    );
+    used_up(r);
+}
+
+#[test]
+fn the_first_frame_waits_the_longer_warm_up_timeout_and_later_frames_the_watchdog() {
+    let mut p = perception();
+    let goal = scene(0.0);
+    let mut camera = frames_at(&[1], &goal);
+    camera.push(CameraStep::Timeout);
+    let link = std::vec![nothing(), LinkStep::write("SP 4\rER\r")];
+    let limits = CameraLimits {
+        bad_frames: BadFrameLimit::NONE,
+        first_frame_timeout_us: 5_000_000,
+    };
+    let mut r = runner_with(camera, link, &mut p, Nudge, None, limits);
+    assert!(matches!(r.step(), Step::Frame(_)));
+    assert_eq!(r.seams().camera().last_timeout_us(), Some(5_000_000));
+    assert_eq!(r.step(), Step::Ended(Ending::Fault(FaultReason::FrameTimeout)));
+    assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
+    used_up(r);
+    // A first-frame timeout shorter than the watchdog is not taken.
+    let mut p = perception();
+    let camera = frames_at(&[1], &goal);
+    let limits = CameraLimits {
+        bad_frames: BadFrameLimit::NONE,
+        first_frame_timeout_us: 10,
+    };
+    let mut r = runner_with(camera, std::vec![nothing(), LinkStep::write("SP 4\rER\r")], &mut p, Nudge, Some(1), limits);
+    assert!(matches!(r.step(), Step::Frame(_)));
+    assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
 }

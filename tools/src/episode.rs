@@ -16,7 +16,9 @@ use servo::control::{
     Violation,
 };
 use servo::perception::{Marker, Perception, PerceptionSettings};
-use servo::runner::{Ending, Failure, RunOptions, RunResult, Runner, Seams, Step};
+use servo::runner::{
+    BadFrameLimit, CameraLimits, Ending, Failure, RunOptions, RunResult, Runner, Seams, Step,
+};
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::config::RigConfig;
 use servo_hal::sim::kinematics::{tool_point, Joints};
@@ -249,6 +251,11 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         RunOptions {
             camera_timeout_us: 0,
             max_frames: Some(u64::from(limits.max_frames)),
+            // The rig's webcam habits may flag a buffer now and then: the firmware's default.
+            camera: CameraLimits {
+                bad_frames: BadFrameLimit::DEFAULT,
+                first_frame_timeout_us: 0,
+            },
         },
     );
     let mut records = Vec::new();

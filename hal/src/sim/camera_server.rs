@@ -13,12 +13,14 @@
 //! Clock modes: in lockstep each request advances the world one frame (seq = frames served,
 //! t = seq · period). In realtime the rig's ticker moves simulated time with the wall clock;
 //! a request is answered at the next frame boundary of the wall clock (frame k at epoch +
-//! k · period; a client that falls behind skips frames, as a real camera drops them).
+//! k · period; a client that falls behind skips frames, as a real camera drops them; dropped
+//! frames are skipped the same way; the half rate applies in lockstep only).
 
-use crate::camera_link::{decode_request, FrameHeader, REQUEST_LEN};
+use crate::camera_link::{decode_request, FrameHeader, FLAG_ERROR, REQUEST_LEN};
 use crate::link::PixelFormat;
 use crate::sim::config::{CameraFaults, ClockMode};
-use crate::sim::lockstep::render_frame;
+use crate::sim::lockstep::{exposure_joints, render_frame};
+use crate::sim::webcam::FrameFate;
 use crate::sim::render::Renderer;
 use crate::sim::world::{lock_world, wait_for_rx, SharedWorld};
 use nix::poll::{PollFd, PollFlags, PollTimeout};
@@ -49,6 +51,8 @@ pub struct CameraServerOptions {
     pub rx_sync_timeout: Duration,
     /// Camera-side faults.
     pub faults: CameraFaults,
+    /// The rig's seed (the stream habits' drops and flags).
+    pub seed: u64,
 }
 
 impl CameraServerOptions {
@@ -61,6 +65,7 @@ impl CameraServerOptions {
             frame_period_us,
             rx_sync_timeout: Duration::from_secs(2),
             faults: CameraFaults::default(),
+            seed: 1,
         }
     }
 }
@@ -73,6 +78,8 @@ struct Counters {
     requests_unanswered: AtomicU64,
     bad_requests: AtomicU64,
     world_errors: AtomicU64,
+    frames_dropped: AtomicU64,
+    frames_flagged: AtomicU64,
 }
 
 /// A snapshot of the camera server's counters.
@@ -88,6 +95,10 @@ pub struct CameraStats {
     pub bad_requests: u64,
     /// `World::advance_frame` errors (PTY trouble); the frame was still served.
     pub world_errors: u64,
+    /// Frames dropped (fault `drop_probability`): time passed, nothing was sent.
+    pub frames_dropped: u64,
+    /// Frames sent flagged bad (faults `flag_probability`, `flagged`).
+    pub frames_flagged: u64,
 }
 
 /// The running camera server; `shutdown` (or drop) stops it and removes the socket.
@@ -162,6 +173,8 @@ impl CameraServer {
             requests_unanswered: c.requests_unanswered.load(Ordering::SeqCst),
             bad_requests: c.bad_requests.load(Ordering::SeqCst),
             world_errors: c.world_errors.load(Ordering::SeqCst),
+            frames_dropped: c.frames_dropped.load(Ordering::SeqCst),
+            frames_flagged: c.frames_flagged.load(Ordering::SeqCst),
         }
     }
 
@@ -352,20 +365,41 @@ impl Serving {
             return Ok(Answer::Stalled);
         }
         let period = self.options.frame_period_us;
-        let (seq, t_us, joints, gripper_closed) = match self.options.clock {
+        let seed = self.options.seed;
+        let (seq, t_us, exposure, gripper_closed) = match self.options.clock {
             ClockMode::Lockstep => {
                 // Sync point 1, then one frame period (sync point 2 is inside advance_frame).
                 let (mut world, _reached) =
                     wait_for_rx(&self.world, tx_total, self.options.rx_sync_timeout);
-                if world.advance_frame(period).is_err() {
-                    self.counters.world_errors.fetch_add(1, Ordering::SeqCst);
+                let habits = self.options.faults.habits(seed);
+                loop {
+                    let next = world.frame().saturating_add(1);
+                    if world
+                        .advance_frame(period * habits.periods(next))
+                        .is_err()
+                    {
+                        self.counters.world_errors.fetch_add(1, Ordering::SeqCst);
+                    }
+                    // A dropped frame passes time (its replies are written) and is never sent.
+                    if habits.fate(next) != FrameFate::Drop {
+                        break;
+                    }
+                    self.counters.frames_dropped.fetch_add(1, Ordering::SeqCst);
+                    let stalls = self
+                        .options
+                        .faults
+                        .stall_at_frame
+                        .is_some_and(|s| u64::from(next) + 1 >= u64::from(s));
+                    if stalls {
+                        return Ok(Answer::Stalled);
+                    }
                 }
-                (
-                    u64::from(world.frame()),
-                    world.t_us(),
-                    world.joints(),
-                    world.gripper_closed(),
-                )
+                let t = world.t_us();
+                let exposure =
+                    exposure_joints(self.renderer.settings(), t, |t| {
+                        world.controller().joints_at(t)
+                    });
+                (u64::from(world.frame()), t, exposure, world.gripper_closed())
             }
             ClockMode::Realtime => {
                 drop(wait_for_rx(
@@ -373,7 +407,12 @@ impl Serving {
                     tx_total,
                     self.options.rx_sync_timeout,
                 ));
-                let k = next;
+                let habits = self.options.faults.habits(seed);
+                let mut k = next;
+                while habits.fate(u32::try_from(k).unwrap_or(u32::MAX)) == FrameFate::Drop {
+                    self.counters.frames_dropped.fetch_add(1, Ordering::SeqCst);
+                    k += 1;
+                }
                 let due = self.options.epoch + Duration::from_micros(k.saturating_mul(period));
                 let wait = due.saturating_duration_since(Instant::now());
                 if !wait.is_zero()
@@ -386,25 +425,33 @@ impl Serving {
                 if world.advance_to(t).is_err() {
                     self.counters.world_errors.fetch_add(1, Ordering::SeqCst);
                 }
-                let joints = world.controller().joints_at(t);
+                let exposure = exposure_joints(self.renderer.settings(), t, |t| {
+                    world.controller().joints_at(t)
+                });
                 let gripper_closed = world.controller().gripper_closed_at(t);
                 drop(world);
                 self.last_realtime_frame = Some(k);
-                (k, t, joints, gripper_closed)
+                (k, t, exposure, gripper_closed)
             }
         };
         let seq32 = u32::try_from(seq).unwrap_or(u32::MAX);
+        let flagged = self.options.faults.habits(seed).fate(seq32) == FrameFate::Flag;
         render_frame(
             &mut self.renderer,
             &self.options.faults,
             seq32,
-            &joints,
+            t_us,
+            &exposure,
             gripper_closed,
             &mut self.frame,
         )
         .map_err(|e| io::Error::other(e.to_string()))?;
         let cam = self.renderer.scene().camera;
-        let header = FrameHeader::new(seq32, t_us, cam.width, cam.height, PixelFormat::Yuyv);
+        let header = FrameHeader::new(seq32, t_us, cam.width, cam.height, PixelFormat::Yuyv)
+            .with_flags(if flagged { FLAG_ERROR } else { 0 });
+        if flagged {
+            self.counters.frames_flagged.fetch_add(1, Ordering::SeqCst);
+        }
         stream.write_all(&header.encode())?;
         if self.options.faults.truncated_frame_at == Some(seq32) {
             stream.write_all(&self.frame[..self.frame.len() / 2])?;

@@ -15,9 +15,11 @@
 //! socket_dir = "/tmp/my-rig"    # optional; default: a fresh directory under $TMPDIR
 //! [camera]                      # sim::camera::Camera (pose + intrinsics)
 //! [scene]                       # sim::scene::SceneConfig (cube, effector disc, fixed mark)
-//! [render]                      # sim::render::RenderSettings (noise, brightness, gradient, occlude)
+//! [render]                      # sim::render::RenderSettings (noise, brightness, gradient, occlude,
+//!                               # exposure_drift, white_balance_drift_k, distortion, gain, motion_blur_ms)
 //! [controller]                  # sim::controller::ControllerConfig (incl. controller.faults)
-//! [faults.camera]               # stall_at_frame, truncated_frame_at, [[occlude]], [[lighting]]
+//! [faults.camera]               # stall_at_frame, truncated_frame_at, [[occlude]], [[lighting]],
+//!                               # drop_probability, flag_probability, [[flagged]], [[half_rate]]
 //! [faults.serial]               # unplug_at_command
 //! ```
 //! The controller's own faults (ignored or garbled ER replies, latched error codes) live in
@@ -29,6 +31,8 @@ use crate::sim::controller::ControllerConfig;
 pub use crate::sim::invalid_field::InvalidField;
 use crate::sim::render::{Conditions, RenderSettings};
 use crate::sim::scene::{SceneConfig, SceneMarker};
+pub use crate::sim::webcam::FrameRange;
+use crate::sim::webcam::{validate_probability, StreamHabits};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::{
@@ -119,7 +123,7 @@ fn window_contains(from: u32, to: Option<u32>, frame: u32) -> bool {
     frame >= from && to.is_none_or(|t| frame <= t)
 }
 
-/// Faults of the camera side.
+/// Faults of the camera side (the stream habits' models are in `sim::webcam`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraFaults {
@@ -131,9 +135,28 @@ pub struct CameraFaults {
     pub occlude: Vec<OcclusionFault>,
     /// Lighting changes over frame ranges (overlapping factors multiply).
     pub lighting: Vec<LightingFault>,
+    /// Probability that a frame is dropped (never delivered; the next `seq` jumps), 0..=1.
+    pub drop_probability: f64,
+    /// Probability that a frame's buffer comes flagged bad, 0..=1.
+    pub flag_probability: f64,
+    /// Frame ranges whose buffers all come flagged bad (a burst).
+    pub flagged: Vec<FrameRange>,
+    /// Frame ranges taken at half the frame rate (two periods per frame; lockstep only).
+    pub half_rate: Vec<FrameRange>,
 }
 
 impl CameraFaults {
+    /// The stream habits (drops, flags, half rate) with the rig's `seed`.
+    pub fn habits(&self, seed: u64) -> StreamHabits<'_> {
+        StreamHabits {
+            drop_probability: self.drop_probability,
+            flag_probability: self.flag_probability,
+            flagged: &self.flagged,
+            half_rate: &self.half_rate,
+            seed,
+        }
+    }
+
     /// The lighting and hidden markers of frame `frame`.
     pub fn conditions_at(&self, frame: u32) -> Conditions {
         let mut c = Conditions::default();
@@ -281,6 +304,30 @@ impl RigConfig {
                     format!("faults.camera.occlude[{k}].to_frame"),
                     format!("must be ≥ from_frame ({})", o.from_frame),
                 ));
+            }
+        }
+        let cf = &self.faults.camera;
+        for (field, p) in [
+            ("drop_probability", cf.drop_probability),
+            ("flag_probability", cf.flag_probability),
+        ] {
+            validate_probability(field, p)
+                .map_err(|e| ConfigError::in_section("faults.camera", e))?;
+        }
+        if cf.drop_probability >= 1.0 {
+            return Err(ConfigError::invalid(
+                "faults.camera.drop_probability",
+                "must be less than 1 (a camera that drops every frame serves none)",
+            ));
+        }
+        for (name, ranges) in [("flagged", &cf.flagged), ("half_rate", &cf.half_rate)] {
+            for (k, r) in ranges.iter().enumerate() {
+                if r.to_frame.is_some_and(|t| t < r.from_frame) {
+                    return Err(ConfigError::invalid(
+                        format!("faults.camera.{name}[{k}].to_frame"),
+                        format!("must be ≥ from_frame ({})", r.from_frame),
+                    ));
+                }
             }
         }
         for (k, l) in self.faults.camera.lighting.iter().enumerate() {

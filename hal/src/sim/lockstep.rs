@@ -11,7 +11,8 @@
 //! after frame k are received at frame k's simulated time; replies that become ready as time
 //! advances are readable before frame k+1 is returned; replies that need no motion are
 //! readable at once.
-//! Faults: the camera's (stall, truncated frame, occlusion and lighting schedules) and the
+//! Faults: the camera's (stall, truncated frame, occlusion and lighting schedules, the
+//! webcam's dropped frames, flagged buffers and half frame rate) and the
 //! serial `unplug_at_command` (the link fails from the receipt of that command on); the
 //! controller's own faults live in the fake controller.
 //! Never: reads the wall clock (same config → same bytes), allocates per frame, or lets
@@ -21,7 +22,10 @@ use crate::link::{ByteLink, Frame, FrameSource, PixelFormat};
 use crate::sim::config::{CameraFaults, ConfigError, RigConfig};
 use crate::sim::controller::TranscriptEntry;
 use crate::sim::kinematics::Joints;
-use crate::sim::render::{RenderError, Renderer};
+use crate::sim::kinematics::tool_point;
+use crate::sim::render::{RenderError, RenderSettings, Renderer};
+use crate::sim::webcam::{FrameFate, BLUR_SAMPLES};
+use heapless::Vec as FixedVec;
 use crate::sim::scene::Scene;
 use crate::sim::world::World;
 use std::cell::RefCell;
@@ -42,6 +46,11 @@ pub enum LockstepError {
     },
     /// The serial cable was pulled (fault `unplug_at_command`).
     Unplugged,
+    /// Frame `frame`'s buffer came flagged bad (faults `flag_probability`, `flagged`): a bad
+    /// frame, the next call serves the next one.
+    Flagged {
+        frame: u32,
+    },
     Render(RenderError),
 }
 
@@ -53,6 +62,9 @@ impl fmt::Display for LockstepError {
                 write!(f, "the camera stalls at frame {frame}: no frame")
             }
             LockstepError::Unplugged => f.write_str("the serial cable was pulled"),
+            LockstepError::Flagged { frame } => {
+                write!(f, "frame {frame} came flagged as a bad buffer")
+            }
             LockstepError::Render(e) => write!(f, "render: {e}"),
         }
     }
@@ -83,6 +95,7 @@ pub struct LockstepCamera {
     shared: Rc<RefCell<Shared>>,
     renderer: Renderer,
     faults: CameraFaults,
+    seed: u64,
     period_us: u64,
     buffer: Vec<u8>,
 }
@@ -119,6 +132,7 @@ impl LockstepRig {
                 shared,
                 renderer,
                 faults: config.faults.camera.clone(),
+                seed: config.seed,
                 period_us: config.frame_period_us(),
                 buffer,
             },
@@ -189,26 +203,40 @@ impl FrameSource for LockstepCamera {
     type Error = LockstepError;
 
     fn next_frame(&mut self, _timeout_us: u32) -> Result<Frame<'_>, LockstepError> {
-        let (seq, t_us, joints, gripper_closed) = {
+        let (seq, t_us, exposure, gripper_closed, fate) = {
             let mut s = self.shared.borrow_mut();
-            let next = s.world.frame().saturating_add(1);
-            if self.faults.stall_at_frame.is_some_and(|f| next >= f) {
-                return Err(LockstepError::Stalled { frame: next });
+            let habits = self.faults.habits(self.seed);
+            loop {
+                let next = s.world.frame().saturating_add(1);
+                if self.faults.stall_at_frame.is_some_and(|f| next >= f) {
+                    return Err(LockstepError::Stalled { frame: next });
+                }
+                // In-memory replies: advancing cannot fail and has always landed.
+                let _ = s.world.advance_frame(self.period_us * habits.periods(next));
+                // A dropped frame passes time and is never served.
+                if habits.fate(next) != FrameFate::Drop {
+                    break;
+                }
             }
-            // In-memory replies: advancing cannot fail and has always landed.
-            let _ = s.world.advance_frame(self.period_us);
             let w = &s.world;
-            (w.frame(), w.t_us(), w.joints(), w.gripper_closed())
+            let t = w.t_us();
+            let exposure =
+                exposure_joints(self.renderer.settings(), t, |t| w.controller().joints_at(t));
+            (w.frame(), t, exposure, w.gripper_closed(), habits.fate(w.frame()))
         };
         render_frame(
             &mut self.renderer,
             &self.faults,
             seq,
-            &joints,
+            t_us,
+            &exposure,
             gripper_closed,
             &mut self.buffer,
         )
         .map_err(LockstepError::Render)?;
+        if fate == FrameFate::Flag {
+            return Err(LockstepError::Flagged { frame: seq });
+        }
         let cam = self.renderer.scene().camera;
         let len = if self.faults.truncated_frame_at == Some(seq) {
             self.buffer.len() / 2
@@ -228,26 +256,54 @@ impl FrameSource for LockstepCamera {
     fn is_timeout(error: &LockstepError) -> bool {
         matches!(error, LockstepError::Stalled { .. })
     }
+
+    fn is_bad_frame(error: &LockstepError) -> bool {
+        matches!(error, LockstepError::Flagged { .. })
+    }
 }
 
-/// Renders frame `seq` of the rig: the scene at `joints` under the camera faults' conditions
-/// of that frame (occlusion, lighting), the cube in the gripper while it is closed if the
-/// scene says so (`object.held_when_gripper_closed`). Shared by the camera server and the
-/// lockstep rig.
+/// The arm's joints over the exposure of a frame at `t_us`: [`BLUR_SAMPLES`] poses evenly
+/// spread over [t − motion_blur_ms, t] when motion blur is on, else the one at `t_us`.
+/// `joints_at` is the controller's (`FakeController::joints_at`).
+pub fn exposure_joints(
+    settings: &RenderSettings,
+    t_us: u64,
+    joints_at: impl Fn(u64) -> Joints,
+) -> FixedVec<Joints, BLUR_SAMPLES> {
+    let mut v = FixedVec::new();
+    if settings.motion_blur_ms > 0.0 {
+        let span = (settings.motion_blur_ms * 1000.0) as u64;
+        for k in 0..BLUR_SAMPLES as u64 {
+            let back = span * (BLUR_SAMPLES as u64 - 1 - k) / (BLUR_SAMPLES as u64 - 1);
+            let _ = v.push(joints_at(t_us.saturating_sub(back)));
+        }
+    } else {
+        let _ = v.push(joints_at(t_us));
+    }
+    v
+}
+
+/// Renders frame `seq` of the rig, taken at `t_us` while the arm passed `exposure` (see
+/// [`exposure_joints`]; the last is the arm at `t_us`): the scene under the camera faults'
+/// conditions of that frame (occlusion, lighting) and the renderer's webcam drift at that
+/// time, the cube in the gripper while it is closed if the scene says so
+/// (`object.held_when_gripper_closed`). Shared by the camera server and the lockstep rig.
 pub fn render_frame(
     renderer: &mut Renderer,
     faults: &CameraFaults,
     seq: u32,
-    joints: &Joints,
+    t_us: u64,
+    exposure: &[Joints],
     gripper_closed: bool,
     out: &mut [u8],
 ) -> Result<(), RenderError> {
-    let conditions = faults.conditions_at(seq);
-    if gripper_closed && renderer.scene().config.object.held_when_gripper_closed {
-        renderer.render_holding(joints, seq, &conditions, out)
-    } else {
-        renderer.render(joints, seq, &conditions, out)
+    let conditions = renderer.webcam_conditions(faults.conditions_at(seq), t_us);
+    let holding = gripper_closed && renderer.scene().config.object.held_when_gripper_closed;
+    let mut points: FixedVec<[f64; 3], BLUR_SAMPLES> = FixedVec::new();
+    for j in exposure {
+        let _ = points.push(tool_point(j));
     }
+    renderer.render_exposure(&points, holding, seq, &conditions, out)
 }
 
 #[cfg(test)]

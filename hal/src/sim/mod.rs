@@ -16,4 +16,5 @@ pub mod render;
 pub mod rig;
 pub mod scene;
 pub mod serial_server;
+pub mod webcam;
 pub mod world;

@@ -1,7 +1,8 @@
 //! The simulated camera's image: the scene rasterised into a YUYV frame.
 //!
 //! Owns: the rendering settings (noise amplitude, brightness factor and gradient, per-marker
-//! occlusion switches), the sRGB → YUV conversion the rig's images use (BT.601, limited range:
+//! occlusion switches, and the webcam's image habits: exposure and white-balance drift, lens
+//! distortion, gain, motion blur — their models in `sim::webcam`), the sRGB → YUV conversion the rig's images use (BT.601, limited range:
 //! Y 16..235, U/V 16..240 around 128, as V4L2 webcams deliver YUYV), the rasteriser (convex
 //! polygon scanline fill over each shape's bounding rows), and the deterministic per-pixel,
 //! per-frame noise.
@@ -19,6 +20,11 @@
 //! - Noise: uniform integer noise in −noise..=noise added to every byte (Y, U and V) after
 //!   drawing, from a counter-based hash of (seed, frame, byte index): the same seed, frame and
 //!   scene give the same bytes on every run and machine.
+//! - Webcam habits, in this order: white balance scales each shape's (and the background's)
+//!   RGB before the conversion; exposure drift multiplies the lighting; motion blur averages
+//!   the frame drawn at several arm poses (bytes averaged: YUV is linear in RGB); lens
+//!   distortion remaps the drawn frame (unmapped pixels show the background); noise last,
+//!   `noise · gain` grey levels.
 //! - Speed: the background (with its gradient) is prepared once — one row when the gradient
 //!   has no vertical part, else the whole frame — and copied per frame; shapes are rasterised
 //!   over their own rows only.
@@ -27,6 +33,7 @@ use std::{format, vec::Vec};
 
 use crate::sim::invalid_field::InvalidField;
 use crate::sim::kinematics::{tool_point, Joints};
+use crate::sim::webcam;
 use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
 use heapless::Vec as FixedVec;
 use serde::{Deserialize, Serialize};
@@ -66,6 +73,23 @@ pub struct RenderSettings {
     pub gradient: [f64; 2],
     /// Markers switched off for the whole run.
     pub occlude: Occlusion,
+    /// Auto-exposure drift: brightness swings by ±this fraction (0.3 = ±30 %), 0..=0.9;
+    /// 0 = off.
+    pub exposure_drift: f64,
+    /// Period of the exposure swing, seconds of simulated time (> 0).
+    pub exposure_period_s: f64,
+    /// White-balance drift: the light's colour temperature swings over this range (K, each
+    /// 1500..=15000), the camera balanced for its middle; absent = off.
+    pub white_balance_drift_k: Option<[f64; 2]>,
+    /// Period of the white-balance swing, seconds of simulated time (> 0).
+    pub white_balance_period_s: f64,
+    /// Radial lens distortion [k1, k2] about the principal point (each −1..=1); 0 = none.
+    pub distortion: [f64; 2],
+    /// Sensor gain: the noise amplitude is `noise · gain` (0..=16).
+    pub gain: f64,
+    /// Exposure time (ms, 0..=200) over which a frame taken while the arm moves is blurred;
+    /// 0 = no motion blur.
+    pub motion_blur_ms: f64,
 }
 
 impl Default for RenderSettings {
@@ -75,6 +99,13 @@ impl Default for RenderSettings {
             brightness: 1.0,
             gradient: [0.0, 0.0],
             occlude: Occlusion::default(),
+            exposure_drift: 0.0,
+            exposure_period_s: 40.0,
+            white_balance_drift_k: None,
+            white_balance_period_s: 60.0,
+            distortion: [0.0, 0.0],
+            gain: 1.0,
+            motion_blur_ms: 0.0,
         }
     }
 }
@@ -104,11 +135,43 @@ impl RenderSettings {
                 problem: format!("each must be in -2..=2, got {:?}", self.gradient),
             });
         }
+        let range = |field: &'static str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(InvalidField {
+                    field,
+                    problem: format!("must be in {lo}..={hi}, got {v}"),
+                })
+            }
+        };
+        range("exposure_drift", self.exposure_drift, 0.0, 0.9)?;
+        range("gain", self.gain, 0.0, 16.0)?;
+        range("motion_blur_ms", self.motion_blur_ms, 0.0, 200.0)?;
+        for (field, p) in [
+            ("exposure_period_s", self.exposure_period_s),
+            ("white_balance_period_s", self.white_balance_period_s),
+        ] {
+            if !(p.is_finite() && p > 0.0) {
+                return Err(InvalidField {
+                    field,
+                    problem: format!("must be a number of seconds > 0, got {p}"),
+                });
+            }
+        }
+        if let Some(k) = self.white_balance_drift_k {
+            for t in k {
+                range("white_balance_drift_k", t, 1500.0, 15000.0)?;
+            }
+        }
+        for k in self.distortion {
+            range("distortion", k, -1.0, 1.0)?;
+        }
         Ok(())
     }
 }
 
-/// What changes from frame to frame (driven by the fault schedule).
+/// What changes from frame to frame (driven by the fault schedule and the webcam's drift).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Conditions {
     /// Lighting factor multiplying the brightness (1 = normal), 0..=4.
@@ -116,6 +179,8 @@ pub struct Conditions {
     /// Markers hidden on this frame, indexed by `SceneMarker as usize` (in addition to the
     /// settings' occlusion).
     pub hidden: [bool; 3],
+    /// RGB gains of the white balance's cast (1, 1, 1 = none).
+    pub white_balance: [f32; 3],
 }
 
 impl Default for Conditions {
@@ -123,6 +188,7 @@ impl Default for Conditions {
         Conditions {
             lighting: 1.0,
             hidden: [false; 3],
+            white_balance: [1.0; 3],
         }
     }
 }
@@ -154,7 +220,12 @@ impl std::error::Error for RenderError {}
 
 /// sRGB (8 bit) → Y, U, V (BT.601 limited range), unrounded.
 fn yuv_f(rgb: [u8; 3]) -> [f32; 3] {
-    let [r, g, b] = rgb.map(f32::from);
+    yuv_cast(rgb, [1.0; 3])
+}
+
+/// sRGB (8 bit) with each channel scaled by `cast` (and clipped to 255) → Y, U, V unrounded.
+fn yuv_cast(rgb: [u8; 3], cast: [f32; 3]) -> [f32; 3] {
+    let [r, g, b] = [0, 1, 2].map(|c| (f32::from(rgb[c]) * cast[c]).clamp(0.0, 255.0));
     [
         16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0,
         128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0,
@@ -203,8 +274,19 @@ pub struct Renderer {
     background: Vec<u8>,
     /// The lighting factor `background` was prepared for.
     background_lighting: f64,
+    /// The white balance `background` was prepared for.
+    background_wb: [f32; 3],
+    /// The white balance of the frame being drawn.
+    wb: [f32; 3],
     /// Scratch list of shapes, reused every frame.
     shapes: FixedVec<Shape, MAX_SHAPES>,
+    /// Lens distortion: the source pixel of each output pixel (empty without distortion).
+    distortion_map: Vec<u32>,
+    /// The undistorted frame (distortion only).
+    undistorted: Vec<u8>,
+    /// One pose's frame and the sums of a motion-blurred frame (motion blur only).
+    blur_frame: Vec<u8>,
+    blur_sum: Vec<u16>,
 }
 
 impl Renderer {
@@ -222,13 +304,30 @@ impl Renderer {
         } else {
             usize::from(scene.camera.height)
         };
+        let len = usize::from(scene.camera.width) * usize::from(scene.camera.height) * 2;
+        let distorted = settings.distortion != [0.0, 0.0];
+        let blurred = settings.motion_blur_ms > 0.0;
         let mut r = Renderer {
             scene,
             settings,
             seed,
             background: std::vec![0; rows * usize::from(scene.camera.width) * 2],
             background_lighting: f64::NAN,
+            background_wb: [1.0; 3],
+            wb: [1.0; 3],
             shapes: FixedVec::new(),
+            distortion_map: if distorted {
+                webcam::distortion_map(&scene.camera, settings.distortion)
+            } else {
+                Vec::new()
+            },
+            undistorted: if distorted {
+                std::vec![0; len]
+            } else {
+                Vec::new()
+            },
+            blur_frame: if blurred { std::vec![0; len] } else { Vec::new() },
+            blur_sum: if blurred { std::vec![0; len] } else { Vec::new() },
         };
         r.prepare_background(1.0);
         Ok(r)
@@ -262,7 +361,7 @@ impl Renderer {
 
     fn prepare_background(&mut self, lighting: f64) {
         let width = usize::from(self.scene.camera.width);
-        let bg = yuv_f(self.scene.config.background);
+        let bg = yuv_cast(self.scene.config.background, self.wb);
         let rows = self.background.len() / (width * 2);
         for j in 0..rows {
             let (a, b) = self.gain_line(j as f64, lighting);
@@ -274,6 +373,21 @@ impl Renderer {
             }
         }
         self.background_lighting = lighting;
+        self.background_wb = self.wb;
+    }
+
+    /// The conditions of frame `seq` at simulated time `t_us`: `scheduled` (the fault
+    /// schedule's) with this renderer's exposure and white-balance drift applied.
+    pub fn webcam_conditions(&self, scheduled: Conditions, t_us: u64) -> Conditions {
+        let s = &self.settings;
+        let mut c = scheduled;
+        c.lighting *= webcam::exposure_factor(s.exposure_drift, s.exposure_period_s, self.seed, t_us);
+        if let Some(range) = s.white_balance_drift_k {
+            let k = webcam::colour_temperature(range, s.white_balance_period_s, self.seed, t_us);
+            let g = webcam::white_balance_gains(k, webcam::reference_temperature(range));
+            c.white_balance = [0, 1, 2].map(|i| c.white_balance[i] * g[i]);
+        }
+        c
     }
 
     /// The blob `marker` should make with the arm at `joints` (see `Scene::expected_blob`).
@@ -301,20 +415,28 @@ impl Renderer {
         conditions: &Conditions,
         out: &mut [u8],
     ) -> Result<(), RenderError> {
-        let tool = tool_point(joints);
-        let placed = self.scene.config.object.centre;
-        self.scene.config.object.centre = tool;
-        let mut held = *conditions;
-        held.hidden[SceneMarker::Effector as usize] = true;
-        let r = self.render_at(tool, frame, &held, out);
-        self.scene.config.object.centre = placed;
-        r
+        self.render_exposure(&[tool_point(joints)], true, frame, conditions, out)
     }
 
     /// Renders with the effector disc at `tool_point` (mm, base frame).
     pub fn render_at(
         &mut self,
         tool_point: [f64; 3],
+        frame: u32,
+        conditions: &Conditions,
+        out: &mut [u8],
+    ) -> Result<(), RenderError> {
+        self.render_exposure(&[tool_point], false, frame, conditions, out)
+    }
+
+    /// Renders frame `frame` exposed while the tool point passed `tool_points` (mm, base
+    /// frame, in time order; one point = a still arm): with motion blur on and the points
+    /// apart, the frame is the average of the scene drawn at each; else it is drawn at the
+    /// last. `holding`: the cube sits on the tool point, the effector hidden behind it.
+    pub fn render_exposure(
+        &mut self,
+        tool_points: &[[f64; 3]],
+        holding: bool,
         frame: u32,
         conditions: &Conditions,
         out: &mut [u8],
@@ -326,14 +448,72 @@ impl Renderer {
                 got: out.len(),
             });
         }
+        let Some(&last) = tool_points.last() else {
+            return Ok(());
+        };
         let lighting = if conditions.lighting.is_finite() {
             conditions.lighting.clamp(0.0, 4.0)
         } else {
             1.0
         };
-        if lighting != self.background_lighting {
+        self.wb = if conditions.white_balance.iter().all(|g| g.is_finite()) {
+            conditions.white_balance.map(|g| g.clamp(0.0, 4.0))
+        } else {
+            [1.0; 3]
+        };
+        if lighting != self.background_lighting || self.wb != self.background_wb {
             self.prepare_background(lighting);
         }
+        let moving = tool_points.iter().any(|p| *p != last);
+        let blur = moving && !self.blur_sum.is_empty();
+        let mut undistorted = core::mem::take(&mut self.undistorted);
+        {
+            let target: &mut [u8] = if self.distortion_map.is_empty() {
+                &mut *out
+            } else {
+                &mut undistorted
+            };
+            if blur {
+                let mut one = core::mem::take(&mut self.blur_frame);
+                let mut sum = core::mem::take(&mut self.blur_sum);
+                sum.fill(0);
+                for &p in tool_points {
+                    self.draw(p, holding, lighting, conditions, &mut one);
+                    for (s, &b) in sum.iter_mut().zip(one.iter()) {
+                        *s += u16::from(b);
+                    }
+                }
+                let n = tool_points.len() as u16;
+                for (t, &s) in target.iter_mut().zip(sum.iter()) {
+                    *t = ((s + n / 2) / n) as u8;
+                }
+                self.blur_frame = one;
+                self.blur_sum = sum;
+            } else {
+                self.draw(last, holding, lighting, conditions, target);
+            }
+        }
+        if !self.distortion_map.is_empty() {
+            self.remap(&undistorted, out);
+        }
+        self.undistorted = undistorted;
+
+        let amplitude = webcam::noise_amplitude(self.settings.noise, self.settings.gain);
+        if amplitude > 0 {
+            add_noise(out, amplitude, self.seed, frame);
+        }
+        Ok(())
+    }
+
+    /// The scene with the tool point at `tool` into `out` (background, shapes; no noise).
+    fn draw(
+        &mut self,
+        tool: [f64; 3],
+        holding: bool,
+        lighting: f64,
+        conditions: &Conditions,
+        out: &mut [u8],
+    ) {
         let row_bytes = usize::from(self.scene.camera.width) * 2;
         if self.background.len() == row_bytes {
             for row in out.chunks_exact_mut(row_bytes) {
@@ -342,20 +522,47 @@ impl Renderer {
         } else {
             out.copy_from_slice(&self.background);
         }
-
+        let placed = self.scene.config.object.centre;
+        let mut hidden_now = conditions.hidden;
+        if holding {
+            self.scene.config.object.centre = tool;
+            hidden_now[SceneMarker::Effector as usize] = true;
+        }
         let occluded = self.settings.occlude.as_flags();
-        let hidden = core::array::from_fn(|k| occluded[k] || conditions.hidden[k]);
+        let hidden = core::array::from_fn(|k| occluded[k] || hidden_now[k]);
         let mut shapes = core::mem::take(&mut self.shapes);
-        self.scene.shapes(tool_point, hidden, &mut shapes);
+        self.scene.shapes(tool, hidden, &mut shapes);
         for shape in shapes.iter() {
             self.fill(shape, lighting, out);
         }
         self.shapes = shapes;
+        self.scene.config.object.centre = placed;
+    }
 
-        if self.settings.noise > 0 {
-            add_noise(out, self.settings.noise, self.seed, frame);
+    /// Lens distortion: each output pixel from its source pixel (the map), the background
+    /// where the map has none.
+    fn remap(&self, src: &[u8], out: &mut [u8]) {
+        let map = &self.distortion_map;
+        let row_pixels = usize::from(self.scene.camera.width);
+        let one_row = self.background.len() == row_pixels * 2;
+        for (p, &m) in map.iter().enumerate() {
+            let o = 2 * p;
+            if m == u32::MAX {
+                let b = if one_row { 2 * (p % row_pixels) } else { o };
+                out[o] = self.background[b];
+                out[o + 1] = self.background[b + 1];
+                continue;
+            }
+            out[o] = src[2 * m as usize];
+            // The pair's chroma from the source pair of its first pixel (one sample per pair,
+            // as YUYV has).
+            let first = match map[p & !1] {
+                u32::MAX => m,
+                f => f,
+            } as usize
+                & !1;
+            out[o + 1] = src[2 * first + 1 + 2 * (p % 2)];
         }
-        Ok(())
     }
 
     /// Scanline fill of one convex shape: pixel (i, j) is covered when its centre is inside.
@@ -379,7 +586,7 @@ impl Renderer {
         if j0 >= j1 {
             return;
         }
-        let colour = yuv_f(shape.colour);
+        let colour = yuv_cast(shape.colour, self.wb);
         let n = poly.len();
         for j in (j0 as usize)..(j1 as usize) {
             let y = j as f64;
@@ -608,6 +815,7 @@ mod tests {
         let hidden = Conditions {
             lighting: 1.0,
             hidden: [true; 3],
+            ..Conditions::default()
         };
         r.render(&START_POSE, 1, &hidden, &mut frame).unwrap();
         let grey = rgb_to_yuv(GREY_FOR_TEST);
@@ -641,6 +849,7 @@ mod tests {
         let dark = Conditions {
             lighting: 0.5,
             hidden: [false; 3],
+            ..Conditions::default()
         };
         let before = frame[2 * 320];
         r.render(&START_POSE, 0, &dark, &mut frame).unwrap();
@@ -663,6 +872,7 @@ mod tests {
         let cond = Conditions {
             lighting: 1.0,
             hidden: [false, false, true],
+            ..Conditions::default()
         };
         r.render(&START_POSE, 0, &cond, &mut frame).unwrap();
         let got = measure(&r, &frame);

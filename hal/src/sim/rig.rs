@@ -171,6 +171,7 @@ impl Rig {
         let mut options = CameraServerOptions::new(&camera_path, rig.config.clock, period_us);
         options.epoch = epoch;
         options.faults = rig.config.faults.camera.clone();
+        options.seed = rig.config.seed;
         rig.camera = Some(
             CameraServer::start(world.clone(), renderer, options).map_err(io_error(format!(
                 "cannot start the camera server on {}",
