@@ -15,8 +15,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
-use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
+use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use serde::{Deserialize, Serialize};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;

@@ -413,3 +413,39 @@ fn unknown_flag_and_bad_number_are_one_line() {
     let out = servo(&["--max-frames", "lots"]);
     assert_bad_input(&out, &["--max-frames", "lots"]);
 }
+
+#[test]
+fn camera_bad_frame_limits_and_first_frame_timeout_are_checked_by_name() {
+    let dir = tempdir();
+    let pty = Pty::new();
+    for (key_values, names) in [
+        (
+            ["max_bad_frames = 10", "bad_frame_window = 10"],
+            &[
+                "camera.max_bad_frames",
+                "less than camera.bad_frame_window (10)",
+                "not 10",
+            ][..],
+        ),
+        (
+            ["max_bad_frames = 0", "bad_frame_window = 300"],
+            &["camera.bad_frame_window", "1..=256", "not 300"][..],
+        ),
+        (
+            ["timeout_ms = 2000", "first_frame_timeout_ms = 1000"],
+            &[
+                "camera.first_frame_timeout_ms",
+                "at least camera.timeout_ms (2000)",
+                "not 1000",
+            ][..],
+        ),
+    ] {
+        let cfg = ConfigText::sim(&pty.path, &dir.path().join("cam.sock"))
+            .set("camera", key_values[0])
+            .set("camera", key_values[1]);
+        let path = cfg.write(dir.path(), "camera.toml");
+        let out = servo(&["--config", path_str(&path)]);
+        assert_bad_input(&out, names);
+        pty.assert_nothing_sent(names[0]);
+    }
+}

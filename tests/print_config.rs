@@ -54,6 +54,22 @@ fn print_config_of_the_default_reads_back() {
     assert_eq!(get(&t, "camera.backend").as_str(), Some("builtin"));
     // MJ's resolution is stated: 0.1° by default (the RV-M1's; the E3J's is unconfirmed).
     assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
+    // The camera's tolerance of bad frames and its warm-up are stated.
+    assert_eq!(get(&t, "camera.max_bad_frames").as_integer(), Some(5));
+    assert_eq!(get(&t, "camera.bad_frame_window").as_integer(), Some(100));
+    assert_eq!(
+        get(&t, "camera.first_frame_timeout_ms").as_integer(),
+        Some(5000)
+    );
+    // The rig's webcam habits are listed, off.
+    assert_eq!(
+        get(&t, "sim.rig.render.exposure_drift").as_float(),
+        Some(0.0)
+    );
+    assert_eq!(
+        get(&t, "sim.rig.faults.camera.drop_probability").as_float(),
+        Some(0.0)
+    );
     // Every section is printed, so a technician sees every key.
     for section in [
         "camera",
@@ -98,6 +114,11 @@ fn print_config_of_the_lab_config_reads_back() {
         .map(|v| v.as_float().expect("float"))
         .collect();
     assert_eq!(w, vec![-150.0, 150.0], "lab.toml's W limits survive");
+    assert_eq!(get(&t, "camera.max_bad_frames").as_integer(), Some(5));
+    assert_eq!(
+        get(&t, "camera.first_frame_timeout_ms").as_integer(),
+        Some(5000)
+    );
     assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
 }
 

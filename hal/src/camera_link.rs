@@ -607,10 +607,7 @@ mod tests {
         assert_eq!(b.len(), 32);
         assert_eq!(&b[28..32], &[0; 4], "no flags by default");
         let flagged = h.with_flags(FLAG_ERROR);
-        assert_eq!(
-            FrameHeader::decode(&flagged.encode(), 614_400),
-            Ok(flagged)
-        );
+        assert_eq!(FrameHeader::decode(&flagged.encode(), 614_400), Ok(flagged));
         let mut bad = flagged.encode();
         bad[28] = 0x3;
         let e = FrameHeader::decode(&bad, 614_400).unwrap_err();
@@ -740,14 +737,21 @@ mod tests {
         let path = socket_path("flagged");
         let server = serve(&path, |k, _| {
             let header = FrameHeader::new(k + 1, 1000, 8, 2, PixelFormat::Yuyv);
-            let header = if k == 0 { header.with_flags(FLAG_ERROR) } else { header };
+            let header = if k == 0 {
+                header.with_flags(FLAG_ERROR)
+            } else {
+                header
+            };
             let mut v = header.encode().to_vec();
             v.extend(std::iter::repeat_n(7, header.payload_len as usize));
             Some((v, false))
         });
         let mut c = CameraLinkClient::connect(&path).unwrap();
         let e = c.next_frame(1_000_000).unwrap_err();
-        assert!(matches!(e, CameraLinkError::FlaggedBuffer { seq: 1 }), "{e}");
+        assert!(
+            matches!(e, CameraLinkError::FlaggedBuffer { seq: 1 }),
+            "{e}"
+        );
         assert!(CameraLinkClient::is_bad_frame(&e));
         assert!(!CameraLinkClient::is_timeout(&e));
         assert_eq!(e.to_string(), "frame 1 came flagged as a bad buffer");
@@ -757,7 +761,9 @@ mod tests {
         assert!(f.data.iter().all(|&b| b == 7));
         // No other error is a bad frame.
         assert!(!CameraLinkClient::is_bad_frame(&CameraLinkError::Broken));
-        assert!(!CameraLinkClient::is_bad_frame(&CameraLinkError::Timeout { timeout_us: 1 }));
+        assert!(!CameraLinkClient::is_bad_frame(&CameraLinkError::Timeout {
+            timeout_us: 1
+        }));
         drop(c);
         server.join().unwrap();
     }

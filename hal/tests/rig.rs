@@ -5,7 +5,7 @@
 #![cfg(feature = "sim")]
 #![forbid(unsafe_code)]
 
-use servo_hal::camera_link::{CameraLinkClient, CameraLinkError, ClientOptions};
+use servo_hal::camera_link::{CameraLinkClient, CameraLinkError, ClientOptions, HEADER_LEN};
 use servo_hal::link::{ByteLink, FrameSource, PixelFormat};
 use servo_hal::reply::{parse_er, LineAssembler};
 use servo_hal::serial::{SerialLink, SerialSettings};
@@ -174,6 +174,56 @@ fn a_move_is_seen_in_the_frames_and_er_arrives_at_the_same_frame_every_run() {
 }
 
 #[test]
+fn the_webcam_stream_habits_over_the_socket_are_the_rigs_schedule() {
+    use servo_hal::sim::config::FrameRange;
+    use servo_hal::sim::webcam::FrameFate;
+    let mut cfg = lockstep();
+    cfg.render.noise = 0;
+    cfg.faults.camera.drop_probability = 0.2;
+    cfg.faults.camera.flag_probability = 0.1;
+    cfg.faults.camera.half_rate.push(FrameRange {
+        from_frame: 10,
+        to_frame: Some(14),
+    });
+    let schedule = cfg
+        .faults
+        .camera
+        .habits(cfg.seed)
+        .schedule(cfg.frame_period_us(), 60);
+    let rig = start(cfg);
+    let mut cam = camera(&rig, None);
+    let mut seen = Vec::new();
+    for _ in 0..30 {
+        match cam.next_frame(FRAME_TIMEOUT_US) {
+            Ok(f) => seen.push((f.seq, Some(f.t_us), FrameFate::Deliver)),
+            Err(e @ CameraLinkError::FlaggedBuffer { seq }) => {
+                assert!(CameraLinkClient::is_bad_frame(&e));
+                seen.push((seq, None, FrameFate::Flag));
+            }
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let served: Vec<(u32, Option<u64>, FrameFate)> = schedule
+        .into_iter()
+        .filter(|s| s.2 != FrameFate::Drop)
+        .map(|(k, t, fate)| (k, (fate == FrameFate::Deliver).then_some(t), fate))
+        .take(30)
+        .collect();
+    assert_eq!(seen, served);
+    let stats = rig.camera_stats();
+    let last = seen.last().map_or(0, |s| s.0);
+    assert_eq!(stats.frames_dropped, u64::from(last) - 30, "{stats:?}");
+    assert_eq!(
+        stats.frames_flagged,
+        seen.iter().filter(|s| s.2 == FrameFate::Flag).count() as u64
+    );
+    assert!(
+        stats.frames_dropped > 0 && stats.frames_flagged > 0,
+        "{stats:?}"
+    );
+}
+
+#[test]
 fn camera_faults_occlusion_lighting_truncation_and_stall() {
     let mut cfg = lockstep();
     cfg.render.noise = 0;
@@ -209,8 +259,8 @@ fn camera_faults_occlusion_lighting_truncation_and_stall() {
     );
     match cam.next_frame(FRAME_TIMEOUT_US) {
         Err(CameraLinkError::Truncated { expected, got }) => {
-            assert_eq!(expected, 28 + 640 * 480 * 2);
-            assert_eq!(got, 28 + 640 * 480);
+            assert_eq!(expected, HEADER_LEN + 640 * 480 * 2);
+            assert_eq!(got, HEADER_LEN + 640 * 480);
         }
         other => panic!(
             "frame 4 should be truncated, got {:?}",

@@ -21,9 +21,7 @@ pub mod seams;
 
 pub use ending::{Ending, Failure, RunResult};
 pub use intake::{ReplyIntake, ReplyTrouble};
-pub use seams::{
-    BadFrameLimit, CameraCounts, CameraLimits, Seams, ER_LINE, MAX_BAD_FRAME_WINDOW,
-};
+pub use seams::{BadFrameLimit, CameraCounts, CameraLimits, Seams, ER_LINE, MAX_BAD_FRAME_WINDOW};
 
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 use servo_hal::reply::ErReply;

@@ -118,7 +118,11 @@ impl PullWindow {
                 break;
             }
             let span = (live - lo).min(64);
-            let mask = if span == 64 { u64::MAX } else { (1u64 << span) - 1 };
+            let mask = if span == 64 {
+                u64::MAX
+            } else {
+                (1u64 << span) - 1
+            };
             n += (w & mask).count_ones();
         }
         n as u16

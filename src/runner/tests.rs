@@ -550,7 +550,11 @@ fn a_burst_of_bad_frames_beyond_the_limit_is_a_camera_fault_naming_the_count_and
     let mut p = perception();
     let goal = scene(0.0);
     let mut camera = frames_at(&[1], &goal);
-    camera.extend([CameraStep::BadFrame, CameraStep::BadFrame, CameraStep::BadFrame]);
+    camera.extend([
+        CameraStep::BadFrame,
+        CameraStep::BadFrame,
+        CameraStep::BadFrame,
+    ]);
     let link = std::vec![nothing(), LinkStep::write("SP 4\rER\r")];
     let limits = CameraLimits {
         bad_frames: BadFrameLimit { max: 2, window: 4 },
@@ -634,7 +638,10 @@ fn the_first_frame_waits_the_longer_warm_up_timeout_and_later_frames_the_watchdo
     let mut r = runner_with(camera, link, &mut p, Nudge, None, limits);
     assert!(matches!(r.step(), Step::Frame(_)));
     assert_eq!(r.seams().camera().last_timeout_us(), Some(5_000_000));
-    assert_eq!(r.step(), Step::Ended(Ending::Fault(FaultReason::FrameTimeout)));
+    assert_eq!(
+        r.step(),
+        Step::Ended(Ending::Fault(FaultReason::FrameTimeout))
+    );
     assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
     used_up(r);
     // A first-frame timeout shorter than the watchdog is not taken.
@@ -644,7 +651,14 @@ fn the_first_frame_waits_the_longer_warm_up_timeout_and_later_frames_the_watchdo
         bad_frames: BadFrameLimit::NONE,
         first_frame_timeout_us: 10,
     };
-    let mut r = runner_with(camera, std::vec![nothing(), LinkStep::write("SP 4\rER\r")], &mut p, Nudge, Some(1), limits);
+    let mut r = runner_with(
+        camera,
+        std::vec![nothing(), LinkStep::write("SP 4\rER\r")],
+        &mut p,
+        Nudge,
+        Some(1),
+        limits,
+    );
     assert!(matches!(r.step(), Step::Frame(_)));
     assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
 }

@@ -8,6 +8,12 @@
 //! what the controller received, the reply frames the firmware saw equal to the frames the rig
 //! delivered them on, and the rig's own view of the arm inside the limits; and [`check`],
 //! [`fail`] and [`expect_ending`], which fail with the run's output.
+//! The rig's camera may drop frames, flag buffers or halve its rate ([`Stream`]): a dropped
+//! frame advances simulated time but is never delivered, a flagged one is delivered but the
+//! firmware skips it (it reads no reply on it). So a reply the rig wrote on frame k is seen on
+//! the first frame at or after k that the firmware processed: [`Stream`] knows which from the
+//! scenario's seed and faults (the rig's own deterministic schedule), and with an ideal camera
+//! that is frame k itself, as before.
 //! Never: loosens a check for a scenario (faults change what is expected, not what is
 //! checked).
 
@@ -15,7 +21,9 @@ use servo::control::invariants::{
     check_transcript, CheckError, TranscriptEvent, TranscriptSummary,
 };
 use servo::control::ControlSettings;
+use servo_hal::sim::config::{CameraFaults, RigConfig};
 use servo_hal::sim::controller::{Outcome, TranscriptEntry};
+use servo_hal::sim::webcam::FrameFate;
 
 use super::output::{LoopLine, ResultLine};
 use super::run::{is_motion, Outputs, Run};
@@ -114,10 +122,25 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         );
     }
 
+    // The camera's habits as both sides counted them: every buffer the rig flagged was a bad
+    // frame to the firmware, every frame it dropped a number missing in the sequence.
+    ctx.check(
+        loop_line.bad_frames == o.camera.frames_flagged
+            && loop_line.frames_dropped == o.camera.frames_dropped,
+        &format!(
+            "camera: the firmware counted {} bad frames and {} dropped, the rig flagged {} and dropped {}",
+            loop_line.bad_frames,
+            loop_line.frames_dropped,
+            o.camera.frames_flagged,
+            o.camera.frames_dropped
+        ),
+    );
+
     // Replies: where the rig delivered them, and where the firmware saw them.
+    let stream = Stream::of(&scenario.rig, period);
     let deliveries: Vec<Delivery> = transcript
         .iter()
-        .filter_map(|e| delivery(e, period))
+        .filter_map(|e| delivery(e, &stream))
         .collect();
     let last_seq = telemetry
         .last()
@@ -203,7 +226,7 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
     }
 
     // DESIGN.md §4, invariants 1–5, by the shared checker over what the controller received.
-    let checked = check_received(&scenario.control, transcript, period, fault_frame)
+    let checked = check_received_on(&scenario.control, transcript, &stream, fault_frame)
         .unwrap_or_else(|e| {
             ctx.fail(&format!(
                 "invariant violated: {e:?}\ntranscript:\n{}",
@@ -349,13 +372,23 @@ pub fn check_received(
     period_us: u64,
     fault: Option<FaultAt>,
 ) -> Result<TranscriptSummary, CheckError> {
+    check_received_on(control, transcript, &Stream::ideal(period_us), fault)
+}
+
+/// [`check_received`] on a rig camera whose frames follow `stream` (drops, flags, half rate).
+pub fn check_received_on(
+    control: &ControlSettings,
+    transcript: &[TranscriptEntry],
+    stream: &Stream,
+    fault: Option<FaultAt>,
+) -> Result<TranscriptSummary, CheckError> {
     // From the end of the start moves (checked by `judge`): the dead reckoning starts from
     // `control.start_pose_deg` there; that the start moves put the arm there is what the
     // final rig-joints-equal-dead-reckoning check shows.
     let transcript = &transcript[start_moves_end(transcript)..];
     let deliveries: Vec<Delivery> = transcript
         .iter()
-        .filter_map(|e| delivery(e, period_us))
+        .filter_map(|e| delivery(e, stream))
         .collect();
     let bytes: Vec<Vec<u8>> = transcript
         .iter()
@@ -418,8 +451,60 @@ pub fn start_moves_end(transcript: &[TranscriptEntry]) -> usize {
         .map_or(0, |i| (i + 2).min(transcript.len()))
 }
 
-/// When the rig delivered the reply of ER entry `e` to the firmware (see [`Delivery`]).
-fn delivery(e: &TranscriptEntry, period_us: u64) -> Option<Delivery> {
+/// The frames a lockstep rig serves: world frame k (its `seq`) at the sum of its periods, and
+/// its fate (delivered, dropped, flagged), from the scenario's camera faults and seed — the
+/// same deterministic schedule the rig follows (`sim::webcam::StreamHabits`).
+pub struct Stream {
+    faults: CameraFaults,
+    seed: u64,
+    period_us: u64,
+}
+
+impl Stream {
+    /// An ideal camera: every frame delivered, one period each.
+    pub fn ideal(period_us: u64) -> Stream {
+        Stream {
+            faults: CameraFaults::default(),
+            seed: 0,
+            period_us,
+        }
+    }
+
+    /// The camera of `rig`, with frame period `period_us`.
+    pub fn of(rig: &RigConfig, period_us: u64) -> Stream {
+        Stream {
+            faults: rig.faults.camera.clone(),
+            seed: rig.seed,
+            period_us,
+        }
+    }
+
+    /// The first world frame whose time reaches `t_us` (the one whose advance writes a reply
+    /// due at `t_us`).
+    pub fn frame_reaching(&self, t_us: u64) -> u32 {
+        let h = self.faults.habits(self.seed);
+        let (mut k, mut t) = (1u32, self.period_us * h.periods(1));
+        while t < t_us {
+            k += 1;
+            t += self.period_us * h.periods(k);
+        }
+        k
+    }
+
+    /// The first frame at or after `k` the firmware processes (delivered, not flagged).
+    pub fn processed_from(&self, k: u32) -> u32 {
+        let h = self.faults.habits(self.seed);
+        let mut k = k;
+        while h.fate(k) != FrameFate::Deliver {
+            k += 1;
+        }
+        k
+    }
+}
+
+/// When the rig delivered the reply of ER entry `e` to the firmware (see [`Delivery`]): the
+/// first frame the firmware processed at or after the one the reply was written on.
+fn delivery(e: &TranscriptEntry, stream: &Stream) -> Option<Delivery> {
     if e.line != "ER" {
         return None;
     }
@@ -433,13 +518,13 @@ fn delivery(e: &TranscriptEntry, period_us: u64) -> Option<Delivery> {
     let frame = if at > e.t_us {
         // Queued behind a motion, or delayed: written when the frame whose time reaches `at`
         // is served, before that frame's response (sync point 2).
-        Some(at.div_ceil(period_us) as u32)
+        Some(stream.processed_from(stream.frame_reaching(at)))
     } else if e.frame == 0 {
         // Start-up handshake (no frame served yet): read at once.
         None
     } else {
         // Answered on reception, after the firmware's read of this frame: the next frame.
-        Some(e.frame + 1)
+        Some(stream.processed_from(e.frame + 1))
     };
     Some(Delivery {
         command: e.index,

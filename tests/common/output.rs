@@ -57,7 +57,8 @@ impl ResultLine {
 }
 
 /// `loop: frames=F allocations=A dropped_records=D latency_samples=N latency_p50_us=X
-/// latency_p99_us=Y latency_max_us=Z`, the last thing the firmware prints on stderr.
+/// latency_p99_us=Y latency_max_us=Z bad_frames=B seq_gaps=G frames_dropped=M`, the last
+/// thing the firmware prints on stderr.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoopLine {
     pub frames: u64,
@@ -67,6 +68,10 @@ pub struct LoopLine {
     pub dropped_records: u64,
     /// Capture-to-write latency over the frames that wrote a batch.
     pub latency: Latency,
+    /// Bad frames the firmware skipped, sequence gaps and frames missing in them.
+    pub bad_frames: u64,
+    pub seq_gaps: u64,
+    pub frames_dropped: u64,
 }
 
 /// The `latency_*` fields of the [`LoopLine`] (µs).
@@ -118,6 +123,9 @@ impl LoopLine {
                 p99_us: field(&fields, "latency_p99_us", line)?,
                 max_us: field(&fields, "latency_max_us", line)?,
             },
+            bad_frames: field(&fields, "bad_frames", line)?,
+            seq_gaps: field(&fields, "seq_gaps", line)?,
+            frames_dropped: field(&fields, "frames_dropped", line)?,
         })
     }
 }

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use nix::unistd::Pid;
 use servo::control::invariants::TranscriptSummary;
+use servo_hal::sim::camera_server::CameraStats;
 use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::controller::TranscriptEntry;
 use servo_hal::sim::kinematics::{JointLimits, Joints};
@@ -169,6 +170,8 @@ pub struct Outputs {
     /// The cable had been pulled when the firmware exited.
     pub unplugged: bool,
     pub period_us: u64,
+    /// The rig camera's counters (frames served, dropped, flagged).
+    pub camera: CameraStats,
 }
 
 /// Starts the rig, runs the firmware against it and collects what both sides saw.
@@ -211,6 +214,7 @@ fn collect(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Outputs {
         )
     };
     let limits = rig.config().controller.joint_limits;
+    let camera = rig.camera_stats();
     rig.shutdown();
 
     let telemetry: Vec<serde_json::Value> = std::fs::read_to_string(&paths.telemetry)
@@ -234,5 +238,6 @@ fn collect(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Outputs {
         limits,
         unplugged,
         period_us: period,
+        camera,
     }
 }

@@ -20,8 +20,8 @@ use crate::camera_link::{decode_request, FrameHeader, FLAG_ERROR, REQUEST_LEN};
 use crate::link::PixelFormat;
 use crate::sim::config::{CameraFaults, ClockMode};
 use crate::sim::lockstep::{exposure_joints, render_frame};
-use crate::sim::webcam::FrameFate;
 use crate::sim::render::Renderer;
+use crate::sim::webcam::FrameFate;
 use crate::sim::world::{lock_world, wait_for_rx, SharedWorld};
 use nix::poll::{PollFd, PollFlags, PollTimeout};
 use std::format;
@@ -374,10 +374,7 @@ impl Serving {
                 let habits = self.options.faults.habits(seed);
                 loop {
                     let next = world.frame().saturating_add(1);
-                    if world
-                        .advance_frame(period * habits.periods(next))
-                        .is_err()
-                    {
+                    if world.advance_frame(period * habits.periods(next)).is_err() {
                         self.counters.world_errors.fetch_add(1, Ordering::SeqCst);
                     }
                     // A dropped frame passes time (its replies are written) and is never sent.
@@ -395,11 +392,15 @@ impl Serving {
                     }
                 }
                 let t = world.t_us();
-                let exposure =
-                    exposure_joints(self.renderer.settings(), t, |t| {
-                        world.controller().joints_at(t)
-                    });
-                (u64::from(world.frame()), t, exposure, world.gripper_closed())
+                let exposure = exposure_joints(self.renderer.settings(), t, |t| {
+                    world.controller().joints_at(t)
+                });
+                (
+                    u64::from(world.frame()),
+                    t,
+                    exposure,
+                    world.gripper_closed(),
+                )
             }
             ClockMode::Realtime => {
                 drop(wait_for_rx(

@@ -424,6 +424,43 @@ mod tests {
     }
 
     #[test]
+    fn the_webcam_habits_parse_and_are_off_by_default() {
+        let d = RigConfig::default();
+        assert_eq!(
+            d.faults.camera.habits(1).fate(7),
+            crate::sim::webcam::FrameFate::Deliver
+        );
+        assert_eq!(d.render.exposure_drift, 0.0);
+        assert_eq!(d.render.distortion, [0.0, 0.0]);
+        let cfg = RigConfig::from_toml_str(
+            r#"
+            [render]
+            exposure_drift = 0.3
+            white_balance_drift_k = [3000.0, 6500.0]
+            distortion = [-0.25, 0.0]
+            gain = 2.0
+            motion_blur_ms = 20.0
+            [faults.camera]
+            drop_probability = 0.05
+            flag_probability = 0.01
+            [[faults.camera.flagged]]
+            from_frame = 40
+            to_frame = 45
+            [[faults.camera.half_rate]]
+            from_frame = 100
+            to_frame = 200
+            "#,
+        )
+        .unwrap();
+        let h = cfg.faults.camera.habits(cfg.seed);
+        assert_eq!(h.fate(42), crate::sim::webcam::FrameFate::Flag);
+        assert_eq!(h.periods(150), 2);
+        assert_eq!(h.periods(201), 1);
+        let text = cfg.to_toml_string().unwrap();
+        assert_eq!(RigConfig::from_toml_str(&text).unwrap(), cfg, "{text}");
+    }
+
+    #[test]
     fn written_toml_reads_back_the_same() {
         let mut cfg = RigConfig::default();
         cfg.faults.camera.occlude.push(OcclusionFault {
@@ -478,6 +515,43 @@ mod tests {
         assert_eq!(
             invalid_key("[[faults.camera.lighting]]\nfactor = -1.0\nfrom_frame = 0"),
             "faults.camera.lighting[0].factor"
+        );
+        assert_eq!(
+            invalid_key("[faults.camera]\ndrop_probability = 1.0"),
+            "faults.camera.drop_probability"
+        );
+        assert_eq!(
+            invalid_key("[faults.camera]\nflag_probability = -0.1"),
+            "faults.camera.flag_probability"
+        );
+        assert_eq!(
+            invalid_key("[[faults.camera.half_rate]]\nfrom_frame = 5\nto_frame = 4"),
+            "faults.camera.half_rate[0].to_frame"
+        );
+        assert_eq!(
+            invalid_key("[[faults.camera.flagged]]\nfrom_frame = 5\nto_frame = 1"),
+            "faults.camera.flagged[0].to_frame"
+        );
+        assert_eq!(
+            invalid_key("[render]\nexposure_drift = 1.5"),
+            "render.exposure_drift"
+        );
+        assert_eq!(
+            invalid_key("[render]\nwhite_balance_drift_k = [1000.0, 6500.0]"),
+            "render.white_balance_drift_k"
+        );
+        assert_eq!(
+            invalid_key("[render]\ndistortion = [-2.0, 0.0]"),
+            "render.distortion"
+        );
+        assert_eq!(invalid_key("[render]\ngain = 20.0"), "render.gain");
+        assert_eq!(
+            invalid_key("[render]\nmotion_blur_ms = 500.0"),
+            "render.motion_blur_ms"
+        );
+        assert_eq!(
+            invalid_key("[render]\nexposure_period_s = 0.0"),
+            "render.exposure_period_s"
         );
         let long = format!("socket_dir = \"/{}\"", "x".repeat(120));
         assert_eq!(invalid_key(&long), "socket_dir");

@@ -21,13 +21,13 @@
 use crate::link::{ByteLink, Frame, FrameSource, PixelFormat};
 use crate::sim::config::{CameraFaults, ConfigError, RigConfig};
 use crate::sim::controller::TranscriptEntry;
-use crate::sim::kinematics::Joints;
 use crate::sim::kinematics::tool_point;
+use crate::sim::kinematics::Joints;
 use crate::sim::render::{RenderError, RenderSettings, Renderer};
-use crate::sim::webcam::{FrameFate, BLUR_SAMPLES};
-use heapless::Vec as FixedVec;
 use crate::sim::scene::Scene;
+use crate::sim::webcam::{FrameFate, BLUR_SAMPLES};
 use crate::sim::world::World;
+use heapless::Vec as FixedVec;
 use std::cell::RefCell;
 use std::fmt;
 use std::format;
@@ -222,7 +222,13 @@ impl FrameSource for LockstepCamera {
             let t = w.t_us();
             let exposure =
                 exposure_joints(self.renderer.settings(), t, |t| w.controller().joints_at(t));
-            (w.frame(), t, exposure, w.gripper_closed(), habits.fate(w.frame()))
+            (
+                w.frame(),
+                t,
+                exposure,
+                w.gripper_closed(),
+                habits.fate(w.frame()),
+            )
         };
         render_frame(
             &mut self.renderer,
@@ -403,5 +409,50 @@ mod tests {
             Err(LockstepError::Unplugged)
         );
         assert_eq!(rig.link.write_all(b"ER\r"), Err(LockstepError::Unplugged));
+    }
+
+    #[test]
+    fn dropped_frames_pass_time_unseen_and_flagged_ones_are_bad_frames() {
+        let mut cfg = RigConfig::default();
+        cfg.render.noise = 0;
+        cfg.faults.camera.drop_probability = 0.3;
+        cfg.faults
+            .camera
+            .flagged
+            .push(crate::sim::config::FrameRange {
+                from_frame: 5,
+                to_frame: Some(6),
+            });
+        let habits = cfg.faults.camera.habits(cfg.seed);
+        let schedule = habits.schedule(cfg.frame_period_us(), 40);
+        let mut rig = LockstepRig::new(&cfg).unwrap();
+        let mut seen = Vec::new();
+        while seen.len() < 20 {
+            match rig.camera.next_frame(0) {
+                Ok(f) => seen.push((f.seq, f.t_us, FrameFate::Deliver)),
+                Err(e) => {
+                    assert!(LockstepCamera::is_bad_frame(&e), "{e}");
+                    let LockstepError::Flagged { frame } = e else {
+                        unreachable!()
+                    };
+                    seen.push((frame, rig.camera.t_us(), FrameFate::Flag));
+                }
+            }
+        }
+        // Exactly the rig's schedule, without its dropped frames.
+        let served: Vec<(u32, u64, FrameFate)> = schedule
+            .into_iter()
+            .filter(|s| s.2 != FrameFate::Drop)
+            .take(20)
+            .collect();
+        assert_eq!(seen, served);
+        assert!(
+            seen.windows(2).any(|w| w[1].0 > w[0].0 + 1),
+            "some frames dropped"
+        );
+        assert_eq!(
+            seen.iter().filter(|s| s.2 == FrameFate::Flag).count() >= 1,
+            true
+        );
     }
 }

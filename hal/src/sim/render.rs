@@ -33,8 +33,8 @@ use std::{format, vec::Vec};
 
 use crate::sim::invalid_field::InvalidField;
 use crate::sim::kinematics::{tool_point, Joints};
-use crate::sim::webcam;
 use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
+use crate::sim::webcam;
 use heapless::Vec as FixedVec;
 use serde::{Deserialize, Serialize};
 
@@ -79,8 +79,8 @@ pub struct RenderSettings {
     /// Period of the exposure swing, seconds of simulated time (> 0).
     pub exposure_period_s: f64,
     /// White-balance drift: the light's colour temperature swings over this range (K, each
-    /// 1500..=15000), the camera balanced for its middle; absent = off.
-    pub white_balance_drift_k: Option<[f64; 2]>,
+    /// 1500..=15000), the camera balanced for its middle; `[0, 0]` = off.
+    pub white_balance_drift_k: [f64; 2],
     /// Period of the white-balance swing, seconds of simulated time (> 0).
     pub white_balance_period_s: f64,
     /// Radial lens distortion [k1, k2] about the principal point (each −1..=1); 0 = none.
@@ -101,7 +101,7 @@ impl Default for RenderSettings {
             occlude: Occlusion::default(),
             exposure_drift: 0.0,
             exposure_period_s: 40.0,
-            white_balance_drift_k: None,
+            white_balance_drift_k: [0.0, 0.0],
             white_balance_period_s: 60.0,
             distortion: [0.0, 0.0],
             gain: 1.0,
@@ -159,8 +159,8 @@ impl RenderSettings {
                 });
             }
         }
-        if let Some(k) = self.white_balance_drift_k {
-            for t in k {
+        if self.white_balance_drift_k != [0.0, 0.0] {
+            for t in self.white_balance_drift_k {
                 range("white_balance_drift_k", t, 1500.0, 15000.0)?;
             }
         }
@@ -326,8 +326,16 @@ impl Renderer {
             } else {
                 Vec::new()
             },
-            blur_frame: if blurred { std::vec![0; len] } else { Vec::new() },
-            blur_sum: if blurred { std::vec![0; len] } else { Vec::new() },
+            blur_frame: if blurred {
+                std::vec![0; len]
+            } else {
+                Vec::new()
+            },
+            blur_sum: if blurred {
+                std::vec![0; len]
+            } else {
+                Vec::new()
+            },
         };
         r.prepare_background(1.0);
         Ok(r)
@@ -381,8 +389,10 @@ impl Renderer {
     pub fn webcam_conditions(&self, scheduled: Conditions, t_us: u64) -> Conditions {
         let s = &self.settings;
         let mut c = scheduled;
-        c.lighting *= webcam::exposure_factor(s.exposure_drift, s.exposure_period_s, self.seed, t_us);
-        if let Some(range) = s.white_balance_drift_k {
+        c.lighting *=
+            webcam::exposure_factor(s.exposure_drift, s.exposure_period_s, self.seed, t_us);
+        if s.white_balance_drift_k != [0.0, 0.0] {
+            let range = s.white_balance_drift_k;
             let k = webcam::colour_temperature(range, s.white_balance_period_s, self.seed, t_us);
             let g = webcam::white_balance_gains(k, webcam::reference_temperature(range));
             c.white_balance = [0, 1, 2].map(|i| c.white_balance[i] * g[i]);
@@ -683,7 +693,7 @@ fn add_noise(out: &mut [u8], amplitude: u8, seed: u64, frame: u32) {
 mod tests {
     use super::*;
     use crate::sim::camera::Camera;
-    use crate::sim::kinematics::START_POSE;
+    use crate::sim::kinematics::{tool_point, START_POSE};
     use crate::sim::scene::{SceneConfig, SCENE_MARKERS};
     use std::vec;
 
@@ -929,5 +939,174 @@ mod tests {
             ..RenderSettings::default()
         };
         assert_eq!(s.validate().unwrap_err().field, "gradient");
+    }
+
+    #[test]
+    fn exposure_drift_scales_luma_and_white_balance_casts_the_grey() {
+        let settings = RenderSettings {
+            noise: 0,
+            exposure_drift: 0.3,
+            exposure_period_s: 20.0,
+            white_balance_drift_k: [3000.0, 6500.0],
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        let mut frame = vec![0u8; r.frame_len()];
+        let grey = rgb_to_yuv(GREY_FOR_TEST);
+        let mut seen_y = Vec::new();
+        for t_s in [0u64, 5, 10, 15] {
+            let t_us = t_s * 1_000_000;
+            let c = r.webcam_conditions(Conditions::default(), t_us);
+            let want = webcam::exposure_factor(0.3, 20.0, 7, t_us);
+            assert!((c.lighting - want).abs() < 1e-12);
+            r.render(&START_POSE, 0, &c, &mut frame).unwrap();
+            // Background luma scales with the factor (the cast keeps luma).
+            let y = f64::from(frame[0]) - 16.0;
+            let expected = want * (f64::from(grey[0]) - 16.0);
+            assert!(
+                (y - expected).abs() <= 1.5,
+                "t = {t_s} s: Y − 16 = {y}, want {expected}"
+            );
+            seen_y.push(frame[0]);
+            // The cast moves the grey's chroma off neutral (U, V ≠ 128) unless at 4105 K.
+            let k = webcam::colour_temperature([3000.0, 6500.0], 60.0, 7, t_us);
+            if (k - 4105.0).abs() > 300.0 {
+                assert!(
+                    frame[1] != grey[1] || frame[3] != grey[2],
+                    "t = {t_s} s, {k} K"
+                );
+            }
+        }
+        seen_y.dedup();
+        assert!(seen_y.len() > 2, "the exposure drifts: {seen_y:?}");
+    }
+
+    #[test]
+    fn motion_blur_smears_a_moving_effector_and_leaves_a_still_one_sharp() {
+        let settings = RenderSettings {
+            noise: 0,
+            motion_blur_ms: 30.0,
+            ..RenderSettings::default()
+        };
+        let mut r = renderer(settings, SceneConfig::default());
+        let still = tool_point(&START_POSE);
+        let mut sharp = vec![0u8; r.frame_len()];
+        r.render_exposure(&[still; 5], false, 0, &Conditions::default(), &mut sharp)
+            .unwrap();
+        let mut plain = vec![0u8; r.frame_len()];
+        let mut p0 = renderer(
+            RenderSettings {
+                noise: 0,
+                ..RenderSettings::default()
+            },
+            SceneConfig::default(),
+        );
+        p0.render_at(still, 0, &Conditions::default(), &mut plain)
+            .unwrap();
+        assert!(sharp == plain, "a still arm is not blurred");
+        // The tool point moving 20 mm along X_B during the exposure.
+        let path: Vec<[f64; 3]> = (0..5)
+            .map(|k| [still[0] + 5.0 * k as f64, still[1], still[2]])
+            .collect();
+        let mut blurred = vec![0u8; r.frame_len()];
+        r.render_exposure(&path, false, 0, &Conditions::default(), &mut blurred)
+            .unwrap();
+        let mut at_end = vec![0u8; r.frame_len()];
+        p0.render_at(path[4], 0, &Conditions::default(), &mut at_end)
+            .unwrap();
+        let differing = blurred.iter().zip(&at_end).filter(|(a, b)| a != b).count();
+        assert!(
+            differing > 200,
+            "the blurred frame is not the last pose's: {differing}"
+        );
+        // Intermediate luma values appear: neither grey nor red.
+        let (g, red) = (
+            rgb_to_yuv(GREY_FOR_TEST)[0],
+            rgb_to_yuv(crate::sim::scene::RED)[0],
+        );
+        let (lo, hi) = (g.min(red) + 5, g.max(red) - 5);
+        assert!(blurred.chunks_exact(2).any(|p| p[0] > lo && p[0] < hi));
+    }
+
+    #[test]
+    fn barrel_distortion_pulls_the_markers_towards_the_principal_point() {
+        let plain = renderer(
+            RenderSettings {
+                noise: 0,
+                ..RenderSettings::default()
+            },
+            SceneConfig::default(),
+        );
+        let mut bent = renderer(
+            RenderSettings {
+                noise: 0,
+                distortion: [-0.25, 0.0],
+                ..RenderSettings::default()
+            },
+            SceneConfig::default(),
+        );
+        let mut frame = vec![0u8; bent.frame_len()];
+        bent.render(&START_POSE, 0, &Conditions::default(), &mut frame)
+            .unwrap();
+        let got = measure(&plain, &frame);
+        let (cx, cy) = (320.0, 240.0);
+        for m in SCENE_MARKERS {
+            let want = plain.expected_blob(m, &START_POSE).unwrap();
+            let (area, u, v) = got[m as usize];
+            assert!(area > 0.5 * want.area, "{m:?} still visible: {area}");
+            let (r_ideal, r_bent) = ((want.u - cx).hypot(want.v - cy), (u - cx).hypot(v - cy));
+            // r_d = r_u (1 − 0.25 r_u²) in normalised units (f = 400 px).
+            let x = r_ideal / 400.0;
+            let expected = 400.0 * x * (1.0 - 0.25 * x * x);
+            assert!(
+                (r_bent - expected).abs() < 2.0,
+                "{m:?}: radius {r_bent:.1} px, model {expected:.1} px (ideal {r_ideal:.1})"
+            );
+        }
+    }
+
+    #[test]
+    fn gain_scales_the_noise_and_the_webcam_settings_are_validated() {
+        assert_eq!(webcam::noise_amplitude(3, 1.0), 3);
+        assert_eq!(webcam::noise_amplitude(3, 4.0), 12);
+        assert_eq!(webcam::noise_amplitude(30, 16.0), 64);
+        let bad = |s: RenderSettings| s.validate().unwrap_err().field;
+        let d = RenderSettings::default();
+        assert_eq!(bad(RenderSettings { gain: -1.0, ..d }), "gain");
+        assert_eq!(
+            bad(RenderSettings {
+                exposure_drift: 0.95,
+                ..d
+            }),
+            "exposure_drift"
+        );
+        assert_eq!(
+            bad(RenderSettings {
+                distortion: [0.0, 1.5],
+                ..d
+            }),
+            "distortion"
+        );
+        assert_eq!(
+            bad(RenderSettings {
+                motion_blur_ms: f64::NAN,
+                ..d
+            }),
+            "motion_blur_ms"
+        );
+        assert_eq!(
+            bad(RenderSettings {
+                white_balance_drift_k: [3000.0, 0.0],
+                ..d
+            }),
+            "white_balance_drift_k"
+        );
+        assert_eq!(
+            bad(RenderSettings {
+                white_balance_period_s: 0.0,
+                ..d
+            }),
+            "white_balance_period_s"
+        );
     }
 }

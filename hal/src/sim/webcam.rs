@@ -291,9 +291,16 @@ mod tests {
             lo = lo.min(x);
             hi = hi.max(x);
         }
-        assert!((lo - 0.7).abs() < 1e-3 && (hi - 1.3).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.7).abs() < 1e-3 && (hi - 1.3).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         assert_eq!(f(123_456), exposure_factor(0.3, 40.0, 7, 123_456));
-        assert_ne!(f(0), exposure_factor(0.3, 40.0, 8, 0), "the seed sets the phase");
+        assert_ne!(
+            f(0),
+            exposure_factor(0.3, 40.0, 8, 0),
+            "the seed sets the phase"
+        );
         assert_eq!(exposure_factor(0.0, 40.0, 7, 99), 1.0);
     }
 
@@ -306,7 +313,10 @@ mod tests {
             lo = lo.min(t);
             hi = hi.max(t);
         }
-        assert!((lo - 3000.0).abs() < 2.0 && (hi - 6500.0).abs() < 5.0, "{lo} {hi}");
+        assert!(
+            (lo - 3000.0).abs() < 2.0 && (hi - 6500.0).abs() < 5.0,
+            "{lo} {hi}"
+        );
         let r = reference_temperature(range);
         assert!((r - 4105.0).abs() < 2.0, "{r}");
         let warm = white_balance_gains(3000.0, r);

@@ -216,14 +216,18 @@ impl<L: ByteLink, F: FrameSource> Arm for LinkArm<L, F> {
     }
 
     fn observe(&mut self) -> Result<Observation, CollectError> {
-        let frame = match self.seams.next_frame(self.frame_timeout_us) {
-            Ok(f) => f,
-            Err(reason) => {
-                let why = self
-                    .seams
-                    .failure()
-                    .map_or_else(|| reason.as_str().to_string(), |f| f.to_string());
-                return Err(CollectError::run(why));
+        // A bad frame (skipped and counted by the seams) is followed by the next one.
+        let frame = loop {
+            match self.seams.next_frame(self.frame_timeout_us) {
+                Ok(Some(f)) => break f,
+                Ok(None) => continue,
+                Err(reason) => {
+                    let why = self
+                        .seams
+                        .failure()
+                        .map_or_else(|| reason.as_str().to_string(), |f| f.to_string());
+                    return Err(CollectError::run(why));
+                }
             }
         };
         let features = self
