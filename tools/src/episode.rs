@@ -39,6 +39,8 @@ pub struct SimSetup {
     pub render: RenderSettings,
     /// Frame period, µs (the rig's default 30 Hz).
     pub frame_period_us: u64,
+    /// Probability that the camera drops a frame (`faults.camera.drop_probability`).
+    pub drop_probability: f64,
 }
 
 /// Frame period of the rig's default 30 Hz camera.
@@ -58,6 +60,7 @@ impl SimSetup {
             camera: Camera::thesis(),
             render: RenderSettings::default(),
             frame_period_us: FRAME_PERIOD_US,
+            drop_probability: 0.0,
         }
     }
 
@@ -80,6 +83,7 @@ impl SimSetup {
         };
         rig.scene.object.centre = self.cube;
         rig.controller.start_pose = self.start_rounded();
+        rig.faults.camera.drop_probability = self.drop_probability;
         rig
     }
 

@@ -450,9 +450,9 @@ mod tests {
             seen.windows(2).any(|w| w[1].0 > w[0].0 + 1),
             "some frames dropped"
         );
-        assert_eq!(
-            seen.iter().filter(|s| s.2 == FrameFate::Flag).count() >= 1,
-            true
+        assert!(
+            seen.iter().any(|s| s.2 == FrameFate::Flag),
+            "some buffers flagged"
         );
     }
 }

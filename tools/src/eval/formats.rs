@@ -48,10 +48,14 @@ pub fn markdown(
     );
     let _ = writeln!(
         s,
-        "Command: `servo-tools eval --episodes {} --seed {}` (controllers: {}; at most {} \
+        "Command: `servo-tools eval --episodes {} --seed {}{}` (controllers: {}; at most {} \
          iterations; step bound {} deg).\n",
         args.episodes,
         args.seed,
+        match args.camera_habits {
+            super::CameraCondition::Ideal => String::new(),
+            c => format!(" --camera-habits {}", c.as_str()),
+        },
         names
             .iter()
             .map(|n| n.as_str())

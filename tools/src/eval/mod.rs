@@ -39,6 +39,11 @@ pub struct Args {
     /// The tables as markdown.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// The rig camera's habits: `ideal`, or `webcam` (exposure ±30 % and white balance
+    /// 3000–6500 K drifting over 20 s, lens distortion k1 = −0.25, 5 % of the frames
+    /// dropped). Not `--camera`: DESIGN.md §6 keeps that name for a camera file.
+    #[arg(long, value_enum, default_value_t = CameraCondition::Ideal)]
+    pub camera_habits: CameraCondition,
     /// Worker threads (default: the machine's cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -53,6 +58,39 @@ pub struct Args {
     pub step_bound_deg: f32,
     #[command(flatten)]
     pub learned: learned_nets::LearnedArgs,
+}
+
+/// The rig camera an evaluation runs on.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CameraCondition {
+    /// Exact colours, no drift, distortion or drops.
+    Ideal,
+    /// A webcam's habits: exposure ±30 % and white balance 3000–6500 K drifting with 20 s
+    /// periods, barrel distortion k1 = −0.25, 5 % of the frames dropped.
+    Webcam,
+}
+
+impl CameraCondition {
+    /// The word of the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CameraCondition::Ideal => "ideal",
+            CameraCondition::Webcam => "webcam",
+        }
+    }
+
+    /// `setup` on this camera.
+    pub fn apply(self, setup: &mut episode::SimSetup) {
+        if self == CameraCondition::Webcam {
+            let r = &mut setup.render;
+            r.exposure_drift = 0.3;
+            r.exposure_period_s = 20.0;
+            r.white_balance_drift_k = [3000.0, 6500.0];
+            r.white_balance_period_s = 20.0;
+            r.distortion = [-0.25, 0.0];
+            setup.drop_probability = 0.05;
+        }
+    }
 }
 
 pub fn run(args: Args) -> ExitCode {

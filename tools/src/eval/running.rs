@@ -122,13 +122,18 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
             threads
         );
     }
-    let specs = episodes(args.episodes, args.seed, &settings).map_err(failed)?;
+    let mut specs = episodes(args.episodes, args.seed, &settings).map_err(failed)?;
+    // The camera condition changes the image and the stream, never the episodes.
+    for spec in &mut specs {
+        args.camera_habits.apply(&mut spec.setup);
+    }
     let mut thesis_setups = Vec::new();
     for (exp, cube) in [('a', THESIS_CUBE_A), ('b', THESIS_CUBE_B)] {
-        let setup = SimSetup {
+        let mut setup = SimSetup {
             start: START_POSE,
             ..SimSetup::thesis(cube)
         };
+        args.camera_habits.apply(&mut setup);
         for &name in &names {
             thesis_setups.push((exp, name, setup));
         }
