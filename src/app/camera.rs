@@ -52,8 +52,8 @@ impl FrameSource for Camera {
         }
     }
 
-    /// A flagged or short V4L2 buffer (skipped and counted by the runner) as opposed to a
-    /// broken camera; the sim link's errors are each fatal.
+    /// One bad frame (a flagged or short buffer, from either backend): skipped and counted by
+    /// the runner, as opposed to a broken camera.
     fn is_bad_frame(error: &CameraError) -> bool {
         match error {
             CameraError::Sim(e) => CameraLinkClient::is_bad_frame(e),

@@ -16,7 +16,9 @@ use servo::control::{
     Violation,
 };
 use servo::perception::{Marker, Perception, PerceptionSettings};
-use servo::runner::{Ending, Failure, RunOptions, RunResult, Runner, Seams, Step};
+use servo::runner::{
+    BadFrameLimit, CameraLimits, Ending, Failure, RunOptions, RunResult, Runner, Seams, Step,
+};
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::config::RigConfig;
 use servo_hal::sim::kinematics::{tool_point, Joints};
@@ -37,6 +39,8 @@ pub struct SimSetup {
     pub render: RenderSettings,
     /// Frame period, µs (the rig's default 30 Hz).
     pub frame_period_us: u64,
+    /// Probability that the camera drops a frame (`faults.camera.drop_probability`).
+    pub drop_probability: f64,
 }
 
 /// Frame period of the rig's default 30 Hz camera.
@@ -56,6 +60,7 @@ impl SimSetup {
             camera: Camera::thesis(),
             render: RenderSettings::default(),
             frame_period_us: FRAME_PERIOD_US,
+            drop_probability: 0.0,
         }
     }
 
@@ -78,6 +83,7 @@ impl SimSetup {
         };
         rig.scene.object.centre = self.cube;
         rig.controller.start_pose = self.start_rounded();
+        rig.faults.camera.drop_probability = self.drop_probability;
         rig
     }
 
@@ -249,6 +255,11 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         RunOptions {
             camera_timeout_us: 0,
             max_frames: Some(u64::from(limits.max_frames)),
+            // The rig's webcam habits may flag a buffer now and then: the firmware's default.
+            camera: CameraLimits {
+                bad_frames: BadFrameLimit::DEFAULT,
+                first_frame_timeout_us: 0,
+            },
         },
     );
     let mut records = Vec::new();
