@@ -50,7 +50,8 @@ impl fmt::Display for PixelFormat {
 /// One camera frame, borrowed from the source until the next call to `next_frame`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Frame<'a> {
-    /// Sequence number from the source (increments by one per frame delivered).
+    /// Sequence number from the source (one more per frame captured: a jump means frames the
+    /// source dropped; the runner counts the gaps).
     pub seq: u32,
     /// Capture timestamp, microseconds (the source's clock: simulated time in the rig).
     pub t_us: u64,
