@@ -12,6 +12,7 @@ mod dataset;
 mod episode;
 mod eval;
 mod export;
+mod failure;
 mod learned_nets;
 mod lm;
 mod output;

@@ -48,39 +48,11 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-/// A failure of the workbench: the exit code and one line for stderr.
-#[derive(Debug)]
-pub struct Failure {
-    pub code: u8,
-    pub line: String,
-}
-
-impl Failure {
-    /// Bad usage, config or port: exit 2.
-    pub fn input(line: impl Into<String>) -> Failure {
-        Failure {
-            code: 2,
-            line: line.into(),
-        }
-    }
-    /// The arm refused or stopped answering during a move: exit 1.
-    pub fn runtime(line: impl Into<String>) -> Failure {
-        Failure {
-            code: 1,
-            line: line.into(),
-        }
-    }
-}
+pub use crate::failure::Failure;
 
 /// Prints `servo-tools arm WHAT: line` and returns its exit code.
 pub fn finish(what: &str, r: Result<(), Failure>) -> ExitCode {
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            eprintln!("servo-tools arm {what}: {}", f.line);
-            ExitCode::from(f.code)
-        }
-    }
+    crate::failure::finish("arm", what, r)
 }
 
 /// The firmware's config file and the serial port it names.

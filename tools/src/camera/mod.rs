@@ -41,38 +41,10 @@ pub fn run(args: Args) -> ExitCode {
         CameraCommand::Probe(a) => ("probe", probe::run(a)),
         CameraCommand::Grab(a) => ("grab", grab::run(a)),
     };
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            eprintln!("servo-tools camera {what}: {}", f.line);
-            ExitCode::from(f.code)
-        }
-    }
+    crate::failure::finish("camera", what, r)
 }
 
-/// A failure: the exit code and one line for stderr.
-#[derive(Debug)]
-pub struct Failure {
-    pub code: u8,
-    pub line: String,
-}
-
-impl Failure {
-    /// Bad usage, config or device: exit 2.
-    pub fn input(line: impl Into<String>) -> Failure {
-        Failure {
-            code: 2,
-            line: line.into(),
-        }
-    }
-    /// The camera failed while in use: exit 1.
-    pub fn runtime(line: impl Into<String>) -> Failure {
-        Failure {
-            code: 1,
-            line: line.into(),
-        }
-    }
-}
+pub use crate::failure::Failure;
 
 /// The firmware's config (`--config`), or its defaults.
 pub fn load(path: Option<&Path>) -> Result<Config, Failure> {
