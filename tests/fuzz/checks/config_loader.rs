@@ -1,4 +1,4 @@
-//! Fuzz check of the `servo` TOML config loader (`src/config.rs`, `servo::config::parse`,
+//! Fuzz check of the `servo` TOML config loader (`src/config/`, `servo::config::parse`,
 //! feature `std`: the binary's and `servo-tools arm`'s).
 //!
 //! Owns: the invariants for one document: parsing and checking never panic; an error is one

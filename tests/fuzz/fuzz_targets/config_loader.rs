@@ -1,5 +1,5 @@
 //! cargo-fuzz target `config_loader`: the `servo` config loader (`servo::config`, feature
-//! `std`, src/config.rs) under the checks of `checks/config_loader.rs`.
+//! `std`, src/config/) under the checks of `checks/config_loader.rs`.
 #![no_main]
 
 #[path = "../checks/config_loader.rs"]

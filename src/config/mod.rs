@@ -11,17 +11,20 @@
 //! the same errors.
 use std::prelude::rust_2021::*;
 
-use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
-use crate::perception::{Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, YuvRange};
+use crate::perception::{Connectivity, PerceptionSettings, YuvRange};
 use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use serde::{Deserialize, Serialize};
-use servo_hal::camera_controls::{self, ControlRequest};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;
+
+mod camera_controls;
+mod markers;
+pub use camera_controls::CameraControlsConfig;
+pub use markers::{ConnectivityConfig, MarkerConfig, MarkersConfig};
 
 /// A configuration problem: exit code 2, one line.
 #[derive(Debug)]
@@ -121,91 +124,6 @@ impl CameraConfig {
             },
             first_frame_timeout_us: self.first_frame_timeout_ms.saturating_mul(1000),
         }
-    }
-}
-
-/// `[camera.controls]`: V4L2 controls written when the camera is opened, read back and
-/// logged, by the driver's name as `v4l2-ctl --list-ctrls` prints it (any case; the names
-/// older and newer kernels give the same control are aliases: `exposure_auto` is
-/// `auto_exposure`, `exposure_absolute` is `exposure_time_absolute`,
-/// `white_balance_temperature_auto` is `white_balance_automatic`). Each is `name = value`
-/// (required: missing or refused, servo exits 2 naming it) or
-/// `name = { value = N, optional = true }` (a warning). Automatic modes are written first.
-/// `servo-tools camera probe` lists a camera's controls with their ranges.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
-#[serde(transparent)]
-pub struct CameraControlsConfig(pub BTreeMap<String, toml::Value>);
-
-impl CameraControlsConfig {
-    /// The controls as requests, each name and value checked (errors name
-    /// `camera.controls.<name>`).
-    pub fn requests(&self) -> Result<Vec<ControlRequest>, String> {
-        let mut out: Vec<ControlRequest> = Vec::with_capacity(self.0.len());
-        for (name, v) in &self.0 {
-            // Escaped: a quoted TOML key may hold any character, a line break included, and
-            // errors are one line.
-            camera_controls::check_name(name)
-                .map_err(|e| format!("camera.controls.{}: {e}", name.escape_debug()))?;
-            let key = format!("camera.controls.{name}");
-            let shape = |got: &toml::Value| {
-                format!(
-                    "{key}: expected an integer (`{name} = 1`) or \
-                     `{name} = {{ value = 1, optional = true }}`, got a TOML {}",
-                    got.type_str()
-                )
-            };
-            let (value, optional) = match v {
-                toml::Value::Integer(i) => (*i, false),
-                toml::Value::Boolean(b) => (i64::from(*b), false),
-                toml::Value::Table(t) => {
-                    if let Some(extra) = t.keys().find(|k| *k != "value" && *k != "optional") {
-                        return Err(format!(
-                            "{key}: unknown key `{}` (known: value, optional)",
-                            extra.escape_debug()
-                        ));
-                    }
-                    let value = match t.get("value") {
-                        Some(toml::Value::Integer(i)) => *i,
-                        Some(toml::Value::Boolean(b)) => i64::from(*b),
-                        Some(other) => return Err(shape(other)),
-                        None => {
-                            return Err(format!(
-                            "{key}: `value` missing (`{name} = {{ value = 1, optional = true }}`)"
-                        ))
-                        }
-                    };
-                    let optional = match t.get("optional") {
-                        None => false,
-                        Some(toml::Value::Boolean(b)) => *b,
-                        Some(_) => return Err(format!("{key}.optional: expected true or false")),
-                    };
-                    (value, optional)
-                }
-                other => return Err(shape(other)),
-            };
-            if i32::try_from(value).is_err() {
-                return Err(format!(
-                    "{key}: {value} is outside the range of a V4L2 control ({}..={})",
-                    i32::MIN,
-                    i32::MAX
-                ));
-            }
-            if let Some(other) = out
-                .iter()
-                .find(|r| camera_controls::same_control(&r.name, name))
-            {
-                return Err(format!(
-                    "{key}: the same control as camera.controls.{} (one name per control)",
-                    other.name
-                ));
-            }
-            out.push(ControlRequest {
-                name: name.clone(),
-                value,
-                optional,
-            });
-        }
-        Ok(out)
     }
 }
 
@@ -387,77 +305,6 @@ impl Default for ControlConfig {
             stop_still_frames: d.stop_still_frames,
             motion_base_us: d.motion_base_us,
             motion_us_per_degree: d.motion_us_per_degree,
-        }
-    }
-}
-
-/// One marker: HSV ranges (hue in degrees, wrapping when min > max; saturation and value in
-/// 0..1), an optional ROI `[x0, y0, x1, y1]` (half-open) and a minimum area in pixels.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct MarkerConfig {
-    #[serde(serialize_with = "as_written")]
-    pub hue: [f32; 2],
-    #[serde(serialize_with = "as_written")]
-    pub saturation: [f32; 2],
-    #[serde(serialize_with = "as_written")]
-    pub value: [f32; 2],
-    #[serde(default)]
-    pub roi: Option<[u16; 4]>,
-    pub min_area: u32,
-}
-
-impl MarkerConfig {
-    fn from_spec(s: &MarkerSpec) -> Self {
-        MarkerConfig {
-            hue: [s.hsv.h_min, s.hsv.h_max],
-            saturation: [s.hsv.s_min, s.hsv.s_max],
-            value: [s.hsv.v_min, s.hsv.v_max],
-            roi: s.roi.map(|r| [r.x0, r.y0, r.x1, r.y1]),
-            min_area: s.min_area,
-        }
-    }
-    fn to_spec(&self) -> MarkerSpec {
-        MarkerSpec {
-            hsv: HsvRange {
-                h_min: self.hue[0],
-                h_max: self.hue[1],
-                s_min: self.saturation[0],
-                s_max: self.saturation[1],
-                v_min: self.value[0],
-                v_max: self.value[1],
-            },
-            roi: self.roi.map(|[x0, y0, x1, y1]| Roi { x0, y0, x1, y1 }),
-            min_area: self.min_area,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ConnectivityConfig {
-    Four,
-    #[default]
-    Eight,
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MarkersConfig {
-    pub effector: MarkerConfig,
-    pub object: MarkerConfig,
-    pub fixed: MarkerConfig,
-    pub connectivity: ConnectivityConfig,
-}
-
-impl Default for MarkersConfig {
-    fn default() -> Self {
-        let d = PerceptionSettings::default();
-        MarkersConfig {
-            effector: MarkerConfig::from_spec(&d.markers[0]),
-            object: MarkerConfig::from_spec(&d.markers[1]),
-            fixed: MarkerConfig::from_spec(&d.markers[2]),
-            connectivity: ConnectivityConfig::Eight,
         }
     }
 }
@@ -796,6 +643,7 @@ pub fn backend_name(b: CameraBackend) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use servo_hal::camera_controls::ControlRequest;
 
     fn controls(text: &str) -> Result<Vec<ControlRequest>, String> {
         let cfg = parse(text, "t.toml").map_err(|e| e.0)?;
