@@ -254,15 +254,8 @@ fn scaled_yuv(yuv: [f32; 3], gain: f32) -> [u8; 3] {
     ]
 }
 
-/// splitmix64's finaliser: a good 64-bit mix of a counter.
-#[inline]
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+// The frame noise key uses the same deterministic mix as the webcam habits.
+use crate::sim::webcam::{mix64, GOLDEN};
 
 /// Renders the scene into YUYV frames.
 #[derive(Clone, Debug)]

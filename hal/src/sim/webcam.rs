@@ -44,15 +44,15 @@ use crate::sim::invalid_field::InvalidField;
 /// Arm poses averaged for one motion-blurred frame.
 pub const BLUR_SAMPLES: usize = 5;
 
-/// splitmix64's finaliser.
+/// splitmix64's finaliser: a good 64-bit mix of a counter (also the renderer's noise key).
 #[inline]
-fn mix64(mut z: u64) -> u64 {
+pub(crate) fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
 }
 
-const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+pub(crate) const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// A number in [0, 1) from (seed, salt, k): the same on every run.
 pub fn unit(seed: u64, salt: u64, k: u64) -> f64 {
