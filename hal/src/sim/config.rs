@@ -21,6 +21,8 @@
 //! [faults.camera]               # stall_at_frame, truncated_frame_at, [[occlude]], [[lighting]],
 //!                               # drop_probability, flag_probability, [[flagged]], [[half_rate]]
 //! [faults.serial]               # unplug_at_command
+//! [[scene_events]]              # the cube moves: frame + cube (jump), or from_frame +
+//!                               # to_frame + to (slide); sim::scene_events
 //! ```
 //! The controller's own faults (ignored or garbled ER replies, latched error codes) live in
 //! `[controller.faults]`, next to the controller they belong to.
@@ -31,6 +33,7 @@ use crate::sim::controller::ControllerConfig;
 pub use crate::sim::invalid_field::InvalidField;
 use crate::sim::render::{Conditions, RenderSettings};
 use crate::sim::scene::{SceneConfig, SceneMarker};
+use crate::sim::scene_events::{self, SceneEvent};
 pub use crate::sim::webcam::FrameRange;
 use crate::sim::webcam::{validate_probability, StreamHabits};
 use serde::{Deserialize, Serialize};
@@ -215,6 +218,8 @@ pub struct RigConfig {
     pub controller: ControllerConfig,
     /// Injected faults.
     pub faults: FaultConfig,
+    /// The cube moved at given frames (track mode's rehearsal; none by default).
+    pub scene_events: Vec<SceneEvent>,
 }
 
 impl Default for RigConfig {
@@ -229,6 +234,7 @@ impl Default for RigConfig {
             render: RenderSettings::default(),
             controller: ControllerConfig::default(),
             faults: FaultConfig::default(),
+            scene_events: Vec::new(),
         }
     }
 }
@@ -298,6 +304,8 @@ impl RigConfig {
         self.controller
             .validate()
             .map_err(|e| ConfigError::invalid(e.key, e.reason))?;
+        scene_events::validate(&self.scene_events)
+            .map_err(|e| ConfigError::invalid(e.key, e.problem))?;
         for (k, o) in self.faults.camera.occlude.iter().enumerate() {
             if o.to_frame.is_some_and(|t| t < o.from_frame) {
                 return Err(ConfigError::invalid(
@@ -470,6 +478,17 @@ mod tests {
         });
         cfg.faults.serial.unplug_at_command = Some(2);
         cfg.scene = SceneConfig::thesis_red_red();
+        cfg.scene_events.push(SceneEvent {
+            frame: Some(40),
+            cube: Some([330.0, -120.0, -126.0]),
+            ..SceneEvent::default()
+        });
+        cfg.scene_events.push(SceneEvent {
+            from_frame: Some(50),
+            to_frame: Some(60),
+            to: Some([400.0, 0.0, -126.0]),
+            ..SceneEvent::default()
+        });
         let text = cfg.to_toml_string().unwrap();
         assert_eq!(RigConfig::from_toml_str(&text).unwrap(), cfg, "{text}");
     }
@@ -552,6 +571,14 @@ mod tests {
         assert_eq!(
             invalid_key("[render]\nexposure_period_s = 0.0"),
             "render.exposure_period_s"
+        );
+        assert_eq!(
+            invalid_key("[[scene_events]]\nframe = 3\nto = [0.0, 0.0, 0.0]"),
+            "scene_events[0]"
+        );
+        assert_eq!(
+            invalid_key("[[scene_events]]\nfrom_frame = 3\nto_frame = 2\nto = [0.0, 0.0, 0.0]"),
+            "scene_events[0].to_frame"
         );
         let long = format!("socket_dir = \"/{}\"", "x".repeat(120));
         assert_eq!(invalid_key(&long), "socket_dir");

@@ -114,7 +114,8 @@ impl LockstepRig {
         let scene = Scene::new(config.camera, config.scene)
             .map_err(|e| LockstepError::Config(format!("scene.{}: {}", e.field, e.problem)))?;
         let renderer = Renderer::new(scene, config.render, config.seed)
-            .map_err(|e| LockstepError::Config(format!("render.{}: {}", e.field, e.problem)))?;
+            .map_err(|e| LockstepError::Config(format!("render.{}: {}", e.field, e.problem)))?
+            .with_scene_events(&config.scene_events);
         let mut world = World::new(config.controller)
             .map_err(|e| LockstepError::Config(format!("{}: {}", e.key, e.reason)))?;
         world.attach_memory();

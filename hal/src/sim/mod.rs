@@ -15,6 +15,7 @@ pub mod lockstep;
 pub mod render;
 pub mod rig;
 pub mod scene;
+pub mod scene_events;
 pub mod serial_server;
 pub mod webcam;
 pub mod world;

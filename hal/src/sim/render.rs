@@ -34,6 +34,7 @@ use std::{format, vec::Vec};
 use crate::sim::invalid_field::InvalidField;
 use crate::sim::kinematics::{tool_point, Joints};
 use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
+use crate::sim::scene_events::SceneEvent;
 use crate::sim::webcam;
 use heapless::Vec as FixedVec;
 use serde::{Deserialize, Serialize};
@@ -280,6 +281,8 @@ pub struct Renderer {
     /// One pose's frame and the sums of a motion-blurred frame (motion blur only).
     blur_frame: Vec<u8>,
     blur_sum: Vec<u16>,
+    /// Where the cube goes while the rig runs (`[[scene_events]]`; none by default).
+    scene_events: Vec<SceneEvent>,
 }
 
 impl Renderer {
@@ -329,9 +332,26 @@ impl Renderer {
             } else {
                 Vec::new()
             },
+            scene_events: Vec::new(),
         };
         r.prepare_background(1.0);
         Ok(r)
+    }
+
+    /// The same renderer with the cube moved by `events` (validated by the rig config; an
+    /// invalid one is ignored) on the frames they name.
+    pub fn with_scene_events(mut self, events: &[SceneEvent]) -> Renderer {
+        self.scene_events = events.to_vec();
+        self
+    }
+
+    /// The cube's centre on frame `frame` (the scene's, moved by the scene events).
+    pub fn cube_centre_at(&self, frame: u32) -> [f64; 3] {
+        crate::sim::scene_events::cube_centre_at(
+            &self.scene_events,
+            self.scene.config.object.centre,
+            frame,
+        )
     }
 
     /// The scene being rendered.
@@ -467,6 +487,7 @@ impl Renderer {
         if lighting != self.background_lighting || self.wb != self.background_wb {
             self.prepare_background(lighting);
         }
+        let cube = self.cube_centre_at(frame);
         let moving = tool_points.iter().any(|p| *p != last);
         let blur = moving && !self.blur_sum.is_empty();
         let mut undistorted = core::mem::take(&mut self.undistorted);
@@ -481,7 +502,7 @@ impl Renderer {
                 let mut sum = core::mem::take(&mut self.blur_sum);
                 sum.fill(0);
                 for &p in tool_points {
-                    self.draw(p, holding, lighting, conditions, &mut one);
+                    self.draw(p, cube, holding, lighting, conditions, &mut one);
                     for (s, &b) in sum.iter_mut().zip(one.iter()) {
                         *s += u16::from(b);
                     }
@@ -493,7 +514,7 @@ impl Renderer {
                 self.blur_frame = one;
                 self.blur_sum = sum;
             } else {
-                self.draw(last, holding, lighting, conditions, target);
+                self.draw(last, cube, holding, lighting, conditions, target);
             }
         }
         if !self.distortion_map.is_empty() {
@@ -508,10 +529,12 @@ impl Renderer {
         Ok(())
     }
 
-    /// The scene with the tool point at `tool` into `out` (background, shapes; no noise).
+    /// The scene with the tool point at `tool` and the cube at `cube` (unless held) into
+    /// `out` (background, shapes; no noise).
     fn draw(
         &mut self,
         tool: [f64; 3],
+        cube: [f64; 3],
         holding: bool,
         lighting: f64,
         conditions: &Conditions,
@@ -527,6 +550,7 @@ impl Renderer {
         }
         let placed = self.scene.config.object.centre;
         let mut hidden_now = conditions.hidden;
+        self.scene.config.object.centre = cube;
         if holding {
             self.scene.config.object.centre = tool;
             hidden_now[SceneMarker::Effector as usize] = true;

@@ -118,11 +118,12 @@ impl Rig {
             key: format!("scene.{}", e.field),
             problem: e.problem,
         })?;
-        let renderer =
-            Renderer::new(scene, config.render, config.seed).map_err(|e| ConfigError::Invalid {
+        let renderer = Renderer::new(scene, config.render, config.seed)
+            .map_err(|e| ConfigError::Invalid {
                 key: format!("render.{}", e.field),
                 problem: e.problem,
-            })?;
+            })?
+            .with_scene_events(&config.scene_events);
         let world = World::new(config.controller)
             .map_err(|e| ConfigError::Invalid {
                 key: e.key.to_string(),
