@@ -45,6 +45,19 @@
 //!      the controller cannot get closer at this resolution or these limits) →
 //!      Fault(`iteration_limit`), so a stalled episode ends instead of looking forever.
 //!
+//! Track mode and waiting (issue 14; `control.mode`, see `settings::RunSettings`):
+//! - Acquire, on each decision frame after the start handshake without all three markers,
+//!   reports what it waits for (telemetry `track.waiting`: the missing markers, since the
+//!   first such frame); in once mode, waiting longer than `acquire_timeout_ms` →
+//!   Fault(`acquire_timeout`, naming the missing markers). Track mode waits forever.
+//! - Approach's convergence is Done in once mode; in track mode it is Watch (no motion, the
+//!   convergence counted). Watch decides on every frame: the object moved (`track::MoveWatch`)
+//!   → a replan, through Plane (which steps joint 1 only if θ1* left the plane tolerance, and
+//!   chains to Approach otherwise), under the same handshake and guards as the first approach.
+//!   Watch reports missing markers like Acquire, without a timeout (nothing moves).
+//! - `max_iterations`, and the stall count, bound one episode: from the start or a replan to
+//!   the convergence; [`Controller::iteration`] counts every MJ batch of the run.
+//!
 //! A marker counts as seen only if its blob has a positive area and finite centroid.
 //! [`Controller::iteration`] counts look-and-move iterations = MJ batches released (plane
 //! moves + approach moves); the start handshake is not an iteration.
@@ -59,8 +72,11 @@ use super::guards::{Guards, Refusal, Released};
 use super::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
+use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+use super::track::MoveWatch;
+use super::waiting::{MarkerSet, Waiting};
 use crate::perception::{Blob, Features, Marker};
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
@@ -102,6 +118,20 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     last_sent_approach: Option<[f32; 3]>,
     er_line: CommandLine,
     start_batch: Batch,
+    /// Track mode and waiting (see the module doc).
+    keep: Keep,
+}
+
+/// The controller's state of track mode and of waiting for markers.
+#[derive(Clone, Copy, Debug, Default)]
+struct Keep {
+    convergences: u32,
+    replans: u32,
+    /// `iteration` when the current episode began (0, or at the last replan).
+    episode_start: u32,
+    watch: MoveWatch,
+    /// The current wait for missing markers began on this frame (Acquire or Watch).
+    waiting_since_us: Option<u64>,
 }
 
 impl Controller<LearnedApproach, LearnedPlane> {
@@ -187,6 +217,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             last_sent_approach: None,
             er_line,
             start_batch,
+            keep: Keep::default(),
         })
     }
 
@@ -199,6 +230,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     /// Look-and-move iterations: MJ batches released (plane moves + approach moves).
     pub fn iteration(&self) -> u32 {
         self.iteration
+    }
+    /// Convergences so far (track mode counts each; once mode 0 or 1).
+    pub fn convergences(&self) -> u32 {
+        self.keep.convergences
     }
     /// Dead-reckoned joint vector (degrees).
     pub fn theta_deg(&self) -> [f32; 5] {
@@ -276,6 +311,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         tel.fault = self.fault;
         tel.stop_requested = self.stop_requested;
         tel.batch_len = batch.len() as u8;
+        tel.track.convergences = self.keep.convergences;
+        tel.track.replans = self.keep.replans;
+        tel.track.episode_iteration = self.iteration.saturating_sub(self.keep.episode_start);
         StepOutput {
             batch,
             telemetry: tel,
@@ -334,10 +372,25 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return self.send_start(f.t_us, batch);
                     }
                     if effector.is_some() && object.is_some() && fixed.is_some() {
+                        self.keep.waiting_since_us = None;
                         self.state = State::Plane;
                         continue;
                     }
+                    let missing = self.report_waiting([effector, object, fixed], f.t_us, tel);
+                    if let Some(timeout) = self.settings.run.acquire_timeout_us() {
+                        let since = self.keep.waiting_since_us.unwrap_or(f.t_us);
+                        if f.t_us.saturating_sub(since) > timeout {
+                            self.fault(FaultReason::AcquireTimeout { missing });
+                        }
+                    }
                     return;
+                }
+                State::Watch => {
+                    let seen = self.watch_frame([effector, object, fixed], f.t_us, tel);
+                    if !seen {
+                        return;
+                    }
+                    continue;
                 }
                 State::Plane => {
                     let (Some(o), Some(m)) = (object, fixed) else {
@@ -382,7 +435,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px {
                         self.done_count = self.done_count.saturating_add(1);
                         if self.done_count >= self.settings.done_frames {
-                            self.state = State::Done;
+                            self.converged([o.cx, o.cy]);
                         }
                         return;
                     }
@@ -445,6 +498,61 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         }
     }
 
+    /// Approach converged with the object at `object_px`: Done (once), or Watch (track).
+    fn converged(&mut self, object_px: [f32; 2]) {
+        self.keep.convergences = self.keep.convergences.saturating_add(1);
+        match self.settings.run.mode {
+            RunMode::Once => self.state = State::Done,
+            RunMode::Track => {
+                self.state = State::Watch;
+                self.keep.watch.arm(object_px);
+                self.keep.waiting_since_us = None;
+            }
+        }
+    }
+
+    /// Records the markers of `seen` that are missing as this frame's wait (none: the wait
+    /// ends) and returns them.
+    fn report_waiting(
+        &mut self,
+        seen: [Option<&Blob>; 3],
+        t_us: u64,
+        tel: &mut Telemetry,
+    ) -> MarkerSet {
+        let mut missing = MarkerSet::EMPTY;
+        for (m, b) in crate::perception::MARKERS.into_iter().zip(seen) {
+            if b.is_none() {
+                missing = missing.with(m);
+            }
+        }
+        if missing.is_empty() {
+            self.keep.waiting_since_us = None;
+        } else {
+            let since_us = *self.keep.waiting_since_us.get_or_insert(t_us);
+            tel.track.waiting = Some(Waiting { missing, since_us });
+        }
+        missing
+    }
+
+    /// One Watch decision frame: true when the object moved and the controller plans again
+    /// (the state is then Plane, to decide on this same frame).
+    fn watch_frame(&mut self, seen: [Option<&Blob>; 3], t_us: u64, tel: &mut Telemetry) -> bool {
+        self.report_waiting(seen, t_us, tel);
+        let object = seen[Marker::Object as usize].map(|o| [o.cx, o.cy]);
+        let observed = self.keep.watch.observe(object, &self.settings.run);
+        tel.track.moved_px = observed.moved_px;
+        if !observed.replan {
+            return false;
+        }
+        self.keep.replans = self.keep.replans.saturating_add(1);
+        self.keep.episode_start = self.iteration;
+        self.keep.waiting_since_us = None;
+        self.stalled_decisions = 0;
+        self.done_count = 0;
+        self.state = State::Plane;
+        true
+    }
+
     fn enter_hold(&mut self, from: State, t_us: u64) {
         self.state = State::Hold;
         self.resume = from;
@@ -470,7 +578,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         batch: &mut Batch,
     ) {
         tel.requested_deg = Some(requested);
-        if self.iteration >= self.settings.max_iterations {
+        if self.iteration.saturating_sub(self.keep.episode_start) >= self.settings.max_iterations {
             return self.fault(FaultReason::IterationLimit);
         }
         let released: Released = match self.guards.guard_move(&requested, &mut tel.guards) {

@@ -16,6 +16,8 @@ pub mod mlp;
 pub mod policy;
 pub mod settings;
 pub mod telemetry;
+pub mod track;
+pub mod waiting;
 
 pub use controller::{Batch, Controller, StepOutput, BATCH_CAPACITY};
 pub use exchange::{Exchange, Phase, StopRule};
@@ -28,7 +30,11 @@ pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
 pub use settings::{ControlSettings, PlaneNetVariant, Problem, ReplyTimeout, SettingsError};
+pub use settings::{RunMode, RunSettings};
+pub use telemetry::TrackTelemetry;
 pub use telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+pub use track::MoveWatch;
+pub use waiting::{MarkerSet, Waiting};
 
 #[cfg(test)]
 mod scripted_tests;

@@ -638,3 +638,6 @@ fn iteration_limit_faults_instead_of_moving_forever() {
     assert_eq!(FaultReason::IterationLimit.as_str(), "iteration_limit");
     k.checker.finish().unwrap();
 }
+
+#[path = "track_tests.rs"]
+mod track;

@@ -8,6 +8,8 @@
 
 use core::fmt::{self, Write};
 
+use super::waiting::{marker_name, MarkerSet, Waiting};
+
 /// The controller's states (DESIGN.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum State {
@@ -23,6 +25,9 @@ pub enum State {
     Hold,
     /// Watchdog, arm error, link failure or refused command: nothing is ever sent again.
     Fault,
+    /// Track mode, after a convergence: no motion; watching the object, planning again when it
+    /// moves (see `control::track`).
+    Watch,
 }
 
 impl State {
@@ -34,6 +39,7 @@ impl State {
             State::Done => "done",
             State::Hold => "hold",
             State::Fault => "fault",
+            State::Watch => "watch",
         }
     }
 }
@@ -70,6 +76,8 @@ pub enum FaultReason {
     /// After a move's reply the image never agreed that the arm had stopped (the effector kept
     /// moving) within the move's reply deadline.
     NoStop,
+    /// Acquire never saw these markers within `acquire_timeout_ms` (once mode).
+    AcquireTimeout { missing: MarkerSet },
 }
 
 impl FaultReason {
@@ -88,6 +96,7 @@ impl FaultReason {
             FaultReason::Settings => "settings",
             FaultReason::IterationLimit => "iteration_limit",
             FaultReason::NoStop => "no_stop",
+            FaultReason::AcquireTimeout { .. } => "acquire_timeout",
         }
     }
 }
@@ -167,6 +176,23 @@ pub struct Telemetry {
     pub stop_requested: bool,
     /// Number of bytes released on this step.
     pub batch_len: u8,
+    /// Keep servoing and waiting (issue 14): see [`TrackTelemetry`].
+    pub track: TrackTelemetry,
+}
+
+/// The record's fields of track mode and of waiting for markers.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrackTelemetry {
+    /// Convergences so far (once mode: 0, or 1 on the Done frame).
+    pub convergences: u32,
+    /// Times the controller planned again after a convergence (the object moved).
+    pub replans: u32,
+    /// Iterations since the last replan (the start, in once mode): what `max_iterations` bounds.
+    pub episode_iteration: u32,
+    /// Watch: the object's distance (px) from where it was at the convergence.
+    pub moved_px: Option<f32>,
+    /// Acquire (or Watch) decided without these markers, waiting since then.
+    pub waiting: Option<Waiting>,
 }
 
 impl Telemetry {
@@ -193,6 +219,13 @@ impl Telemetry {
             fault: None,
             stop_requested: false,
             batch_len: 0,
+            track: TrackTelemetry {
+                convergences: 0,
+                replans: 0,
+                episode_iteration: 0,
+                moved_px: None,
+                waiting: None,
+            },
         }
     }
 
@@ -280,9 +313,41 @@ impl Telemetry {
         }
         write!(
             w,
-            ",\"stop_requested\":{},\"batch_len\":{}}}",
+            ",\"stop_requested\":{},\"batch_len\":{}",
             self.stop_requested, self.batch_len
-        )
+        )?;
+        self.track.write_json(w)?;
+        w.write_char('}')
+    }
+}
+
+impl TrackTelemetry {
+    /// `,"convergences":N,"replans":N,"episode_iteration":N,"moved_px":X|null,
+    /// "waiting":{"missing":["object"],"since_us":N}|null`.
+    fn write_json<W: Write>(&self, w: &mut W) -> fmt::Result {
+        write!(
+            w,
+            ",\"convergences\":{},\"replans\":{},\"episode_iteration\":{},\"moved_px\":",
+            self.convergences, self.replans, self.episode_iteration
+        )?;
+        match self.moved_px {
+            Some(d) => num(w, d)?,
+            None => w.write_str("null")?,
+        }
+        w.write_str(",\"waiting\":")?;
+        match self.waiting {
+            Some(wt) => {
+                w.write_str("{\"missing\":[")?;
+                for (k, m) in wt.missing.iter().enumerate() {
+                    if k > 0 {
+                        w.write_char(',')?;
+                    }
+                    write!(w, "\"{}\"", marker_name(m))?;
+                }
+                write!(w, "],\"since_us\":{}}}", wt.since_us)
+            }
+            None => w.write_str("null"),
+        }
     }
 }
 
@@ -383,5 +448,23 @@ mod tests {
         );
         assert!(s.contains("\"fault\":\"arm_error\""), "{s}");
         assert!(s.ends_with('}'), "{s}");
+        assert!(
+            s.ends_with(",\"convergences\":0,\"replans\":0,\"episode_iteration\":0,\"moved_px\":null,\"waiting\":null}"),
+            "{s}"
+        );
+        t.track.waiting = Some(Waiting {
+            missing: MarkerSet::EMPTY
+                .with(crate::perception::Marker::Object)
+                .with(crate::perception::Marker::Fixed),
+            since_us: 99,
+        });
+        t.track.moved_px = Some(2.5);
+        let mut b = Buf { b: [0; 2048], n: 0 };
+        t.write_json(&mut b).unwrap();
+        let s = core::str::from_utf8(&b.b[..b.n]).unwrap();
+        assert!(
+            s.ends_with("\"moved_px\":2.5,\"waiting\":{\"missing\":[\"object\",\"fixed\"],\"since_us\":99}}"),
+            "{s}"
+        );
     }
 }

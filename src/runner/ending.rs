@@ -5,7 +5,10 @@
 //! operator), and [`RunResult`], whose `Display` is the result line of DESIGN.md §6:
 //! `result: converged iterations=N error_px=E frames=F` or
 //! `result: failed reason=WORD iterations=N error_px=E error_uv=U,V frames=F`
-//! (`none` where no error was measured). Hosts may append fields of their own after it
+//! (`none` where no error was measured); an acquire timeout names the markers it waited for
+//! right after its reason (`reason=acquire_timeout missing=object …`). Track mode (issue 14):
+//! a stop is `result: stopped convergences=C iterations=N error_px=E frames=F`, and every
+//! other ending is the failed line with ` convergences=C` appended. Hosts may append fields of their own after it
 //! (`servo-tools sim` appends the 3D miss it alone can know).
 //! Never: allocates or formats on the per-frame path (the line is formatted once, at the end).
 
@@ -107,6 +110,8 @@ pub struct RunResult {
     pub frames: u64,
     /// e = c_obj − c_g (px) on the last decision frame that saw both markers.
     pub error_px: Option<[f32; 2]>,
+    /// Track mode: the convergences of the run (`None` in once mode).
+    pub convergences: Option<u32>,
 }
 
 impl RunResult {
@@ -131,6 +136,13 @@ impl fmt::Display for OrNone {
 impl fmt::Display for RunResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let e = OrNone(self.error_norm_px());
+        if let (Some(c), Ending::Stopped) = (self.convergences, self.ending) {
+            return write!(
+                f,
+                "result: stopped convergences={c} iterations={} error_px={e} frames={}",
+                self.iterations, self.frames
+            );
+        }
         match self.ending {
             Ending::Converged => write!(
                 f,
@@ -138,17 +150,20 @@ impl fmt::Display for RunResult {
                 self.iterations, self.frames
             ),
             other => {
-                write!(
-                    f,
-                    "result: failed reason={} iterations={} error_px={e} error_uv=",
-                    other.word(),
-                    self.iterations
-                )?;
+                write!(f, "result: failed reason={} ", other.word(),)?;
+                if let Ending::Fault(FaultReason::AcquireTimeout { missing }) = other {
+                    write!(f, "missing={missing} ")?;
+                }
+                write!(f, "iterations={} error_px={e} error_uv=", self.iterations)?;
                 match self.error_px {
                     Some([u, v]) => write!(f, "{u:.1},{v:.1}")?,
                     None => f.write_str("none")?,
                 }
-                write!(f, " frames={}", self.frames)
+                write!(f, " frames={}", self.frames)?;
+                match self.convergences {
+                    Some(c) => write!(f, " convergences={c}"),
+                    None => Ok(()),
+                }
             }
         }
     }
@@ -167,6 +182,7 @@ mod tests {
             iterations: 10,
             frames: 120,
             error_px: Some([-2.3, -3.0]),
+            convergences: None,
         };
         assert_eq!(
             r.to_string(),
@@ -188,6 +204,43 @@ mod tests {
         assert_eq!(
             r.to_string(),
             "result: failed reason=stopped iterations=10 error_px=none error_uv=none frames=120"
+        );
+    }
+
+    #[test]
+    fn track_and_acquire_timeout_lines() {
+        use crate::control::MarkerSet;
+        use crate::perception::Marker;
+        let r = RunResult {
+            ending: Ending::Stopped,
+            iterations: 31,
+            frames: 4000,
+            error_px: Some([0.3, -0.4]),
+            convergences: Some(3),
+        };
+        assert_eq!(
+            r.to_string(),
+            "result: stopped convergences=3 iterations=31 error_px=0.5 frames=4000"
+        );
+        let r = RunResult {
+            ending: Ending::Fault(FaultReason::ReplyTimeout),
+            ..r
+        };
+        assert_eq!(
+            r.to_string(),
+            "result: failed reason=reply_timeout iterations=31 error_px=0.5 error_uv=0.3,-0.4 frames=4000 convergences=3"
+        );
+        let missing = MarkerSet::EMPTY.with(Marker::Object);
+        let r = RunResult {
+            ending: Ending::Fault(FaultReason::AcquireTimeout { missing }),
+            iterations: 0,
+            frames: 302,
+            error_px: None,
+            convergences: None,
+        };
+        assert_eq!(
+            r.to_string(),
+            "result: failed reason=acquire_timeout missing=object iterations=0 error_px=none error_uv=none frames=302"
         );
     }
 }

@@ -186,6 +186,8 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
                 .saturating_sub(self.withheld_iterations),
             frames: self.seams.frames(),
             error_px: self.error_px,
+            convergences: (self.controller.settings().run.mode == crate::control::RunMode::Track)
+                .then(|| self.controller.convergences()),
         }
     }
 

@@ -10,6 +10,9 @@ use servo_hal::command::Command;
 
 use super::mlp::MlpBuildError;
 
+mod run;
+pub use run::{RunMode, RunSettings, ACQUIRE_TIMEOUT_MAX_MS};
+
 /// Which joint-1 ("plane") network the controller uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PlaneNetVariant {
@@ -95,6 +98,8 @@ pub struct ControlSettings {
     /// delay and acceleration out of rest, and a settling smaller than `stop_still_px`.
     pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
+    /// Once or track, the track mode's move detection, the Acquire timeout ([`RunSettings`]).
+    pub run: RunSettings,
 }
 
 impl Default for ControlSettings {
@@ -143,6 +148,7 @@ impl ControlSettings {
         stop_still_frames: 2,
         motion_base_us: 0,
         motion_us_per_degree: 0,
+        run: RunSettings::PROGRAM,
     };
 }
 
@@ -354,6 +360,7 @@ impl ControlSettings {
         positive_us("max_iterations", u64::from(self.max_iterations))?;
         positive("stop_still_px", self.stop_still_px)?;
         self.check_shortest_motion()?;
+        self.run.validate()?;
         Ok(())
     }
 

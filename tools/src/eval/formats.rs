@@ -308,6 +308,7 @@ mod tests {
                 iterations: 3,
                 frames: 20,
                 error_px: Some([1.0, -1.0]),
+                convergences: None,
             },
             records: Vec::new(),
             final_effector_px: Some([300.0, 200.0]),

@@ -1,0 +1,193 @@
+//! Scripted-fake tests of track mode and of waiting for markers (issue 14, items 5 and 6), on
+//! the fake and the hand-made model of `scripted_tests` (θ1* = 10°; zone 2 moves joints 2–4).
+
+use super::*;
+use std::string::ToString;
+
+fn track(max_iterations: u32) -> ControlSettings {
+    ControlSettings {
+        max_iterations,
+        run: RunSettings {
+            mode: RunMode::Track,
+            track_move_px: 5.0,
+            track_move_frames: 2,
+            ..RunSettings::PROGRAM
+        },
+        ..settings()
+    }
+}
+
+fn fake(s: &ControlSettings) -> Fake {
+    Fake::with(Controller::new(s, &model()).unwrap(), s)
+}
+
+/// Start handshake, two plane steps to θ1 = 10°, one approach move, convergence (frame 14).
+fn to_first_convergence(k: &mut Fake) {
+    assert_eq!(k.frame(NONE, NONE, NONE, None), "SP 4\rER\r");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,2,1,1,0\rER\r");
+    let at = Some((339.0, 181.0));
+    assert_eq!(k.frame(at, OBJ, FIX, Some(0)), "");
+    assert_eq!(k.frame(at, OBJ, FIX, None), "");
+    assert_eq!(k.frame(at, OBJ, FIX, None), "");
+    assert_eq!(k.frame(at, OBJ, FIX, None), "");
+}
+
+#[test]
+fn track_mode_watches_after_converging_and_plans_again_when_the_object_moves() {
+    // max_iterations = 3: the first episode uses all three; the replan's move is allowed
+    // because the bound is per episode.
+    let s = track(3);
+    let mut k = fake(&s);
+    to_first_convergence(&mut k);
+    let t = k.tel();
+    assert_eq!(
+        (t.state, t.track.convergences, t.iteration),
+        (State::Watch, 1, 3)
+    );
+    assert_eq!(t.track.episode_iteration, 3);
+    let at = Some((339.0, 181.0));
+    // Still: watching, nothing sent.
+    assert_eq!(k.frame(at, OBJ, FIX, None), "");
+    assert_eq!(k.tel().track.moved_px, Some(0.0));
+    // Within the threshold (4 px) on many frames: no move.
+    for _ in 0..5 {
+        assert_eq!(k.frame(at, Some((344.0, 180.0)), FIX, None), "");
+        assert_eq!(k.tel().state, State::Watch);
+    }
+    // Hidden for 4 s (beyond marker_loss_timeout_us): waiting, no fault, nothing sent.
+    for _ in 0..100 {
+        assert_eq!(k.frame(at, NONE, FIX, None), "");
+    }
+    let t = k.tel();
+    assert_eq!(t.state, State::Watch);
+    let w = t.track.waiting.expect("the wait is reported");
+    assert_eq!(
+        w.missing,
+        MarkerSet::EMPTY.with(crate::perception::Marker::Object)
+    );
+    // Seen again 20 px away: one frame is not enough (track_move_frames = 2) ...
+    let moved = Some((360.0, 180.0));
+    assert_eq!(k.frame(at, moved, FIX, None), "");
+    assert_eq!(k.tel().track.waiting, None);
+    assert_eq!(k.tel().track.moved_px, Some(20.0));
+    assert_eq!(k.tel().state, State::Watch);
+    // ... the second is: Plane (θ1 = θ1* = 10: no joint-1 step) → Approach on this frame.
+    let mj = k.frame(at, moved, FIX, None);
+    assert!(mj.starts_with("MJ 0,") && mj.ends_with("\rER\r"), "{mj:?}");
+    let t = k.tel();
+    assert_eq!((t.state, t.track.replans), (State::Approach, 1));
+    assert_eq!((t.iteration, t.track.episode_iteration), (4, 1));
+    // The effector follows; the second convergence.
+    let there = Some((359.0, 181.0));
+    assert_eq!(k.frame(there, moved, FIX, Some(0)), "");
+    assert_eq!(k.frame(there, moved, FIX, None), "");
+    assert_eq!(k.frame(there, moved, FIX, None), "");
+    assert_eq!(k.frame(there, moved, FIX, None), "");
+    assert_eq!(
+        (k.tel().state, k.tel().track.convergences),
+        (State::Watch, 2)
+    );
+    // A stop: nothing more, whatever the object does.
+    k.ctl.request_stop();
+    for _ in 0..4 {
+        assert_eq!(k.frame(there, Some((200.0, 100.0)), FIX, None), "");
+    }
+    assert!(k.ctl.is_idle());
+    assert_eq!(k.ctl.convergences(), 2);
+}
+
+#[test]
+fn once_mode_bounds_iterations_over_the_whole_run_and_stops_at_done() {
+    let s = ControlSettings {
+        max_iterations: 3,
+        ..settings()
+    };
+    let mut k = fake(&s);
+    to_first_convergence(&mut k);
+    assert_eq!(
+        (k.tel().state, k.tel().track.convergences),
+        (State::Done, 1)
+    );
+    assert_eq!(k.frame(G0, Some((360.0, 180.0)), FIX, None), "");
+    assert_eq!(k.frame(G0, Some((360.0, 180.0)), FIX, None), "");
+    assert_eq!(k.tel().state, State::Done);
+}
+
+#[test]
+fn acquire_says_what_it_waits_for_and_times_out_in_once_mode() {
+    let s = ControlSettings {
+        run: RunSettings {
+            acquire_timeout_ms: 200,
+            ..RunSettings::PROGRAM
+        },
+        ..settings()
+    };
+    let mut k = fake(&s);
+    assert_eq!(k.frame(G0, NONE, FIX, None), "SP 4\rER\r");
+    assert_eq!(
+        k.tel().track.waiting,
+        None,
+        "the handshake's frame waits for nothing"
+    );
+    assert_eq!(k.frame(G0, NONE, FIX, Some(0)), "");
+    assert_eq!(k.frame(G0, NONE, FIX, None), "");
+    // Frame 3 is the first decision frame: the wait starts here (t = 3 · 40 ms + 1 ms).
+    let since = 3 * PERIOD_US + 1_000;
+    for _ in 0..5 {
+        assert_eq!(k.frame(G0, NONE, FIX, None), "");
+        let t = k.tel();
+        assert_eq!(t.state, State::Acquire);
+        let w = t.track.waiting.unwrap();
+        assert_eq!(w.since_us, since);
+        assert_eq!(w.missing.to_string(), "object");
+    }
+    // Frame 8 waited exactly 200 ms: not more; frame 9 waited 240 ms → Fault.
+    assert_eq!(k.frame(G0, NONE, FIX, None), "");
+    assert_eq!(k.tel().state, State::Acquire);
+    assert_eq!(k.frame(G0, NONE, FIX, None), "");
+    let missing = MarkerSet::EMPTY.with(crate::perception::Marker::Object);
+    assert_eq!(k.tel().fault, Some(FaultReason::AcquireTimeout { missing }));
+    assert_eq!(k.tel().state, State::Fault);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+}
+
+#[test]
+fn track_mode_and_a_zero_timeout_wait_for_ever() {
+    for run in [
+        RunSettings {
+            mode: RunMode::Track,
+            acquire_timeout_ms: 200,
+            ..RunSettings::PROGRAM
+        },
+        RunSettings {
+            acquire_timeout_ms: 0,
+            ..RunSettings::PROGRAM
+        },
+    ] {
+        let s = ControlSettings { run, ..settings() };
+        let mut k = fake(&s);
+        assert_eq!(k.frame(NONE, NONE, NONE, None), "SP 4\rER\r");
+        assert_eq!(k.frame(NONE, NONE, NONE, Some(0)), "");
+        for _ in 0..500 {
+            assert_eq!(k.frame(NONE, NONE, FIX, None), "");
+        }
+        let t = k.tel();
+        assert_eq!(t.state, State::Acquire, "{run:?}");
+        assert_eq!(
+            t.track.waiting.unwrap().missing.to_string(),
+            "effector,object"
+        );
+        // Seen at last: the wait ends and the plane step goes out.
+        assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+        assert_eq!(k.tel().track.waiting, None);
+    }
+}
