@@ -2,6 +2,8 @@
 //!
 //! Owns: the record that crosses from the loop to the logger ([`Record`], `Copy`, fixed
 //! size), and everything that formats: one human line per look-and-move iteration on stdout,
+//! with, on the same stdout, what the run waits for once a second of frame time and track
+//! mode's convergences and replans ([`TrackLines`]),
 //! JSON lines (one per frame), and the transcript of every byte written to the serial link
 //! (one command per line).
 //! Never: runs on the loop thread, or blocks the loop (the queue is wait-free; a full queue
@@ -53,6 +55,7 @@ pub struct Sinks {
     json: Option<BufWriter<File>>,
     transcript: Option<BufWriter<File>>,
     json_line: String,
+    track_lines: TrackLines,
 }
 
 fn create(path: &Path, what: &str) -> Result<BufWriter<File>, String> {
@@ -78,6 +81,7 @@ impl Sinks {
                 .map(|p| create(p, "transcript"))
                 .transpose()?,
             json_line: String::with_capacity(1024),
+            track_lines: TrackLines::default(),
         })
     }
 
@@ -103,6 +107,10 @@ impl Sinks {
         }
         // A move that was not written (held back by --dry-run or --step's `q`, or a failed
         // write) was not made: no iteration line for it.
+        // Track mode's events first: a replan's first move is said after its reason.
+        if self.iterations {
+            self.track_lines.write(t, &mut io::stdout().lock())?;
+        }
         if self.iterations && t.sent_deg.is_some() && !r.batch().is_empty() {
             println!("{}", IterationLine(t));
         }
@@ -159,6 +167,82 @@ impl std::fmt::Display for IterationLine<'_> {
         }
         if !t.guards.is_empty() {
             write!(f, " guard=0x{:02x}", t.guards.flags)?;
+        }
+        Ok(())
+    }
+}
+
+/// What the run waits for, once a second of frame time, and track mode's events, each said
+/// once (the counters in the record are monotonic, so a dropped record loses no event):
+/// - `waiting: acquire missing=object for_s=3 since_t_s=0.07` (state `acquire` or `watch`);
+/// - `track: converged n=2 iterations=7 total_iterations=19 error_px=0.8 frame=1234`;
+/// - `track: moved n=1 moved_px=23.4 frame=1300: planning again`.
+#[derive(Default)]
+pub struct TrackLines {
+    convergences: u32,
+    replans: u32,
+    /// The wait being reported (its `since_us`) and the next whole second to say it at.
+    waiting: Option<(u64, u64)>,
+}
+
+impl TrackLines {
+    pub fn write(&mut self, t: &Telemetry, out: &mut impl Write) -> io::Result<()> {
+        let k = &t.track;
+        if k.replans > self.replans {
+            self.replans = k.replans;
+            writeln!(
+                out,
+                "track: moved n={} moved_px={} frame={}: planning again",
+                k.replans,
+                match k.moved_px {
+                    Some(d) => format!("{d:.1}"),
+                    None => "none".into(),
+                },
+                t.seq
+            )?;
+        }
+        if k.convergences > self.convergences && t.state == servo::control::State::Watch {
+            self.convergences = k.convergences;
+            let e = t.error_px.map(|[u, v]| (u * u + v * v).sqrt());
+            writeln!(
+                out,
+                "track: converged n={} iterations={} total_iterations={} error_px={} frame={}",
+                k.convergences,
+                k.episode_iteration,
+                t.iteration,
+                match e {
+                    Some(e) => format!("{e:.1}"),
+                    None => "none".into(),
+                },
+                t.seq
+            )?;
+        }
+        let waits = matches!(
+            t.state,
+            servo::control::State::Acquire | servo::control::State::Watch
+        );
+        match k.waiting.filter(|_| waits) {
+            None => self.waiting = None,
+            Some(w) => {
+                let (since, next_s) = match self.waiting {
+                    Some((since, next)) if since == w.since_us => (since, next),
+                    _ => (w.since_us, 1),
+                };
+                let waited_us = t.t_us.saturating_sub(since);
+                let mut next = next_s;
+                if waited_us >= next_s.saturating_mul(1_000_000) {
+                    writeln!(
+                        out,
+                        "waiting: {} missing={} for_s={} since_t_s={:.2}",
+                        t.state.as_str(),
+                        w.missing,
+                        waited_us / 1_000_000,
+                        since as f64 / 1e6
+                    )?;
+                    next = waited_us / 1_000_000 + 1;
+                }
+                self.waiting = Some((since, next));
+            }
         }
         Ok(())
     }

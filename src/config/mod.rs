@@ -14,7 +14,7 @@ use std::prelude::rust_2021::*;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout};
+use crate::control::{ControlSettings, PlaneNetVariant, ReplyTimeout, RunMode, RunSettings};
 use crate::perception::{Connectivity, PerceptionSettings, YuvRange};
 use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use serde::{Deserialize, Serialize};
@@ -275,6 +275,28 @@ pub struct ControlConfig {
     /// increment, at the configured speed (both 0 = not used).
     pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
+    /// `once` (Done ends the run) or `track` (keep servoing until SIGTERM; issue 14).
+    pub mode: RunModeConfig,
+    /// Track mode: the object moved when its centroid is this far (px) from where it was at
+    /// the convergence ...
+    #[serde(serialize_with = "as_written")]
+    pub track_move_px: f32,
+    /// ... on this many frames in a row, at rest (each within `track_still_px` of the last).
+    pub track_move_frames: u16,
+    #[serde(serialize_with = "as_written")]
+    pub track_still_px: f32,
+    /// Once mode: Fault `acquire_timeout` after waiting this long (ms of frame time) for a
+    /// marker never seen; 0 = wait forever.
+    pub acquire_timeout_ms: u64,
+}
+
+/// `control.mode`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunModeConfig {
+    #[default]
+    Once,
+    Track,
 }
 
 impl Default for ControlConfig {
@@ -305,6 +327,11 @@ impl Default for ControlConfig {
             stop_still_frames: d.stop_still_frames,
             motion_base_us: d.motion_base_us,
             motion_us_per_degree: d.motion_us_per_degree,
+            mode: RunModeConfig::Once,
+            track_move_px: d.run.track_move_px,
+            track_move_frames: d.run.track_move_frames,
+            track_still_px: d.run.track_still_px,
+            acquire_timeout_ms: d.run.acquire_timeout_ms,
         }
     }
 }
@@ -565,6 +592,16 @@ impl Config {
             stop_still_frames: c.stop_still_frames,
             motion_base_us: c.motion_base_us,
             motion_us_per_degree: c.motion_us_per_degree,
+            run: RunSettings {
+                mode: match c.mode {
+                    RunModeConfig::Once => RunMode::Once,
+                    RunModeConfig::Track => RunMode::Track,
+                },
+                track_move_px: c.track_move_px,
+                track_move_frames: c.track_move_frames,
+                track_still_px: c.track_still_px,
+                acquire_timeout_ms: c.acquire_timeout_ms,
+            },
         }
     }
 
@@ -641,71 +678,4 @@ pub fn backend_name(b: CameraBackend) -> &'static str {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use servo_hal::camera_controls::ControlRequest;
-
-    fn controls(text: &str) -> Result<Vec<ControlRequest>, String> {
-        let cfg = parse(text, "t.toml").map_err(|e| e.0)?;
-        cfg.camera.controls.requests()
-    }
-
-    #[test]
-    fn camera_controls_are_required_unless_marked_optional() {
-        let r = controls(
-            "[camera.controls]\nexposure_auto = 1\nGain = { value = 4, optional = true }\n\
-             white_balance_automatic = false\n",
-        )
-        .expect("valid");
-        let by = |n: &str| r.iter().find(|c| c.name == n).expect(n).clone();
-        assert_eq!(
-            (by("exposure_auto").value, by("exposure_auto").optional),
-            (1, false)
-        );
-        assert_eq!((by("Gain").value, by("Gain").optional), (4, true));
-        assert_eq!(by("white_balance_automatic").value, 0);
-        assert!(controls("").expect("none").is_empty());
-    }
-
-    #[test]
-    fn bad_camera_controls_are_named() {
-        for (text, needle) in [
-            (
-                "exposure_absolute = 3000000000",
-                "camera.controls.exposure_absolute: 3000000000 is outside",
-            ),
-            (
-                "\"exposure (absolute)\" = 3",
-                "camera.controls.exposure (absolute): a control name has only",
-            ),
-            (
-                "gain = \"high\"",
-                "camera.controls.gain: expected an integer",
-            ),
-            (
-                "gain = { value = 1, optinal = true }",
-                "unknown key `optinal`",
-            ),
-            (
-                "gain = { value = 1, optional = 1 }",
-                "camera.controls.gain.optional",
-            ),
-            (
-                "gain = { optional = true }",
-                "camera.controls.gain: `value` missing",
-            ),
-            ("gain = { value = { x = 1 } }", "got a TOML table"),
-            ("gain = [1, 2]", "got a TOML array"),
-            ("\"a\\nb\" = 1", "camera.controls.a\\nb: a control name"),
-            (
-                "auto_exposure = 1\nexposure_auto = 1",
-                "the same control as camera.controls.auto_exposure",
-            ),
-        ] {
-            let e = controls(&format!("[camera.controls]\n{text}\n")).unwrap_err();
-            assert!(e.contains(needle), "{text}: {e}");
-            assert!(e.starts_with("config t.toml: "), "{e}");
-            assert!(!e.contains('\n'), "one line: {e:?}");
-        }
-    }
-}
+mod tests;

@@ -74,13 +74,16 @@ fn track_mode_watches_after_converging_and_plans_again_when_the_object_moves() {
         w.missing,
         MarkerSet::EMPTY.with(crate::perception::Marker::Object)
     );
-    // Seen again 20 px away: one frame is not enough (track_move_frames = 2) ...
+    // Seen again 20 px away: the first frame cannot tell it rests, the second counts once
+    // (track_move_frames = 2) ...
     let moved = Some((360.0, 180.0));
-    assert_eq!(k.frame(at, moved, FIX, None), "");
-    assert_eq!(k.tel().track.waiting, None);
-    assert_eq!(k.tel().track.moved_px, Some(20.0));
-    assert_eq!(k.tel().state, State::Watch);
-    // ... the second is: Plane (θ1 = θ1* = 10: no joint-1 step) → Approach on this frame.
+    for _ in 0..2 {
+        assert_eq!(k.frame(at, moved, FIX, None), "");
+        assert_eq!(k.tel().track.waiting, None);
+        assert_eq!(k.tel().track.moved_px, Some(20.0));
+        assert_eq!(k.tel().state, State::Watch);
+    }
+    // ... the third is the second at rest: Plane (θ1 = θ1* = 10: no joint-1 step) → Approach on this frame.
     let mj = k.frame(at, moved, FIX, None);
     assert!(mj.starts_with("MJ 0,") && mj.ends_with("\rER\r"), "{mj:?}");
     let t = k.tel();

@@ -31,8 +31,8 @@ pub use checks::{
     check, check_received, check_received_on, expect_converged_as_measured, expect_ending, fail,
     speed_acknowledged_before_motion, start_moves_end, Delivery, FaultAt, Stream,
 };
-pub use child::{spawn_bounded, Exited, CHILD_BOUND};
+pub use child::{spawn_bounded, spawn_watching, Exited, StdoutLines, CHILD_BOUND};
 pub use output::{Latency, LoopLine, ResultLine};
-pub use run::{is_motion, run, run_with, Run};
+pub use run::{is_motion, run, run_watching, run_with, Run};
 pub use scenario::{scenario_control, Scenario};
 pub use sync::{when_transcript, DRAIN_BOUND};

@@ -26,6 +26,8 @@ impl ResultLine {
             .collect();
         let word = match head {
             "converged" => "converged".to_string(),
+            // Track mode's stop (`result: stopped convergences=C …`).
+            "stopped" => "stopped".to_string(),
             "failed" => fields.get("reason")?.clone(),
             _ => return None,
         };

@@ -22,7 +22,7 @@ use servo_hal::sim::rig::Rig;
 use servo_hal::sim::world::{lock_world, SyncStats};
 
 use super::checks::{judge, Delivery, FaultAt};
-use super::child::spawn_bounded;
+use super::child::{spawn_watching, StdoutLines};
 use super::output::{LoopLine, ResultLine};
 use super::scenario::{config_toml, Paths, Scenario};
 use super::sync::wait_drained;
@@ -121,6 +121,12 @@ pub fn run(scenario: &Scenario) -> Run {
 
 /// As [`run`], calling `during(&rig, child_pid)` on the test thread while the child runs.
 pub fn run_with(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Run {
+    run_watching(scenario, |rig, pid, _| during(rig, pid))
+}
+
+/// As [`run_with`], with the firmware's stdout lines handed to `during` as they come (to
+/// wait for a line before acting: a signal after track mode's third convergence).
+pub fn run_watching(scenario: &Scenario, during: impl FnOnce(&Rig, Pid, &StdoutLines)) -> Run {
     let started = Instant::now();
     let o = collect(scenario, during);
     let judged = judge(scenario, &o);
@@ -175,7 +181,7 @@ pub struct Outputs {
 }
 
 /// Starts the rig, runs the firmware against it and collects what both sides saw.
-fn collect(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Outputs {
+fn collect(scenario: &Scenario, during: impl FnOnce(&Rig, Pid, &StdoutLines)) -> Outputs {
     let dir = tempfile::Builder::new()
         .prefix("servo-hil-")
         .tempdir()
@@ -196,7 +202,7 @@ fn collect(scenario: &Scenario, during: impl FnOnce(&Rig, Pid)) -> Outputs {
     if let Some(n) = scenario.max_frames {
         cmd.arg("--max-frames").arg(n.to_string());
     }
-    let exited = spawn_bounded(&scenario.name, cmd, |pid| during(&rig, pid));
+    let exited = spawn_watching(&scenario.name, cmd, |pid, lines| during(&rig, pid, lines));
 
     let firmware_lines: Vec<String> = std::fs::read_to_string(&paths.transcript)
         .unwrap_or_default()

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 use std::sync::OnceLock;
 
-use servo::control::{ControlSettings, PlaneNetVariant};
+use servo::control::{ControlSettings, PlaneNetVariant, RunMode};
 use servo_hal::sim::config::{ClockMode, RigConfig};
 use servo_hal::sim::rig::Rig;
 use toml::{Table, Value};
@@ -125,6 +125,18 @@ fn firmware_defaults() -> ControlSettings {
             "stop_still_frames" => c.stop_still_frames = int(v) as u16,
             "motion_base_us" => c.motion_base_us = int(v),
             "motion_us_per_degree" => c.motion_us_per_degree = int(v),
+            // Track mode and the acquire timeout (issue 14).
+            "mode" => {
+                c.run.mode = match v.as_str() {
+                    Some("once") => RunMode::Once,
+                    Some("track") => RunMode::Track,
+                    other => panic!("mode {other:?}"),
+                }
+            }
+            "track_move_px" => c.run.track_move_px = num(v) as f32,
+            "track_move_frames" => c.run.track_move_frames = int(v) as u16,
+            "track_still_px" => c.run.track_still_px = num(v) as f32,
+            "acquire_timeout_ms" => c.run.acquire_timeout_ms = int(v),
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
     }
@@ -262,6 +274,11 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),
     );
+    control.insert("mode".into(), s(c.run.mode.as_str()));
+    control.insert("track_move_px".into(), f(c.run.track_move_px));
+    control.insert("track_move_frames".into(), i(c.run.track_move_frames));
+    control.insert("track_still_px".into(), f(c.run.track_still_px));
+    control.insert("acquire_timeout_ms".into(), us(c.run.acquire_timeout_ms));
     let mut telemetry = Table::new();
     telemetry.insert("iterations".into(), Value::Boolean(true));
     telemetry.insert("json".into(), path(&paths.telemetry));

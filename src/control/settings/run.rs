@@ -2,7 +2,7 @@
 //! how long the controller waits for markers it has never seen (issue 14, items 5 and 6).
 //!
 //! Owns: [`RunSettings`] (`control.mode`, `control.track_move_px`, `control.track_move_frames`,
-//! `control.acquire_timeout_ms`), their defaults and their validation (errors name the key).
+//! `control.track_still_px`, `control.acquire_timeout_ms`), their defaults and their validation (errors name the key).
 //! Never: decides anything itself (the controller's Watch and Acquire states do), or reads a
 //! clock (every time here is frame time).
 
@@ -37,8 +37,14 @@ pub struct RunSettings {
     /// Track mode: the object counts as moved when its image centroid is more than this (px)
     /// from where it was on the frame the controller converged ...
     pub track_move_px: f32,
-    /// ... on this many consecutive frames (≥ 1): then the controller plans again.
+    /// ... on this many consecutive frames (≥ 1), over which it has come to rest (each frame's
+    /// centroid within `track_still_px` of the previous frame's): then the controller plans
+    /// again. A cube still sliding is not planned for: the plane net would judge it with the
+    /// effector still covering part of it, and the plane it picks would be stale by the end.
     pub track_move_frames: u16,
+    /// See `track_move_frames` (px per frame; above the centroid's noise, which is ~0.05 px
+    /// on the rig).
+    pub track_still_px: f32,
     /// How long Acquire waits for a marker it has never seen (ms of frame time, from the
     /// first frame after the start handshake on which one was missing) before Fault
     /// (`acquire_timeout`), in once mode; 0 = wait forever. Track mode always waits (a
@@ -60,6 +66,7 @@ impl RunSettings {
         mode: RunMode::Once,
         track_move_px: 5.0,
         track_move_frames: 3,
+        track_still_px: 0.25,
         acquire_timeout_ms: 10_000,
     };
 
@@ -80,6 +87,10 @@ impl RunSettings {
         }
         if self.track_move_frames == 0 {
             return Err(err("track_move_frames", Problem::NotPositive));
+        }
+        positive("track_still_px", self.track_still_px)?;
+        if self.track_still_px > self.track_move_px {
+            return Err(err("track_still_px", Problem::OutOfRange));
         }
         if self.acquire_timeout_ms > ACQUIRE_TIMEOUT_MAX_MS {
             return Err(err("acquire_timeout_ms", Problem::OutOfRange));
@@ -151,6 +162,20 @@ mod tests {
                     ..p
                 },
                 "track_move_frames",
+            ),
+            (
+                RunSettings {
+                    track_still_px: 0.0,
+                    ..p
+                },
+                "track_still_px",
+            ),
+            (
+                RunSettings {
+                    track_still_px: 6.0,
+                    ..p
+                },
+                "track_still_px",
             ),
             (
                 RunSettings {
