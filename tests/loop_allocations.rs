@@ -145,3 +145,56 @@ fn tail(s: &str) -> String {
     let lines: Vec<&str> = s.lines().collect();
     lines[lines.len().saturating_sub(5)..].join("\n")
 }
+
+/// Track mode (issue 14): Watch frames, two replans after the cube moved (a jump and a
+/// slide), and frames waiting for the object while it is hidden — still no allocation.
+#[test]
+fn track_mode_loop_makes_no_heap_allocation() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("track.toml");
+    fs::write(
+        &config,
+        "[control]\nmode = \"track\"\n\
+         [[sim.rig.scene_events]]\nframe = 300\ncube = [470.0, -60.0, -126.0]\n\
+         [[sim.rig.scene_events]]\nfrom_frame = 700\nto_frame = 820\nto = [380.0, 70.0, -126.0]\n\
+         [[sim.rig.faults.camera.occlude]]\nmarker = \"object\"\nfrom_frame = 1000\nto_frame = 1060\n",
+    )
+    .expect("write config");
+    let out = Command::new(SERVO)
+        .args([
+            "--config",
+            config.to_str().expect("utf-8 path"),
+            "--fast",
+            "--max-frames",
+            "1200",
+        ])
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .output()
+        .expect("spawn servo");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+    let result = stdout
+        .lines()
+        .find(|l| l.starts_with("result: "))
+        .expect("result line");
+    assert!(
+        result.starts_with("result: failed reason=max_frames ")
+            && result.ends_with(" convergences=3"),
+        "{result}"
+    );
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l.starts_with("waiting: watch missing=object for_s=1 ")),
+        "the hidden object was waited for:\n{stdout}"
+    );
+    let (n, allocations, dropped) = loop_line(&stderr);
+    assert_eq!(n, 1200, "loop ran to --max-frames");
+    assert_eq!(
+        allocations, 0,
+        "heap allocations on the loop thread in track mode"
+    );
+    assert_eq!(dropped, 0, "telemetry records dropped");
+}

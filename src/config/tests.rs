@@ -65,3 +65,51 @@ fn bad_camera_controls_are_named() {
         assert!(!e.contains('\n'), "one line: {e:?}");
     }
 }
+
+#[test]
+fn track_mode_and_acquire_keys_are_read_and_bad_values_named() {
+    let cfg = parse(
+        "[control]\nmode = \"track\"\ntrack_move_px = 8.0\ntrack_move_frames = 4\n\
+         track_still_px = 0.5\nacquire_timeout_ms = 0\n\
+         [[sim.rig.scene_events]]\nframe = 10\ncube = [300.0, 0.0, -126.0]\n",
+        "t.toml",
+    )
+    .expect("valid");
+    cfg.check().expect("checks");
+    let run = cfg.control_settings().run;
+    assert_eq!(run.mode, RunMode::Track);
+    assert_eq!(
+        (run.track_move_px, run.track_move_frames, run.track_still_px),
+        (8.0, 4, 0.5)
+    );
+    assert_eq!(run.acquire_timeout_us(), None);
+    assert_eq!(cfg.sim.rig.scene_events.len(), 1);
+    let e = parse("[control]\nmode = \"forever\"\n", "t.toml")
+        .unwrap_err()
+        .0;
+    assert!(e.contains("mode") && e.contains("forever"), "{e}");
+    for (text, key) in [
+        ("track_move_px = 0.0", "control.track_move_px"),
+        ("track_move_frames = 0", "control.track_move_frames"),
+        ("track_still_px = 9.0", "control.track_still_px"),
+        (
+            "acquire_timeout_ms = 10000000",
+            "control.acquire_timeout_ms",
+        ),
+    ] {
+        let e = match parse(&format!("[control]\n{text}\n"), "t.toml") {
+            Err(e) => e.0,
+            Ok(c) => c.check().unwrap_err(),
+        };
+        assert!(e.contains(&format!("{key}: ")), "{text}: {e}");
+    }
+    let cfg = parse(
+        "[[sim.rig.scene_events]]\nfrom_frame = 5\nto_frame = 5\nto = [0.0, 0.0, 0.0]\n",
+        "t.toml",
+    );
+    let e = match cfg {
+        Err(e) => e.0,
+        Ok(c) => c.check().unwrap_err(),
+    };
+    assert!(e.contains("scene_events[0].to_frame"), "{e}");
+}
