@@ -168,6 +168,15 @@ impl std::fmt::Display for IterationLine<'_> {
         if !t.guards.is_empty() {
             write!(f, " guard=0x{:02x}", t.guards.flags)?;
         }
+        // Track mode, after a replan: which episode, and its own iteration count.
+        if t.track.replans > 0 {
+            write!(
+                f,
+                " episode={} episode_iteration={}",
+                t.track.replans + 1,
+                t.track.episode_iteration
+            )?;
+        }
         Ok(())
     }
 }
@@ -268,5 +277,48 @@ pub fn drain(
         }
         // Woken by the loop's unpark after each push; the timeout only bounds a lost wake-up.
         std::thread::park_timeout(Duration::from_millis(100));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use servo::control::{MarkerSet, State, Waiting};
+    use servo::perception::Marker;
+
+    fn record(seq: u32, t_us: u64, state: State) -> Telemetry {
+        Telemetry::new(seq, t_us, state, [0.0; 5])
+    }
+
+    #[test]
+    fn waits_are_said_once_a_second_and_track_events_once() {
+        let mut lines = TrackLines::default();
+        let mut out = Vec::new();
+        let missing = MarkerSet::EMPTY.with(Marker::Object);
+        // 3.5 s of frames at 10 Hz waiting since t = 0.2 s: said at 1, 2 and 3 s.
+        for k in 2..=37u32 {
+            let mut t = record(k, u64::from(k) * 100_000, State::Acquire);
+            t.track.waiting = Some(Waiting {
+                missing,
+                since_us: 200_000,
+            });
+            lines.write(&t, &mut out).unwrap();
+        }
+        // Converged (track mode's Watch), then the same record again: said once.
+        let mut t = record(40, 4_000_000, State::Watch);
+        t.track.convergences = 1;
+        t.track.episode_iteration = 7;
+        t.iteration = 7;
+        t.error_px = Some([3.0, 4.0]);
+        lines.write(&t, &mut out).unwrap();
+        lines.write(&t, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert_eq!(
+            text,
+            "waiting: acquire missing=object for_s=1 since_t_s=0.20\n\
+             waiting: acquire missing=object for_s=2 since_t_s=0.20\n\
+             waiting: acquire missing=object for_s=3 since_t_s=0.20\n\
+             track: converged n=1 iterations=7 total_iterations=7 error_px=5.0 frame=40\n"
+        );
     }
 }

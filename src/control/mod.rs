@@ -3,7 +3,8 @@
 //! Owns: the network inference ([`mlp`]), the settings ([`settings`]), the decision seams and
 //! their learned implementations ([`policy`]), the safety guards and dead reckoning
 //! ([`guards`]), the motion handshake's rules ([`exchange`]), the state machine with its handshake and watchdogs ([`controller`]), the
-//! per-frame record ([`telemetry`]) and the transcript checker of the safety invariants
+//! per-frame record ([`telemetry`]), track mode's move detection ([`track`]), what a state
+//! waits for ([`waiting`]) and the transcript checker of the safety invariants
 //! ([`invariants`], shared with the HIL suite).
 //! Never: allocates, panics on outside input, reads a clock or touches I/O: the runner
 //! ([`crate::runner`]) feeds it features and replies and writes the bytes it releases.
