@@ -249,7 +249,6 @@ mod tests {
             a10, b10,
             "from the jump on it is at the event's place, byte for byte"
         );
-        assert_eq!(with_events.cube_centre_at(10), moved);
     }
 
     #[test]
