@@ -175,6 +175,80 @@ impl Camera {
     }
 }
 
+/// Where a camera looks from and at, with its focal length: what a lab measures when it moves
+/// its camera (and what `servo-tools eval --cameras` draws).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LookAt {
+    /// Optical centre in the base frame, mm.
+    pub position: [f64; 3],
+    /// The point on the optical axis, mm (the image centre sees it).
+    pub target: [f64; 3],
+    /// Focal length (fx = fy), pixels.
+    pub focal_px: f64,
+}
+
+impl Camera {
+    /// The camera at `look.position` looking at `look.target`, 640×480 with the principal
+    /// point at the centre, its image rows level (x_c horizontal) and, as the thesis pose,
+    /// y_c pointing up (v grows with Z_B). Refuses, naming the field: a non-finite number, a
+    /// focal length ≤ 0, a target closer than 1 mm to the position, or a vertical optical axis
+    /// (no level image row exists; within 0.1° of vertical).
+    pub fn looking_at(look: &LookAt) -> Result<Camera, InvalidField> {
+        let err = |field: &'static str, problem: String| Err(InvalidField { field, problem });
+        if look.position.iter().any(|v| !v.is_finite()) {
+            return err(
+                "position",
+                format!("must be finite, got {:?}", look.position),
+            );
+        }
+        if look.target.iter().any(|v| !v.is_finite()) {
+            return err("target", format!("must be finite, got {:?}", look.target));
+        }
+        if !(look.focal_px.is_finite() && look.focal_px > 0.0) {
+            return err(
+                "focal_px",
+                format!("must be a finite number > 0, got {}", look.focal_px),
+            );
+        }
+        let d = [0, 1, 2].map(|i| look.target[i] - look.position[i]);
+        let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let n = norm(d);
+        if n < 1.0 {
+            return err(
+                "target",
+                format!("is {n:.3} mm from the position: no viewing direction"),
+            );
+        }
+        let z = d.map(|v| v / n);
+        // x_c = Z_B × z_c (level), y_c = z_c × x_c (up).
+        let x = [-z[1], z[0], 0.0];
+        let nx = norm(x);
+        if nx < (0.1f64).to_radians().sin() {
+            return err(
+                "target",
+                "is straight above or below the position: a vertical optical axis has no \
+                 level image row"
+                    .to_string(),
+            );
+        }
+        let x = x.map(|v| v / nx);
+        let y = [
+            z[1] * x[2] - z[2] * x[1],
+            z[2] * x[0] - z[0] * x[2],
+            z[0] * x[1] - z[1] * x[0],
+        ];
+        let cam = Camera {
+            rotation: [x, y, z],
+            position: look.position,
+            fx: look.focal_px,
+            fy: look.focal_px,
+            ..Camera::thesis()
+        };
+        cam.validate()?;
+        Ok(cam)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,5 +326,70 @@ mod tests {
         let mut cam = Camera::thesis();
         cam.rotation[0] = [-1.0, 0.0, 0.0];
         assert!(cam.validate().unwrap_err().problem.contains("right-handed"));
+    }
+    #[test]
+    fn looking_at_rebuilds_the_thesis_pose_and_refuses_degenerate_views() {
+        let look = LookAt {
+            position: [350.0, 700.0, 0.0],
+            target: [350.0, 0.0, 0.0],
+            focal_px: 400.0,
+        };
+        let cam = Camera::looking_at(&look).unwrap();
+        for (r, t) in cam
+            .rotation
+            .iter()
+            .flatten()
+            .zip(Camera::thesis().rotation.iter().flatten())
+        {
+            assert!((r - t).abs() < 1e-12, "{:?}", cam.rotation);
+        }
+        // The target projects to the principal point.
+        let q = cam.project([350.0, 0.0, 0.0]).unwrap();
+        assert!((q[0] - 320.0).abs() < 1e-9 && (q[1] - 240.0).abs() < 1e-9);
+        let tilted = Camera::looking_at(&LookAt {
+            position: [100.0, 800.0, 300.0],
+            target: [420.0, 10.0, -120.0],
+            ..look
+        })
+        .unwrap();
+        assert!(tilted.validate().is_ok());
+        let q = tilted.project([420.0, 10.0, -120.0]).unwrap();
+        assert!((q[0] - 320.0).abs() < 1e-9 && (q[1] - 240.0).abs() < 1e-9);
+        let field = |l: LookAt| Camera::looking_at(&l).unwrap_err().field;
+        assert_eq!(
+            field(LookAt {
+                target: look.position,
+                ..look
+            }),
+            "target"
+        );
+        assert_eq!(
+            field(LookAt {
+                target: [350.0, 700.0, -500.0],
+                ..look
+            }),
+            "target"
+        );
+        assert_eq!(
+            field(LookAt {
+                focal_px: 0.0,
+                ..look
+            }),
+            "focal_px"
+        );
+        assert_eq!(
+            field(LookAt {
+                focal_px: f64::NAN,
+                ..look
+            }),
+            "focal_px"
+        );
+        assert_eq!(
+            field(LookAt {
+                position: [f64::INFINITY, 0.0, 0.0],
+                ..look
+            }),
+            "position"
+        );
     }
 }
