@@ -309,6 +309,71 @@ pub fn provenance_json(p: &Provenance, nets: &[ExportedNet]) -> Result<String, E
     Ok(s)
 }
 
+/// One net as the models crate's weights (`I` inputs, `H` hidden units, one output); refuses
+/// another shape or a non-finite number, naming the net.
+fn weights<const I: usize, const H: usize>(
+    n: &ExportedNet,
+) -> Result<servo_models::MlpWeights<I, H, 1>, ExportError> {
+    let net = &n.net;
+    if net.inputs != I || net.hidden != H || n.input_ranges.len() != I {
+        return Err(ExportError(format!(
+            "net {}: {}-{}-1 does not fit the compiled architecture {I}-{H}-1",
+            n.const_name, net.inputs, net.hidden
+        )));
+    }
+    let f = |v: f64, what: &str| -> Result<f32, ExportError> {
+        let x = v as f32;
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(ExportError(format!(
+                "net {}: {what} is not finite in f32 ({v}): refused",
+                n.const_name
+            )))
+        }
+    };
+    let mut w = servo_models::MlpWeights {
+        w_hidden: [[0.0; I]; H],
+        b_hidden: [0.0; H],
+        w_out: [[0.0; H]; 1],
+        b_out: [f(net.b_out(), "b_out")?],
+        input_range: [(0.0, 0.0); I],
+        output_range: [(
+            f(n.output_range.min, "output_range")?,
+            f(n.output_range.max, "output_range")?,
+        )],
+    };
+    for h in 0..H {
+        for i in 0..I {
+            w.w_hidden[h][i] = f(net.w_hidden(h, i), "w_hidden")?;
+        }
+        w.b_hidden[h] = f(net.b_hidden(h), "b_hidden")?;
+        w.w_out[0][h] = f(net.w_out(h), "w_out")?;
+    }
+    for (slot, r) in w.input_range.iter_mut().zip(&n.input_ranges) {
+        *slot = (f(r.min, "input_range")?, f(r.max, "input_range")?);
+    }
+    Ok(w)
+}
+
+/// The model the generated source would compile to, in memory (same nets, same order as
+/// [`rust_source`]): what `eval --camera`/`--cameras` run for a re-learned placement.
+pub fn servo_model(nets: &[ExportedNet]) -> Result<servo_models::ServoModel, ExportError> {
+    use servo_models::{APPROACH_HIDDEN as AH, PLANE_HIDDEN as PH};
+    if nets.len() != 11 {
+        return Err(ExportError(format!("expected 11 nets, got {}", nets.len())));
+    }
+    let mut model = servo_models::DEFAULT;
+    model.plane = weights::<1, PH>(&nets[0])?;
+    model.plane_image = weights::<3, PH>(&nets[1])?;
+    for z in 0..3 {
+        for j in 0..3 {
+            model.approach[z][j] = weights::<4, AH>(&nets[2 + 3 * z + j])?;
+        }
+    }
+    Ok(model)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

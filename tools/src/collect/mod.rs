@@ -20,8 +20,8 @@ mod test_arm;
 
 // Used by the learned nets' babbling (the same arm and plan execution as the command).
 pub use arm::LinkArm;
-pub use config::{guard_settings, MotionConfig};
-pub use execution::execute;
+pub use config::{guard_settings, CollectConfig, MotionConfig};
+pub use execution::{execute, Counts};
 
 use crate::babble;
 use crate::output::Staged;
@@ -77,10 +77,22 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-/// The whole command.
-pub fn collect(args: &Args) -> Result<(), CollectError> {
-    let cfg = read_config(args.config.as_deref())?;
-    let control = guard_settings(&cfg.motion)?;
+/// `[rig]` checked with the full key (`rig.camera.fx`), before anything starts.
+fn check_rig(cfg: &CollectConfig) -> Result<(), CollectError> {
+    use servo_hal::sim::config::ConfigError;
+    match cfg.rig.as_ref().map(|r| r.validate()) {
+        Some(Err(ConfigError::Invalid { key, problem })) => {
+            Err(CollectError::Config(format!("rig.{key}: {problem}")))
+        }
+        Some(Err(e)) => Err(CollectError::Config(format!("rig: {e}"))),
+        _ => Ok(()),
+    }
+}
+
+/// Every check of the configuration that needs no link, then the babbling plan.
+fn checked_plan(cfg: &CollectConfig) -> Result<babble::Plan, CollectError> {
+    check_rig(cfg)?;
+    let _ = guard_settings(&cfg.motion)?;
     let _ = perception_settings(&cfg.perception)?;
     let plan = babble::plan(&cfg.protocol, &windows(&cfg.motion)).map_err(CollectError::Config)?;
     let largest = cfg.protocol.perturbation_deg;
@@ -90,7 +102,33 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
             cfg.motion.step_bound_deg
         )));
     }
-    let _ = control;
+    Ok(plan)
+}
+
+/// A collect configuration from its TOML `text` (read from `origin`, for messages).
+pub fn parse_config(text: &str, origin: &str) -> Result<CollectConfig, CollectError> {
+    toml::from_str(text).map_err(|e| CollectError::Config(format!("{origin}: {e}")))
+}
+
+/// What `collect --sim` writes for `cfg`, without writing it: the data file text and the
+/// sample counts. `servo-tools eval --camera` and `--cameras` re-collect each camera
+/// placement's data with it, through the same in-process rig, PTY and camera socket as the
+/// command.
+pub fn sim_data_text(cfg: &CollectConfig) -> Result<(String, Counts), CollectError> {
+    let plan = checked_plan(cfg)?;
+    if cfg.link.is_some() {
+        return Err(CollectError::Config(
+            "[link]: the simulated rig is in-process".into(),
+        ));
+    }
+    let (source, (samples, counts)) = sim::run(cfg, &plan)?;
+    Ok((data_file_text(&source, cfg, &samples), counts))
+}
+
+/// The whole command.
+pub fn collect(args: &Args) -> Result<(), CollectError> {
+    let cfg = read_config(args.config.as_deref())?;
+    let plan = checked_plan(&cfg)?;
     let (source, (samples, counts)) = if args.sim {
         if cfg.link.is_some() {
             return Err(CollectError::Config(

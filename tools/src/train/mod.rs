@@ -150,6 +150,48 @@ fn check_args(a: &Args) -> Result<(), Failure> {
     Ok(())
 }
 
+fn train_settings(a: &Args) -> TrainSettings {
+    TrainSettings {
+        max_epochs: a.epochs,
+        goal: a.goal,
+        max_fail: a.max_fail,
+        restarts: a.restarts,
+    }
+}
+
+/// Checks every net's data before any training (refused by name), then trains each net in
+/// turn; `done` is called with each net's const name once it is trained.
+fn train_all(
+    a: &Args,
+    jobs: &[jobs::Job],
+    done: &mut dyn FnMut(&str),
+) -> Result<Vec<jobs::Outcome>, Failure> {
+    let mut prepared = Vec::new();
+    for job in jobs {
+        prepared.push(prepare(job, &a.data, a.test_set)?);
+    }
+    let settings = train_settings(a);
+    let mut outcomes = Vec::new();
+    for (stream, (job, prep)) in jobs.iter().zip(&prepared).enumerate() {
+        outcomes.push(train_job(job, prep, stream as u64, a, &settings)?);
+        done(&job.const_name);
+    }
+    Ok(outcomes)
+}
+
+/// What the command exports for the data file text `bytes` (named `a.data` in messages),
+/// as the in-memory model the core runs instead of the generated source: `servo-tools eval
+/// --camera`/`--cameras` re-train each camera placement's model with it. The hidden sizes
+/// must be the compiled architecture's (`servo_models::PLANE_HIDDEN`, `APPROACH_HIDDEN`).
+pub fn train_model(a: &Args, bytes: &[u8]) -> Result<servo_models::ServoModel, Failure> {
+    check_args(a)?;
+    let data = dataset::parse(&a.data, bytes)?;
+    let jobs = jobs(&data, a);
+    let outcomes = train_all(a, &jobs, &mut |_| {})?;
+    let nets: Vec<ExportedNet> = outcomes.into_iter().map(|o| o.exported).collect();
+    export::servo_model(&nets).map_err(|e| Failure::Failed(e.to_string()))
+}
+
 /// The whole command: read, check, train, measure, export; nothing is written on error.
 pub fn train_and_export(a: &Args) -> Result<(), Failure> {
     check_args(a)?;
@@ -159,17 +201,7 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
     let sha = Sha256::digest(&bytes);
     let sha_hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
     let jobs = jobs(&data, a);
-    // Check every net's data before spending time on any training.
-    let mut prepared = Vec::new();
-    for job in &jobs {
-        prepared.push(prepare(job, &a.data, a.test_set)?);
-    }
-    let settings = TrainSettings {
-        max_epochs: a.epochs,
-        goal: a.goal,
-        max_fail: a.max_fail,
-        restarts: a.restarts,
-    };
+    let settings = train_settings(a);
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} nets {msg} ({elapsed})")
@@ -178,19 +210,16 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
     );
     bar.set_prefix("training");
     let started = Instant::now();
-    let mut outcomes = Vec::new();
-    for (stream, (job, prep)) in jobs.iter().zip(&prepared).enumerate() {
-        bar.set_message(job.const_name.to_lowercase());
-        let o = train_job(job, prep, stream as u64, a, &settings);
-        match o {
-            Ok(o) => outcomes.push(o),
-            Err(e) => {
-                bar.abandon();
-                return Err(e);
-            }
-        }
+    let outcomes = match train_all(a, &jobs, &mut |name| {
+        bar.set_message(name.to_lowercase());
         bar.inc(1);
-    }
+    }) {
+        Ok(o) => o,
+        Err(e) => {
+            bar.abandon();
+            return Err(e);
+        }
+    };
     bar.finish_and_clear();
     let elapsed = started.elapsed();
     let table = table1(&jobs, &outcomes);
@@ -311,6 +340,45 @@ impl std::fmt::Display for PlotError {
         match self {
             PlotError::Io(e) => write!(f, "{e}"),
             PlotError::Plot(e) => f.write_str(e),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_in_memory_model_is_the_compiled_in_one_for_its_data() {
+        // The command recorded in the generated source, on the data file it names: the
+        // in-memory model must be exactly what that source compiled to.
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: Args,
+        }
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+        let provenance: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(format!("{root}/models/default_model.json")).unwrap(),
+        )
+        .unwrap();
+        let command = provenance["generated_by"].as_str().unwrap();
+        let mut words: Vec<String> = command
+            .split_whitespace()
+            .skip(1)
+            .map(String::from)
+            .collect();
+        words.extend(["--image-check".into(), "none".into()]);
+        let mut args = <Cli as clap::Parser>::parse_from(words).args;
+        let bytes = std::fs::read(format!("{root}/{}", args.data.display())).unwrap();
+        args.data = PathBuf::from("thesis_sim.csv");
+        let model = train_model(&args, &bytes).unwrap();
+        assert_eq!(model, servo_models::DEFAULT);
+        // Another architecture does not fit the compiled one, and is refused by net.
+        let wide = Args { hidden: 4, ..args };
+        match train_model(&wide, &bytes) {
+            Err(Failure::Failed(m)) => assert!(m.contains("ZONE1_JOINT2"), "{m}"),
+            other => panic!("{:?}", other.map(|_| ())),
         }
     }
 }
