@@ -14,6 +14,7 @@ pub mod learned;
 
 use servo::control::{ApproachContext, ApproachPolicy, ControlSettings};
 use servo_hal::sim::camera::Camera;
+use servo_models::ServoModel;
 use std::sync::Arc;
 
 /// Every controller, in the order of the tables.
@@ -65,6 +66,10 @@ pub struct Resources {
     pub learned: Option<Arc<learned::LearnedNets>>,
     /// The simulator's camera (for `ibvs` only).
     pub camera: Camera,
+    /// The model of `learned-thesis` and of the core's joint-1 plane step: the compiled-in
+    /// `servo_models::DEFAULT`, or the one re-learned for a camera placement (`eval
+    /// --camera`, `--cameras`).
+    pub model: ServoModel,
 }
 
 /// Any approach policy, behind one type (the core's `Controller` is generic over it).
@@ -88,8 +93,8 @@ pub fn build(
     let bound = step_bound_deg(settings);
     let policy: Box<dyn ApproachPolicy + Send> = match name {
         ControllerName::LearnedThesis => Box::new(
-            servo::control::LearnedApproach::new(&servo_models::DEFAULT)
-                .map_err(|e| format!("default model: {e}"))?,
+            servo::control::LearnedApproach::new(&res.model)
+                .map_err(|e| format!("learned-thesis model: {e}"))?,
         ),
         ControllerName::Learned => Box::new(learned::LearnedPolicy::new(nets(res, name)?)),
         ControllerName::Ibvs => Box::new(ibvs::Ibvs::new(res.camera, bound)),

@@ -136,8 +136,9 @@ pub fn episodes(
     n: usize,
     seed: u64,
     settings: &ControlSettings,
+    camera: &Camera,
 ) -> Result<Vec<EpisodeSpec>, String> {
-    let camera = Camera::thesis();
+    let camera = *camera;
     let win = windows(settings);
     let fixed = Scene::new(camera, SceneConfig::default())
         .map_err(|e| format!("scene: {e:?}"))?
@@ -227,6 +228,7 @@ pub fn episodes(
                 cube,
                 start,
                 seed: seed.wrapping_mul(1_000_003).wrapping_add(index as u64),
+                camera,
                 ..SimSetup::thesis(cube)
             },
         });
@@ -242,11 +244,12 @@ mod tests {
     #[test]
     fn episodes_are_seeded_spread_over_zones_and_prefix_stable() {
         let s = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A), 10.0);
-        let a = episodes(9, 7, &s).unwrap();
-        assert_eq!(a, episodes(9, 7, &s).unwrap());
+        let cam = Camera::thesis();
+        let a = episodes(9, 7, &s, &cam).unwrap();
+        assert_eq!(a, episodes(9, 7, &s, &cam).unwrap());
         // Episode i does not depend on how many are drawn.
-        assert_eq!(a[..4], episodes(4, 7, &s).unwrap()[..]);
-        assert_ne!(a, episodes(9, 8, &s).unwrap());
+        assert_eq!(a[..4], episodes(4, 7, &s, &cam).unwrap()[..]);
+        assert_ne!(a, episodes(9, 8, &s, &cam).unwrap());
         for e in &a {
             let theta = libm::atan2(e.setup.cube[1], e.setup.cube[0]).to_degrees();
             match e.zone {

@@ -428,6 +428,7 @@ mod tests {
         let res = Resources {
             learned: None,
             camera: Camera::thesis(),
+            model: servo_models::DEFAULT,
         };
         let names = [ControllerName::Ibvs, ControllerName::Broyden];
         let md = markdown(&args, &names, &summaries, &[], &res, &settings);

@@ -12,6 +12,9 @@
 
 mod distribution;
 mod formats;
+mod per_placement;
+mod placements;
+mod relearn;
 mod running;
 mod summary;
 
@@ -27,7 +30,8 @@ use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Random episodes (every controller runs each of them).
+    /// Random episodes (every controller runs each of them); with `--camera`/`--cameras`,
+    /// on each camera placement.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
     /// Seed of the episode distribution.
@@ -58,6 +62,16 @@ pub struct Args {
     pub step_bound_deg: f32,
     #[command(flatten)]
     pub learned: learned_nets::LearnedArgs,
+    // Camera placements (issue 14 item 4): `placements` draws them, `relearn` re-learns.
+    /// A camera file: a `[camera]` table with the rig camera's pose and intrinsics, the
+    /// schema of `[rig.camera]` (collect) and `[sim.rig.camera]` (servo). Everything learned
+    /// is re-learned with it (collect, train, the `learned` nets), then every controller runs.
+    #[arg(long, conflicts_with = "cameras", value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    /// N random camera placements (distribution: `servo-tools eval --help` and the
+    /// markdown), each re-learned and evaluated; `--seed` draws them.
+    #[arg(long, value_name = "N")]
+    pub cameras: Option<usize>,
 }
 
 /// The rig camera an evaluation runs on.

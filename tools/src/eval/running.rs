@@ -8,7 +8,7 @@
 //! Never: lets the thread count or the timing change a result or a table (wall times go to
 //! stdout only), or runs a controller outside the core's guards.
 
-use super::distribution::episodes;
+use super::distribution::{episodes, EpisodeSpec};
 use super::formats::{csv, markdown};
 use super::summary::{summarise, Summary};
 use super::Args;
@@ -18,9 +18,10 @@ use crate::episode::{
 };
 use crate::learned_nets;
 use indicatif::{ProgressBar, ProgressStyle};
-use servo::control::LearnedPlane;
+use servo::control::{ControlSettings, LearnedPlane};
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::kinematics::START_POSE;
+use servo_models::ServoModel;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -35,16 +36,35 @@ pub fn run_one(
 ) -> Result<EpisodeResult, String> {
     let settings = episode::control_settings(setup, step_bound_deg);
     let approach = controllers::build(name, res, &settings)?;
-    let plane = LearnedPlane::new(&servo_models::DEFAULT, settings.plane_net)
-        .map_err(|e| format!("default model: {e}"))?;
+    let plane = LearnedPlane::new(&res.model, settings.plane_net)
+        .map_err(|e| format!("plane model: {e}"))?;
     episode::run_episode(setup, &settings, limits, perception, approach, plane)
         .map_err(|e| e.to_string())
 }
 
-/// The resources of the controllers in `names` (trains the learned nets if needed).
+/// The resources of the controllers in `names` on the thesis camera with the compiled-in
+/// model (trains the learned nets if needed).
 pub fn resources(
     names: &[ControllerName],
     learned_args: &learned_nets::LearnedArgs,
+    threads: usize,
+) -> Result<Resources, String> {
+    resources_for(
+        names,
+        learned_args,
+        Camera::thesis(),
+        servo_models::DEFAULT,
+        threads,
+    )
+}
+
+/// The resources of the controllers in `names` on `camera`, with `model` for
+/// `learned-thesis` and the plane step (the learned nets babble through that camera).
+pub fn resources_for(
+    names: &[ControllerName],
+    learned_args: &learned_nets::LearnedArgs,
+    camera: Camera,
+    model: ServoModel,
     threads: usize,
 ) -> Result<Resources, String> {
     let learned = if names.iter().any(|n| n.needs_learned_nets()) {
@@ -52,7 +72,7 @@ pub fn resources(
         let bar = ProgressBar::new_spinner();
         bar.set_message("learned nets: babbling");
         let progress = |stage: &str| bar.set_message(format!("learned nets: {stage}"));
-        let nets = learned_nets::train(&spec, threads, &progress);
+        let nets = learned_nets::train(&spec, &camera, &model, threads, &progress);
         bar.finish_and_clear();
         Some(Arc::new(nets?))
     } else {
@@ -60,13 +80,33 @@ pub fn resources(
     };
     Ok(Resources {
         learned,
-        camera: Camera::thesis(),
+        camera,
+        model,
     })
 }
 
-pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
+/// What `evaluate` checked and chose before running anything.
+pub(super) struct Plan {
+    pub threads: usize,
+    pub names: Vec<ControllerName>,
+    pub settings: ControlSettings,
+    pub limits: EpisodeLimits,
+}
+
+/// Every controller on one camera's random episodes and thesis experiments.
+pub(super) struct RunSet {
+    pub specs: Vec<EpisodeSpec>,
+    /// Episode-major: `all[e * names.len() + c]`.
+    pub all: Vec<EpisodeResult>,
+    pub summaries: Vec<Summary>,
+    pub thesis: Vec<(char, ControllerName, EpisodeResult)>,
+    /// Episode runs made (random episodes × controllers + thesis runs).
+    pub runs: usize,
+    pub run_time: std::time::Duration,
+}
+
+fn checked(args: &Args) -> Result<Plan, (u8, String)> {
     let usage = |m: String| (2u8, m);
-    let failed = |m: String| (1u8, m);
     if args.episodes > 1_000_000 {
         return Err(usage(format!(
             "--episodes {}: at most 1000000",
@@ -109,9 +149,28 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
         max_iterations: args.max_iterations,
         ..EpisodeLimits::default()
     };
+    Ok(Plan {
+        threads,
+        names,
+        settings,
+        limits,
+    })
+}
 
+pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
+    let failed = |m: String| (1u8, m);
+    let plan = checked(args)?;
+    if args.camera.is_some() || args.cameras.is_some() {
+        return super::per_placement::evaluate(args, &plan);
+    }
+    let Plan {
+        threads,
+        ref names,
+        settings,
+        ..
+    } = plan;
     let started = Instant::now();
-    let res = resources(&names, &args.learned, threads).map_err(failed)?;
+    let res = resources(names, &args.learned, threads).map_err(failed)?;
     let train_time = started.elapsed();
     if let Some(n) = &res.learned {
         println!(
@@ -122,7 +181,45 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
             threads
         );
     }
-    let mut specs = episodes(args.episodes, args.seed, &settings).map_err(failed)?;
+    let set = run_set(args, &plan, &res, "eval")?;
+    let md = markdown(args, names, &set.summaries, &set.thesis, &res, &settings);
+    println!("{md}");
+    println!(
+        "timing: {} episode runs ({} episodes x {} controllers + {} thesis runs) in {:.1} s on \
+         {} threads; learned nets {:.1} s; total {:.1} s",
+        set.runs,
+        set.specs.len(),
+        names.len(),
+        set.thesis.len(),
+        set.run_time.as_secs_f64(),
+        threads,
+        train_time.as_secs_f64(),
+        started.elapsed().as_secs_f64()
+    );
+    if let Some(p) = &args.markdown {
+        std::fs::write(p, md.as_bytes())
+            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
+    }
+    if let Some(p) = &args.csv {
+        std::fs::write(p, csv(&set.specs, names, &set.all).as_bytes())
+            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+/// Every controller of `plan` on the random episodes and the thesis experiments, all on
+/// `res.camera` (with `args.camera_habits`); `label` prefixes the progress bar.
+pub(super) fn run_set(
+    args: &Args,
+    plan: &Plan,
+    res: &Resources,
+    label: &str,
+) -> Result<RunSet, (u8, String)> {
+    let failed = |m: String| (1u8, m);
+    let names = &plan.names;
+    let (threads, limits) = (plan.threads, plan.limits);
+    let mut specs =
+        episodes(args.episodes, args.seed, &plan.settings, &res.camera).map_err(failed)?;
     // The camera condition changes the image and the stream, never the episodes.
     for spec in &mut specs {
         args.camera_habits.apply(&mut spec.setup);
@@ -131,16 +228,17 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
     for (exp, cube) in [('a', THESIS_CUBE_A), ('b', THESIS_CUBE_B)] {
         let mut setup = SimSetup {
             start: START_POSE,
+            camera: res.camera,
             ..SimSetup::thesis(cube)
         };
         args.camera_habits.apply(&mut setup);
-        for &name in &names {
+        for &name in names {
             thesis_setups.push((exp, name, setup));
         }
     }
     let mut items: Vec<(ControllerName, SimSetup)> = Vec::new();
     for spec in &specs {
-        for &name in &names {
+        for &name in names {
             items.push((name, spec.setup));
         }
     }
@@ -149,9 +247,9 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
     }
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
-        ProgressStyle::with_template(
-            "eval [{bar:30}] {pos}/{len} episodes x controllers ({elapsed}, eta {eta})",
-        )
+        ProgressStyle::with_template(&format!(
+            "{label} [{{bar:30}}] {{pos}}/{{len}} episodes x controllers ({{elapsed}}, eta {{eta}})"
+        ))
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
@@ -167,7 +265,7 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
                 *slot = Some(default_perception().map_err(|e| e.to_string())?);
             }
             match slot.as_mut() {
-                Some(p) => run_one(*name, &res, setup, args.step_bound_deg, &limits, p),
+                Some(p) => run_one(*name, res, setup, args.step_bound_deg, &limits, p),
                 None => Err("perception unavailable".to_string()),
             }
         });
@@ -202,27 +300,12 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
         .zip(thesis_results)
         .map(|((exp, name, _), r)| (*exp, *name, r))
         .collect();
-    let md = markdown(args, &names, &summaries, &thesis, &res, &settings);
-    println!("{md}");
-    println!(
-        "timing: {} episode runs ({} episodes x {} controllers + {} thesis runs) in {:.1} s on \
-         {} threads; learned nets {:.1} s; total {:.1} s",
-        items.len(),
-        specs.len(),
-        names.len(),
-        thesis_setups.len(),
-        run_time.as_secs_f64(),
-        threads,
-        train_time.as_secs_f64(),
-        started.elapsed().as_secs_f64()
-    );
-    if let Some(p) = &args.markdown {
-        std::fs::write(p, md.as_bytes())
-            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
-    }
-    if let Some(p) = &args.csv {
-        std::fs::write(p, csv(&specs, &names, &all).as_bytes())
-            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
-    }
-    Ok(())
+    Ok(RunSet {
+        specs,
+        all,
+        summaries,
+        thesis,
+        runs: items.len(),
+        run_time,
+    })
 }

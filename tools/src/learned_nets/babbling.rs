@@ -141,6 +141,7 @@ fn visible(camera: &Camera, p: &[f64; 4], r: f64) -> bool {
 pub fn collect_zone(
     plan: &Plan,
     spec: &BabbleSpec,
+    camera: &Camera,
     mut tick: impl FnMut(),
 ) -> Result<Vec<ApproachSample>, String> {
     let mut render = RenderSettings::default();
@@ -150,6 +151,7 @@ pub fn collect_zone(
         seed: spec
             .seed
             .wrapping_add(u64::from(plan.poses.first().map_or(0, |p| p.zone))),
+        camera: *camera,
         ..SimSetup::thesis(THESIS_CUBE_A)
     };
     let rig = setup.rig().map_err(|e| e.to_string())?;

@@ -44,14 +44,15 @@ pub(super) fn report(
     nets: &LearnedNets,
     data: &[Vec<ApproachSample>],
     camera: &Camera,
+    thesis_model: &servo_models::ServoModel,
     collect_seconds: f64,
     train_seconds: f64,
 ) -> Result<NetReport, String> {
     type ThesisMlp = Mlp<4, { servo_models::APPROACH_HIDDEN }, 1>;
     let mut thesis_nets: Vec<[ThesisMlp; 3]> = Vec::new();
     for z in 0..3 {
-        let m = &servo_models::DEFAULT.approach[z];
-        let b = |j: usize| ThesisMlp::new(&m[j]).map_err(|e| format!("default model: {e}"));
+        let m = &thesis_model.approach[z];
+        let b = |j: usize| ThesisMlp::new(&m[j]).map_err(|e| format!("thesis model: {e}"));
         thesis_nets.push([b(0)?, b(1)?, b(2)?]);
     }
     let image = |pose: &[f64; 4], d: [f64; 3]| {

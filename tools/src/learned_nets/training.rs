@@ -17,11 +17,16 @@ use crate::lm::{self, Range, Subsets};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use servo_hal::sim::camera::Camera;
+use servo_models::ServoModel;
 
-/// Collects (in parallel over zones, `threads` at most) and trains (in parallel over nets).
-/// Deterministic for a spec: each zone has its own rig and each net its own random stream.
+/// Collects (in parallel over zones, `threads` at most) and trains (in parallel over nets),
+/// with the rig's camera `camera`; the report compares with `thesis_model` (the compiled-in
+/// model, or the one re-learned for that camera). Deterministic for a spec and camera: each
+/// zone has its own rig and each net its own random stream.
 pub fn train(
     spec: &BabbleSpec,
+    camera: &Camera,
+    thesis_model: &ServoModel,
     threads: usize,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<LearnedNets, String> {
@@ -31,8 +36,7 @@ pub fn train(
             spec.hidden
         ));
     }
-    let camera = Camera::thesis();
-    let plans = plan(spec, &camera)?;
+    let plans = plan(spec, camera)?;
     for (z, p) in plans.iter().enumerate() {
         if p.poses.len() < spec.poses_per_zone {
             return Err(format!(
@@ -45,7 +49,7 @@ pub fn train(
     let started = std::time::Instant::now();
     progress("babbling");
     let zones: Vec<Result<Vec<ApproachSample>, String>> =
-        crate::workers::map(&plans, threads, |p| collect_zone(p, spec, || {}))?;
+        crate::workers::map(&plans, threads, |p| collect_zone(p, spec, camera, || {}))?;
     let mut data: Vec<Vec<ApproachSample>> = Vec::new();
     for z in zones {
         data.push(z?);
@@ -101,7 +105,14 @@ pub fn train(
         },
         samples: [data[0].len(), data[1].len(), data[2].len()],
     };
-    learned.report = report(&learned, &data, &camera, collect_seconds, train_seconds)?;
+    learned.report = report(
+        &learned,
+        &data,
+        camera,
+        thesis_model,
+        collect_seconds,
+        train_seconds,
+    )?;
     Ok(learned)
 }
 
@@ -211,7 +222,7 @@ mod tests {
             },
             ..BabbleSpec::default()
         };
-        let nets = train(&spec, 2, &|_| {}).unwrap();
+        let nets = train(&spec, &Camera::thesis(), &servo_models::DEFAULT, 2, &|_| {}).unwrap();
         assert!(nets.samples.iter().all(|&n| n >= 60), "{:?}", nets.samples);
         let r = &nets.report;
         assert!(r.test_samples > 0);
