@@ -189,7 +189,24 @@ fn eval_camera_relearns_and_reports_the_placement_or_names_the_bad_key() {
         md.to_str().unwrap(),
     ]));
     assert!(stdout.contains("placement 1: collect"), "{stdout}");
-    let md = std::fs::read_to_string(md).unwrap();
+    let md_text = std::fs::read_to_string(&md).unwrap();
+    // The same tables on one thread.
+    let md1 = dir.path().join("eval1.md");
+    ok(&tools(&[
+        "eval",
+        "--camera",
+        file.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--controllers",
+        "learned-thesis,ibvs",
+        "--threads",
+        "1",
+        "--markdown",
+        md1.to_str().unwrap(),
+    ]));
+    assert_eq!(std::fs::read_to_string(&md1).unwrap(), md_text);
+    let md = md_text;
     assert!(md.contains("#### Placement 1: camera file"), "{md}");
     for name in ["learned-thesis", "ibvs"] {
         let rows = md

@@ -4,7 +4,10 @@
 //! distribution ([`distribution`]: seeded, documented in [`distribution::DISTRIBUTION`]),
 //! the running of the episodes and of the two thesis experiments as fixed rows
 //! ([`running`]), the per-controller statistics ([`summary`]) and the markdown and CSV
-//! outputs ([`formats`]).
+//! outputs ([`formats`]); with `--camera FILE | --cameras N`, the camera placements
+//! ([`placements`]: the camera file and the seeded random placements), their re-learning
+//! ([`relearn`]: collect + train of the compiled model's nets) and the run per placement
+//! with its tables ([`per_placement`]).
 //! The episodes run on `crate::workers` (results in input order, so the numbers do not
 //! depend on the thread count).
 //! Never: lets timing or the machine into the tables (same seed → byte-identical markdown and
@@ -68,8 +71,8 @@ pub struct Args {
     /// is re-learned with it (collect, train, the `learned` nets), then every controller runs.
     #[arg(long, conflicts_with = "cameras", value_name = "FILE")]
     pub camera: Option<PathBuf>,
-    /// N random camera placements (distribution: `servo-tools eval --help` and the
-    /// markdown), each re-learned and evaluated; `--seed` draws them.
+    /// N random camera placements (their distribution is written into the markdown), each
+    /// re-learned and evaluated; `--seed` draws them.
     #[arg(long, value_name = "N")]
     pub cameras: Option<usize>,
 }

@@ -17,7 +17,6 @@ use super::summary::{summarise, Summary};
 use super::Args;
 use crate::controllers;
 use crate::episode::EpisodeResult;
-use indicatif::ProgressBar;
 use servo::runner::Ending;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -57,14 +56,8 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
         let k = p.index;
         let t0 = Instant::now();
         println!("placement {k}/{}: {}", placements.len(), describe(p));
-        let bar = ProgressBar::new_spinner();
-        bar.set_message(format!(
-            "placement {k}: collect --sim + train (the compiled model's nets)"
-        ));
-        bar.enable_steady_tick(std::time::Duration::from_millis(200));
-        let relearned = relearn(&p.camera);
-        bar.finish_and_clear();
-        let relearned = relearned.map_err(|e| failed(format!("placement {k}: {e}")))?;
+        // collect's own progress bar shows the re-collection; the training takes < 1 s.
+        let relearned = relearn(&p.camera).map_err(|e| failed(format!("placement {k}: {e}")))?;
         let t_learned = Instant::now();
         let res = resources_for(
             &plan.names,
