@@ -4,8 +4,8 @@
 //! config loader (`servo::config`, what `servo --config` runs first) with it as
 //! `[sim.rig.camera]`, and `eval --camera` on it (and on a bad file). Rebuilding the firmware
 //! with the new model (`cargo build --release`) is not done here: a release build inside a
-//! test is too heavy; `tests/default_model.rs` (models) and `core_reads_the_model.rs` cover
-//! that generated sources compile and are what the core reads.
+//! test is too heavy; `default_model.rs` and `core_reads_the_model.rs` (beside this file)
+//! cover that generated sources are reproducible and are what the core reads.
 
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::config::RigConfig;
