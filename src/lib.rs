@@ -20,4 +20,7 @@ extern crate std;
 pub mod config;
 pub mod control;
 pub mod perception;
+// The recording format of `servo --record` / `servo-tools replay` (std: files, JSON, LZ4).
+#[cfg(feature = "std")]
+pub mod record;
 pub mod runner;

@@ -386,6 +386,9 @@ pub struct CameraLinkClient {
     header_bytes: [u8; HEADER_LEN],
     buffer: Vec<u8>,
     exchange: Exchange,
+    /// The header of the last good frame `next_frame` returned (its payload is still in
+    /// `buffer` until the next call): [`CameraLinkClient::last_frame`].
+    last: Option<FrameHeader>,
 }
 
 impl CameraLinkClient {
@@ -414,6 +417,21 @@ impl CameraLinkClient {
             header_bytes: [0; HEADER_LEN],
             buffer: vec![0; max_payload],
             exchange: Exchange::Idle,
+            last: None,
+        })
+    }
+
+    /// The last good frame `next_frame` returned, borrowed again (its bytes stay in the
+    /// client's buffer until the next call): a recorder copies it after the loop's write.
+    pub fn last_frame(&self) -> Option<Frame<'_>> {
+        let h = self.last?;
+        Some(Frame {
+            seq: h.seq,
+            t_us: h.t_us,
+            width: h.width,
+            height: h.height,
+            format: h.format,
+            data: self.buffer.get(..h.payload_len as usize)?,
         })
     }
 
@@ -557,10 +575,12 @@ impl FrameSource for CameraLinkClient {
     /// Sends a request (unless one is outstanding from a call that timed out) and waits up to
     /// `timeout_us` for the whole frame.
     fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, CameraLinkError> {
+        self.last = None;
         let h = self.pull(timeout_us)?;
         if h.flags & FLAG_ERROR != 0 {
             return Err(CameraLinkError::FlaggedBuffer { seq: h.seq });
         }
+        self.last = Some(h);
         Ok(Frame {
             seq: h.seq,
             t_us: h.t_us,

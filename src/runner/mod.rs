@@ -30,7 +30,20 @@ use crate::control::{
     ApproachPolicy, Batch, Controller, FaultReason, LearnedApproach, LearnedPlane, PlanePolicy,
     State, Telemetry,
 };
-use crate::perception::{Features, Perception};
+use crate::perception::{Features, FrameError, Perception};
+
+/// Frame → features: the firmware's [`Perception`], or a replay's recorded features (a
+/// recording made without frames: `servo-tools replay`). Everything else in the sequence is
+/// the same code whichever is used.
+pub trait Perceive {
+    fn perceive(&mut self, frame: &Frame<'_>) -> Result<Features, FrameError>;
+}
+
+impl Perceive for Perception {
+    fn perceive(&mut self, frame: &Frame<'_>) -> Result<Features, FrameError> {
+        self.process(frame)
+    }
+}
 
 /// What a host's [`Edges::release`] lets happen to a batch the controller released.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,9 +122,16 @@ pub enum Step<'r> {
 }
 
 /// One run: the seams, the perception and the controller (see the module doc).
-pub struct Runner<'p, F: FrameSource, L: ByteLink, A = LearnedApproach, P = LearnedPlane> {
+pub struct Runner<
+    'p,
+    F: FrameSource,
+    L: ByteLink,
+    A = LearnedApproach,
+    P = LearnedPlane,
+    V = Perception,
+> {
     seams: Seams<F, L>,
-    perception: &'p mut Perception,
+    perception: &'p mut V,
     controller: Controller<A, P>,
     options: RunOptions,
     error_px: Option<[f32; 2]>,
@@ -127,6 +147,20 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
     pub fn new(
         seams: Seams<F, L>,
         perception: &'p mut Perception,
+        controller: Controller<A, P>,
+        options: RunOptions,
+    ) -> Self {
+        Runner::with_perceive(seams, perception, controller, options)
+    }
+}
+
+impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perceive>
+    Runner<'p, F, L, A, P, V>
+{
+    /// [`Runner::new`] with another frame → features stage (a replay's recorded features).
+    pub fn with_perceive(
+        seams: Seams<F, L>,
+        perception: &'p mut V,
         controller: Controller<A, P>,
         options: RunOptions,
     ) -> Self {
@@ -161,7 +195,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
     }
     /// The seams, the perception and the controller back (to inspect them, or to start
     /// another run on the same seams).
-    pub fn into_parts(self) -> (Seams<F, L>, &'p mut Perception, Controller<A, P>) {
+    pub fn into_parts(self) -> (Seams<F, L>, &'p mut V, Controller<A, P>) {
         (self.seams, self.perception, self.controller)
     }
 
@@ -235,7 +269,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy> Runner<
                 Err(reason) => return self.fault_before_frame(reason),
             };
             edges.frame_arrived(&frame);
-            match self.perception.process(&frame) {
+            match self.perception.perceive(&frame) {
                 Ok(f) => break f,
                 Err(error) => {
                     let seq = frame.seq;

@@ -1,0 +1,218 @@
+//! Reading a recording back: every chunk checked, every field bounded.
+//!
+//! Owns: [`Recording`] (header, steps in order, the frames by step, the end record) and
+//! [`read_dir`] / [`read_file`]. Frames stay compressed until asked for
+//! ([`RecordedFrame::decompress_into`]): a long recording is not inflated at once.
+//! Never: allocates a length from the file before bounding it; accepts a recording without
+//! its `HEAD` first and its `END ` last.
+
+use std::format;
+use std::prelude::rust_2021::*;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use super::chunk::{chunks, Chunk, ChunkKind, RecordError};
+use super::step::{Bytes, FrameMark, StepRecord};
+use super::{End, Header, CODEC_LZ4, FILE_NAME};
+use crate::perception::{MAX_HEIGHT, MAX_WIDTH};
+
+/// One recorded frame (YUYV), still compressed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RecordedFrame {
+    pub seq: u32,
+    pub t_us: u64,
+    pub width: u16,
+    pub height: u16,
+    raw_len: usize,
+    compressed: Vec<u8>,
+    /// Where it came from, for errors found when it is inflated.
+    chunk: (usize, u64),
+}
+
+impl RecordedFrame {
+    /// Inflates the frame into `buf` (resized to its length).
+    pub fn decompress_into(&self, file: &Path, buf: &mut Vec<u8>) -> Result<(), RecordError> {
+        buf.resize(self.raw_len, 0);
+        match lz4_flex::block::decompress_into(&self.compressed, buf) {
+            Ok(n) if n == self.raw_len => Ok(()),
+            Ok(n) => Err(self.error(
+                file,
+                format!("the frame inflates to {n} bytes, not {}", self.raw_len),
+            )),
+            Err(e) => Err(self.error(file, format!("the frame does not inflate: {e}"))),
+        }
+    }
+
+    fn error(&self, file: &Path, what: String) -> RecordError {
+        RecordError {
+            file: file.to_path_buf(),
+            chunk: Some((self.chunk.0, Some(ChunkKind::Frame))),
+            offset: self.chunk.1,
+            what,
+        }
+    }
+}
+
+/// A recording, read and checked.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    pub file: PathBuf,
+    pub header: Header,
+    pub steps: Vec<StepRecord>,
+    /// Frames by step index.
+    pub frames: HashMap<u64, RecordedFrame>,
+    pub end: End,
+    /// The size of the file (bytes).
+    pub bytes: u64,
+}
+
+/// Reads `DIR/run.srec`.
+pub fn read_dir(dir: &Path) -> Result<Recording, RecordError> {
+    read_file(&dir.join(FILE_NAME))
+}
+
+/// Reads one recording file.
+pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
+    let bytes = std::fs::read(file).map_err(|e| RecordError {
+        file: file.to_path_buf(),
+        chunk: None,
+        offset: 0,
+        what: format!("cannot read: {e}"),
+    })?;
+    let list = chunks(file, &bytes)?;
+    let err = |c: &Chunk<'_>, what: String| RecordError {
+        file: file.to_path_buf(),
+        chunk: Some((c.index, Some(c.kind))),
+        offset: c.offset,
+        what,
+    };
+    let Some(first) = list.first() else {
+        return Err(RecordError {
+            file: file.to_path_buf(),
+            chunk: Some((0, None)),
+            offset: bytes.len() as u64,
+            what: "truncated: no chunk after the file header (expected HEAD)".into(),
+        });
+    };
+    if first.kind != ChunkKind::Head {
+        return Err(err(first, "the first chunk must be HEAD".into()));
+    }
+    let header: Header = serde_json::from_slice(first.payload)
+        .map_err(|e| err(first, format!("header not understood: {e}")))?;
+    let mut steps: Vec<StepRecord> = Vec::new();
+    let mut frames = HashMap::new();
+    let mut end: Option<End> = None;
+    for c in &list[1..] {
+        if end.is_some() {
+            return Err(err(c, "a chunk after END".into()));
+        }
+        match c.kind {
+            ChunkKind::Head => return Err(err(c, "a second HEAD".into())),
+            ChunkKind::Step => {
+                let s = StepRecord::decode(c.payload)
+                    .map_err(|e| err(c, format!("step record: {e}")))?;
+                let want = steps.last().map_or(0, |p| p.index + 1);
+                // A step the loop could not hand over leaves a gap: allowed (END counts it),
+                // but never a step back.
+                if s.index < want {
+                    return Err(err(
+                        c,
+                        format!("step {} after step {}", s.index, want.saturating_sub(1)),
+                    ));
+                }
+                steps.push(s);
+            }
+            ChunkKind::Frame => {
+                let (step, frame) = decode_frame(c).map_err(|e| err(c, e))?;
+                if frames.insert(step, frame).is_some() {
+                    return Err(err(c, format!("a second frame for step {step}")));
+                }
+            }
+            ChunkKind::End => {
+                end = Some(
+                    serde_json::from_slice(c.payload)
+                        .map_err(|e| err(c, format!("end record not understood: {e}")))?,
+                );
+            }
+        }
+    }
+    let Some(end) = end else {
+        return Err(RecordError {
+            file: file.to_path_buf(),
+            chunk: Some((list.len(), None)),
+            offset: bytes.len() as u64,
+            what: "truncated: no END chunk (the recording was cut short: was the firmware killed?)"
+                .into(),
+        });
+    };
+    for s in &steps {
+        let has = frames.contains_key(&s.index);
+        // Under the size cap a step can be written and its frame not: replayed from features.
+        let cut = end.truncated && !has;
+        if has != (s.frame == FrameMark::Recorded) && !cut {
+            return Err(RecordError {
+                file: file.to_path_buf(),
+                chunk: None,
+                offset: 0,
+                what: format!(
+                    "step {} says its frame is {}, the file {} one",
+                    s.index,
+                    if has { "not recorded" } else { "recorded" },
+                    if has { "has" } else { "has no" }
+                ),
+            });
+        }
+    }
+    Ok(Recording {
+        file: file.to_path_buf(),
+        header,
+        steps,
+        frames,
+        end,
+        bytes: bytes.len() as u64,
+    })
+}
+
+fn decode_frame(c: &Chunk<'_>) -> Result<(u64, RecordedFrame), String> {
+    let mut r = Bytes {
+        b: c.payload,
+        at: 0,
+    };
+    let step = r.u64("step")?;
+    let seq = r.u32("seq")?;
+    let t_us = r.u64("t_us")?;
+    let width = r.u16("width")?;
+    let height = r.u16("height")?;
+    let codec = r.u8("codec")?;
+    let raw_len = r.u32("raw length")? as usize;
+    if codec != CODEC_LZ4 {
+        return Err(format!(
+            "codec {codec} (this build reads {CODEC_LZ4}, LZ4 block)"
+        ));
+    }
+    if width > MAX_WIDTH || height > MAX_HEIGHT || width == 0 || height == 0 {
+        return Err(format!(
+            "frame size {width}×{height} (at most {MAX_WIDTH}×{MAX_HEIGHT})"
+        ));
+    }
+    let want = usize::from(width) * usize::from(height) * 2;
+    if raw_len != want {
+        return Err(format!(
+            "raw length {raw_len}, a {width}×{height} YUYV frame has {want}"
+        ));
+    }
+    let compressed = c.payload[r.at..].to_vec();
+    Ok((
+        step,
+        RecordedFrame {
+            seq,
+            t_us,
+            width,
+            height,
+            raw_len,
+            compressed,
+            chunk: (c.index, c.offset),
+        },
+    ))
+}
