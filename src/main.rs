@@ -39,6 +39,10 @@ pub struct Cli {
     /// Stop cleanly after N frames.
     #[arg(long, value_name = "N")]
     pub max_frames: Option<u64>,
+    /// Record every input of the core (features, replies, time stamps; frames with
+    /// `record.frames`) and every byte written to DIR/run.srec, for `servo-tools replay DIR`.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
     /// Built-in rig: run as fast as possible instead of at the simulated frame rate.
     #[arg(long)]
     pub fast: bool,

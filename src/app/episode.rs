@@ -18,6 +18,7 @@ use super::alloc_count;
 use super::latency::{Latency, LatencySummary};
 use super::logger::{Record, QUEUE_LEN};
 use super::notify::SystemdNotifier;
+use super::recorder::{LoopSide, RetainsFrame, TapCamera, TapLink};
 use super::signals;
 use super::workbench::Gate;
 
@@ -51,6 +52,8 @@ pub struct Outlets<'a, 'q> {
     pub records: &'a mut Producer<'q, Record, QUEUE_LEN>,
     pub wake_logger: &'a dyn Fn(),
     pub notifier: &'a mut SystemdNotifier,
+    /// `--record`: the recorder's loop side and how to wake its writer.
+    pub recorder: Option<(&'a mut LoopSide<'q>, &'a dyn Fn())>,
 }
 
 /// The firmware's edges inside the runner's frame sequence.
@@ -59,6 +62,8 @@ struct FirmwareEdges {
     pace_origin: Option<(Instant, u64)>,
     latency: Latency,
     gate: Gate,
+    /// What `release` answered on this step (for the recorder).
+    last_release: Option<Release>,
 }
 
 impl Edges for FirmwareEdges {
@@ -78,7 +83,9 @@ impl Edges for FirmwareEdges {
     }
 
     fn release(&mut self, batch: &[u8], telemetry: &Telemetry) -> Release {
-        self.gate.release(batch, telemetry)
+        let r = self.gate.release(batch, telemetry);
+        self.last_release = Some(r);
+        r
     }
 
     fn batch_written(&mut self) {
@@ -87,8 +94,8 @@ impl Edges for FirmwareEdges {
 }
 
 /// Runs the loop until the runner's run ends (Done, Fault, a stop request, max-frames).
-pub fn run<F: FrameSource, L: ByteLink>(
-    runner: &mut Runner<'_, F, L>,
+pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
+    runner: &mut Runner<'_, TapCamera<F>, TapLink<L>>,
     latency: Latency,
     outlets: Outlets<'_, '_>,
     options: &LoopOptions,
@@ -97,25 +104,31 @@ pub fn run<F: FrameSource, L: ByteLink>(
         records,
         wake_logger,
         notifier,
+        mut recorder,
     } = outlets;
     let mut edges = FirmwareEdges {
         pace_to_frame_time: options.pace_to_frame_time,
         pace_origin: None,
         latency,
         gate: options.gate,
+        last_release: None,
     };
     let mut dropped: u64 = 0;
     let start = Instant::now();
 
     // The step prompt's stdin and stdout buffers exist before the count starts.
     super::workbench::prepare(options.gate);
+    if let Some((rec, _)) = recorder.as_mut() {
+        rec.start(runner);
+    }
     alloc_count::count_this_thread(true);
     let before = alloc_count::counted();
     loop {
-        if signals::stop_requested() && !runner.controller().stop_requested() {
+        let stop_asked = signals::stop_requested() && !runner.controller().stop_requested();
+        if stop_asked {
             runner.request_stop();
         }
-        match runner.step_with(&mut edges) {
+        let (features, ended) = match runner.step_with(&mut edges) {
             Step::Frame(report) => {
                 if records
                     .enqueue(Record::new(report.telemetry, &report.written))
@@ -125,11 +138,17 @@ pub fn run<F: FrameSource, L: ByteLink>(
                 }
                 wake_logger();
                 notifier.tick(start.elapsed().as_micros() as u64);
-                if report.ending.is_some() {
-                    break;
-                }
+                (Some(report.features), report.ending.is_some())
             }
-            Step::Ended(_) => break,
+            Step::Ended(_) => (None, true),
+        };
+        // After the step's write: the recorder's copy costs the latency clock nothing.
+        if let Some((rec, wake)) = recorder.as_mut() {
+            rec.after_step(runner, features, stop_asked, edges.last_release.take());
+            wake();
+        }
+        if ended {
+            break;
         }
     }
     alloc_count::count_this_thread(false);

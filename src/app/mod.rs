@@ -12,6 +12,7 @@ pub mod latency;
 pub mod logger;
 pub mod notify;
 pub mod realtime;
+pub mod recorder;
 pub mod signals;
 pub mod startup;
 pub mod workbench;
@@ -66,6 +67,15 @@ pub fn run(cli: Cli) -> ExitCode {
             return ExitCode::from(EXIT_CONFIG);
         }
     }
+    // `--record`: the file is made before anything is sent (a bad directory is exit 2).
+    let record_plan = recorder::Plan::from_config(&cfg);
+    let mut record_sink = match record_plan.as_ref().map(recorder::Sink::create).transpose() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("servo: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
     let mut parts = match startup::open(&cfg, latch.as_ref(), cli.dry_run) {
         Ok(p) => p,
         Err(startup::StartError::Config(e)) => {
@@ -111,6 +121,22 @@ pub fn run(cli: Cli) -> ExitCode {
         Box::default();
     let (mut producer, consumer) = queue.split();
     let done = AtomicBool::new(false);
+    if let (Some(plan), Some(sink)) = (&record_plan, record_sink.as_mut()) {
+        let head = recorder::header(&cfg, plan, cli.dry_run, cli.max_frames, &parts.seams);
+        if let Err(e) = head.and_then(|h| sink.head(&h)) {
+            eprintln!("servo: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    }
+    let mut record_queues = record_plan.as_ref().map(recorder::Queues::new);
+    let (mut record_loop, record_writer) = match record_queues.as_mut() {
+        Some(q) => {
+            let (l, w) = q.split(record_plan.as_ref().is_some_and(|p| p.frames));
+            (Some(l), Some(w))
+        }
+        None => (None, None),
+    };
+    let record_done = AtomicBool::new(false);
     let sinks = parts.sinks.take();
     let startup::Parts {
         _rig,
@@ -137,6 +163,16 @@ pub fn run(cli: Cli) -> ExitCode {
         });
         let logger_thread = logger.thread().clone();
         let wake = move || logger_thread.unpark();
+        let writer = match (record_writer, record_sink.take()) {
+            (Some(w), Some(sink)) => Some(s.spawn(|| recorder::drain(w, sink, &record_done))),
+            _ => None,
+        };
+        let writer_thread = writer.as_ref().map(|w| w.thread().clone());
+        let wake_writer = move || {
+            if let Some(t) = &writer_thread {
+                t.unpark();
+            }
+        };
         notifier.ready();
         let summary = episode::run(
             &mut runner,
@@ -145,6 +181,7 @@ pub fn run(cli: Cli) -> ExitCode {
                 records: &mut producer,
                 wake_logger: &wake,
                 notifier: &mut notifier,
+                recorder: record_loop.as_mut().map(|l| (l, &wake_writer as &dyn Fn())),
             },
             &options,
         );
@@ -153,6 +190,19 @@ pub fn run(cli: Cli) -> ExitCode {
         wake();
         if let Ok(Err(e)) = logger.join() {
             eprintln!("servo: warning: telemetry writer failed: {e}");
+        }
+        record_done.store(true, Ordering::Release);
+        wake_writer();
+        if let (Some(w), Some(l)) = (writer, &record_loop) {
+            let missed = (l.missed_steps, l.missed_frames);
+            match w.join() {
+                Ok(Ok(sink)) => match recorder::finish(sink, l.steps(), missed, &summary.result) {
+                    Ok(line) => eprintln!("{line}"),
+                    Err(e) => eprintln!("servo: warning: {e}"),
+                },
+                Ok(Err(e)) => eprintln!("servo: warning: recording failed: {e}"),
+                Err(_) => eprintln!("servo: warning: the recording's writer thread panicked"),
+            }
         }
         summary
     });
@@ -233,6 +283,9 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     }
     if let Some(t) = &cli.telemetry {
         cfg.telemetry.json = Some(t.clone());
+    }
+    if let Some(d) = &cli.record {
+        cfg.record.dir = Some(d.clone());
     }
     cfg.check().map_err(|e| match &cli.config {
         Some(p) => format!("config {}: {e}", p.display()),

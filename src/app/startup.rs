@@ -24,6 +24,7 @@ use super::camera::Camera;
 use super::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
+use super::recorder::{TapCamera, TapLink};
 use servo::config::{CameraBackend, Config};
 
 pub enum StartError {
@@ -38,7 +39,8 @@ pub struct Parts {
     /// The built-in rig, kept alive for the run (dropped last: it outlives the link).
     pub _rig: Option<Rig>,
     /// The camera and the serial link, with the reply intake the handshake started.
-    pub seams: Seams<Camera, SerialLink>,
+    /// Tapped for `--record` (the taps are transparent: `Deref` to the drivers).
+    pub seams: Seams<TapCamera<Camera>, TapLink<SerialLink>>,
     pub perception: Box<Perception>,
     pub controller: Controller,
     pub notifier: SystemdNotifier,
@@ -127,7 +129,7 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
     let mut parts = Parts {
         _rig: rig,
         seams: {
-            let mut seams = Seams::new(camera, link);
+            let mut seams = Seams::new(TapCamera::new(camera), TapLink::new(link));
             // The start moves pull the run's first frames: the warm-up timeout is theirs.
             seams.set_camera_limits(cfg.camera.limits());
             seams

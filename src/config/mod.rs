@@ -23,8 +23,11 @@ use servo_hal::sim::config::RigConfig;
 
 mod camera_controls;
 mod markers;
+// [record] (issue 15)
+mod record;
 pub use camera_controls::CameraControlsConfig;
 pub use markers::{ConnectivityConfig, MarkerConfig, MarkersConfig};
+pub use record::RecordConfig;
 
 /// A configuration problem: exit code 2, one line.
 #[derive(Debug)]
@@ -48,6 +51,8 @@ pub struct Config {
     /// The built-in simulated rig (camera backend `builtin`).
     pub sim: SimConfig,
     pub safety: SafetyConfig,
+    /// `[record]`: `servo --record DIR` (issue 15).
+    pub record: RecordConfig,
 }
 
 /// `[safety]`: what keeps the arm from moving unattended after a fault.
@@ -389,6 +394,7 @@ impl Config {
     /// Checks that need more than one key, and every core setting (through the core's own
     /// validation, whose field names are this file's keys).
     pub fn check(&self) -> Result<(), String> {
+        self.record.check()?;
         let hardware = self.camera.backend == CameraBackend::V4l;
         if hardware && self.control.joint_limits_deg.is_none() {
             return Err("control.joint_limits_deg: required with a real arm (camera.backend = \"v4l\"): write the installation's own limits".into());
