@@ -17,6 +17,7 @@ mod learned_nets;
 mod lm;
 mod output;
 mod plot;
+mod replay;
 mod rig;
 mod sim;
 mod train;
@@ -52,6 +53,9 @@ enum Command {
     Camera(camera::Args),
     /// Evaluate every controller on the same random episodes and the thesis experiments.
     Eval(eval::Args),
+    /// Replay a recording of `servo --record DIR` through the core: identical bytes, or the
+    /// first frame where they differ; `--model`/`--controller` for a what-if.
+    Replay(replay::Args),
 }
 
 fn main() -> ExitCode {
@@ -64,5 +68,6 @@ fn main() -> ExitCode {
         Command::Eval(a) => eval::run(a),
         Command::Arm(a) => arm::run(a),
         Command::Camera(a) => camera::run(a),
+        Command::Replay(a) => replay::run(a),
     }
 }

@@ -1,0 +1,296 @@
+//! `servo-tools replay DIR`: a recording of `servo --record DIR` run again through the core.
+//!
+//! Owns: the command (identity check: every byte the core writes must equal the recorded
+//! bytes, from the recorded frames when there are any, else from the recorded features; exit
+//! 0 identical, 1 divergence, 2 bad input), the model check (a recording made with another
+//! model replays only with `--model` pointing at it), and the what-if (`--model FILE` /
+//! `--controller NAME`: the same inputs through another model or controller, side by side,
+//! no identity check — see [`whatif`]). `--png` draws the trajectory as `servo-tools sim`.
+//! Never: moves anything; takes an input from anywhere but the recording.
+pub mod model_file;
+pub mod tape;
+pub mod whatif;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::rc::Rc;
+
+use servo::config::Config;
+use servo::control::{ApproachPolicy, Controller, LearnedPlane, Telemetry};
+use servo::record::Recording;
+use servo::runner::{CameraLimits, RunOptions, RunResult, Runner, Seams, Step};
+use servo_models::ServoModel;
+
+use crate::controllers::ControllerName;
+use tape::{Divergence, SharedTape, Tape, TapeCamera, TapeEdges, TapeLink, TapePerception};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The recording directory (`servo --record DIR`).
+    pub dir: PathBuf,
+    /// What-if: replay the same inputs through this model (a `default_model.rs` written by
+    /// `servo-tools train`); also the way to replay a recording made with another model.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// What-if: replay the same inputs through this approach controller.
+    #[arg(long, value_enum, value_name = "NAME")]
+    pub controller: Option<ControllerName>,
+    /// Replay from the recorded features even when frames were recorded.
+    #[arg(long)]
+    pub features: bool,
+    /// Draw the replayed trajectory (as `servo-tools sim --png`).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// The nets of `--controller learned|hybrid` (trained at start-up, as `sim`).
+    #[command(flatten)]
+    pub learned: crate::learned_nets::LearnedArgs,
+}
+
+const EXIT_DIVERGED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+
+/// What one replay produced.
+pub struct Replayed {
+    pub result: RunResult,
+    /// Telemetry of every step that went through the controller, with its step index.
+    pub telemetry: Vec<(u64, Telemetry)>,
+    pub divergence: Option<Divergence>,
+    pub perception_differs: u64,
+    /// Steps replayed (all, unless a divergence or a gap ended the replay first).
+    pub steps: usize,
+    /// The replay stopped at a step missing from an incomplete recording.
+    pub gap_at: Option<u64>,
+}
+
+/// The config, and the model the recording needs.
+pub fn recorded_config(rec: &Recording) -> Result<Config, String> {
+    servo::config::parse(
+        &rec.header.config_toml,
+        &format!("{} (HEAD chunk)", rec.file.display()),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Replays `rec` with `controller` (built from the recorded config's settings).
+pub fn replay<A: ApproachPolicy>(
+    rec: &Rc<Recording>,
+    cfg: &Config,
+    controller: Controller<A, LearnedPlane>,
+    check: bool,
+    use_frames: bool,
+) -> Result<Replayed, String> {
+    let tape: SharedTape = Tape::new(rec.clone(), check, use_frames);
+    let perception = if use_frames && rec.header.frames {
+        let settings = cfg.perception_settings();
+        Some(
+            servo_hal::boxed::new_in_place(|slot| {
+                servo::perception::Perception::init_in_place(slot, &settings)
+            })
+            .map_err(|e| format!("markers: {e}"))?,
+        )
+    } else {
+        None
+    };
+    let mut perceive = TapePerception {
+        tape: tape.clone(),
+        perception,
+    };
+    let seams = Seams::new(
+        TapeCamera::new(tape.clone()),
+        TapeLink::new(tape.clone(), rec.header.pending_reply.clone()),
+    );
+    let mut seams = seams;
+    if !rec.header.pending_reply.is_empty() {
+        // The bytes pending at the loop's start go into the intake first, as they did.
+        seams
+            .poll_reply()
+            .map_err(|r| format!("pending reply bytes: {}", r.as_str()))?;
+    }
+    let max_frames = rec
+        .header
+        .max_frames
+        .map(|m| m.saturating_sub(rec.header.frames_before));
+    let mut runner = Runner::with_perceive(
+        seams,
+        &mut perceive,
+        controller,
+        RunOptions {
+            camera_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
+            max_frames,
+            camera: CameraLimits {
+                first_frame_timeout_us: 0,
+                ..cfg.camera.limits()
+            },
+        },
+    );
+    let mut edges = TapeEdges { tape: tape.clone() };
+    let mut telemetry = Vec::new();
+    let mut steps = 0;
+    let mut gap_at = None;
+    for (at, s) in rec.steps.iter().enumerate() {
+        if s.index != at as u64 {
+            gap_at = Some(at as u64);
+            break;
+        }
+        tape.borrow_mut().begin(at);
+        if s.stop_requested && !runner.controller().stop_requested() {
+            runner.request_stop();
+        }
+        let ended = match runner.step_with(&mut edges) {
+            Step::Frame(r) => {
+                telemetry.push((s.index, r.telemetry));
+                r.ending.is_some()
+            }
+            Step::Ended(_) => true,
+        };
+        tape.borrow_mut().end();
+        steps = at + 1;
+        if tape.borrow().divergence.is_some() {
+            break;
+        }
+        if ended && at + 1 < rec.steps.len() {
+            tape.borrow_mut().diverge(
+                format!(
+                    "the replay ended here ({}), the recording has {} more step(s)",
+                    runner.result().ending.word(),
+                    rec.steps.len() - at - 1
+                ),
+                None,
+            );
+            break;
+        }
+    }
+    let mut result = runner.result();
+    result.frames += rec.header.frames_before;
+    let complete = rec.end.complete() && gap_at.is_none();
+    if check && complete && tape.borrow().divergence.is_none() && steps == rec.steps.len() {
+        let word = result.ending.word();
+        if word != rec.end.ending && runner.ending().is_some() {
+            tape.borrow_mut().diverge(
+                format!("the replay ended {word}, the recording {}", rec.end.ending),
+                None,
+            );
+        }
+    }
+    let t = tape.borrow();
+    Ok(Replayed {
+        result,
+        telemetry,
+        divergence: t.divergence.clone(),
+        perception_differs: t.perception_differs,
+        steps,
+        gap_at,
+    })
+}
+
+/// The model the run needs: the compiled-in one if the hashes agree, else `--model`'s.
+fn model_for(rec: &Recording, args: &Args) -> Result<ServoModel, String> {
+    let compiled = servo::record::model_sha256(&servo_models::DEFAULT);
+    match &args.model {
+        Some(path) => model_file::load(path),
+        None if compiled == rec.header.model_sha256 => Ok(servo_models::DEFAULT),
+        None => Err(format!(
+            "{} was recorded with the model sha256 {}, this build has {} compiled in: \
+             replay it with --model FILE pointing at that model (a default_model.rs written \
+             by servo-tools train)",
+            rec.file.display(),
+            rec.header.model_sha256,
+            compiled
+        )),
+    }
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let bad = |e: String| {
+        eprintln!("servo-tools replay: {e}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    };
+    let rec = match servo::record::read_dir(&args.dir) {
+        Ok(r) => Rc::new(r),
+        Err(e) => return bad(e.to_string()),
+    };
+    let cfg = match recorded_config(&rec) {
+        Ok(c) => c,
+        Err(e) => return bad(e),
+    };
+    let model = match model_for(&rec, &args) {
+        Ok(m) => m,
+        Err(e) => return bad(e),
+    };
+    let hash = servo::record::model_sha256(&model);
+    let what_if = args.controller.is_some() || hash != rec.header.model_sha256;
+    if what_if {
+        return whatif::run(&rec, &cfg, &model, &args);
+    }
+    let controller = match build_controller(&cfg, &rec, &model) {
+        Ok(c) => c,
+        Err(e) => return bad(e),
+    };
+    let use_frames = rec.header.frames && !args.features;
+    let replayed = match replay(&rec, &cfg, controller, true, use_frames) {
+        Ok(r) => r,
+        Err(e) => return bad(e),
+    };
+    print_summary(&rec, &replayed, use_frames);
+    if let Some(png) = &args.png {
+        if let Err(e) = whatif::draw(png, &rec, &cfg, &replayed, "replay") {
+            return bad(e);
+        }
+    }
+    match &replayed.divergence {
+        Some(d) => {
+            println!("replay: DIVERGED at {d}");
+            ExitCode::from(EXIT_DIVERGED)
+        }
+        None => ExitCode::SUCCESS,
+    }
+}
+
+/// The controller the firmware built from the recorded config and `model`.
+pub fn build_controller(
+    cfg: &Config,
+    rec: &Recording,
+    model: &ServoModel,
+) -> Result<Controller, String> {
+    let mut settings = cfg.control_settings();
+    if rec.header.dry_run {
+        settings.speed = None;
+    }
+    Controller::new(&settings, model).map_err(|e| format!("control.{e}"))
+}
+
+fn print_summary(rec: &Recording, r: &Replayed, use_frames: bool) {
+    println!(
+        "recording: {} firmware={} model={} steps={} frames={} bytes={}",
+        rec.file.display(),
+        rec.header.firmware,
+        &rec.header.model_sha256[..rec.header.model_sha256.len().min(16)],
+        rec.steps.len(),
+        rec.frames.len(),
+        rec.bytes
+    );
+    println!(
+        "replay: from {} steps={} perception_differs={}{}",
+        if use_frames { "frames" } else { "features" },
+        r.steps,
+        r.perception_differs,
+        match (rec.end.complete(), r.gap_at) {
+            (true, None) => String::new(),
+            (_, Some(g)) => format!(
+                " incomplete: step {g} is missing (the recorder could not take it); steps before it replayed"
+            ),
+            (false, None) => " incomplete: the size cap cut the recording; its steps replayed".into(),
+        }
+    );
+    if rec.end.frames_missed > 0 && use_frames {
+        println!(
+            "replay: {} frame(s) the recorder could not take were replayed from their features",
+            rec.end.frames_missed
+        );
+    }
+    println!("recorded: {}", rec.end.result);
+    println!("replayed: {}", r.result);
+    if r.divergence.is_none() {
+        println!("replay: identical bytes ({} steps)", r.steps);
+    }
+}

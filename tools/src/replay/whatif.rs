@@ -1,0 +1,199 @@
+//! `replay --model FILE` / `--controller NAME`: the recorded inputs through another model or
+//! controller, beside what the recorded run decided; and the trajectory PNG of a replay.
+//!
+//! Owns: the side-by-side table (per step where either run decided: state, zone, the
+//! wanted image displacement, the policy's requested and the released increments) and the
+//! `--png` drawing through `trajectory_plot` (as `servo-tools sim`).
+//! Never: claims the what-if's arm would have gone there: the frames are the recorded ones,
+//! so after the first move that differs, the what-if is shown images of where the recorded
+//! arm went, not of where it would have gone (printed with every what-if).
+use std::path::Path;
+use std::process::ExitCode;
+use std::rc::Rc;
+
+use servo::config::Config;
+use servo::control::{Controller, LearnedPlane, Telemetry};
+use servo::record::Recording;
+use servo::runner::RunResult;
+use servo_models::ServoModel;
+
+use super::{build_controller, replay, Args, Replayed};
+use crate::controllers;
+use crate::episode::{EpisodeResult, IterationRecord};
+
+pub fn run(rec: &Rc<Recording>, cfg: &Config, model: &ServoModel, args: &Args) -> ExitCode {
+    match what_if(rec, cfg, model, args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("servo-tools replay: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn what_if(
+    rec: &Rc<Recording>,
+    cfg: &Config,
+    model: &ServoModel,
+    args: &Args,
+) -> Result<(), String> {
+    let use_frames = rec.header.frames && !args.features;
+    // What the recorded run decided: its own model, when this build has it.
+    let compiled = servo::record::model_sha256(&servo_models::DEFAULT);
+    let recorded = if compiled == rec.header.model_sha256 {
+        Some(replay(
+            rec,
+            cfg,
+            build_controller(cfg, rec, &servo_models::DEFAULT)?,
+            false,
+            use_frames,
+        )?)
+    } else {
+        None
+    };
+    let mut settings = cfg.control_settings();
+    if rec.header.dry_run {
+        settings.speed = None;
+    }
+    let plane = LearnedPlane::new(model, settings.plane_net).map_err(|e| format!("model: {e}"))?;
+    let (label, other) = match args.controller {
+        Some(name) => {
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let res = crate::eval::resources(&[name], &args.learned, threads)?;
+            let approach = controllers::build(name, &res, &settings)?;
+            let c = Controller::with_policies(&settings, approach, plane)
+                .map_err(|e| format!("control.{e}"))?;
+            (
+                name.as_str().to_string(),
+                replay(rec, cfg, c, false, use_frames)?,
+            )
+        }
+        None => {
+            let c = Controller::new(&settings, model).map_err(|e| format!("control.{e}"))?;
+            let h = servo::record::model_sha256(model);
+            (
+                format!("model {}", &h[..16]),
+                replay(rec, cfg, c, false, use_frames)?,
+            )
+        }
+    };
+    println!(
+        "what-if: {label} on the inputs of {} ({} steps, from {})",
+        rec.file.display(),
+        rec.steps.len(),
+        if use_frames { "frames" } else { "features" }
+    );
+    println!(
+        "what-if: the frames are the recorded ones: the arm moved as the recorded run asked, \
+         not as this one would have; after the first move that differs, these decisions are \
+         on images of where the recorded arm went. No identity check."
+    );
+    println!("step  seq     | recorded: state zone du,dv -> sent | {label}: state zone du,dv -> requested / sent");
+    let find = |r: &Replayed, step: u64| {
+        r.telemetry
+            .iter()
+            .find(|(s, _)| *s == step)
+            .map(|(_, t)| *t)
+    };
+    for (step, t) in &other.telemetry {
+        let mine = recorded.as_ref().and_then(|r| find(r, *step));
+        let decided = |t: &Telemetry| t.requested_deg.is_some() || t.sent_deg.is_some();
+        if !decided(t) && !mine.as_ref().is_some_and(decided) {
+            continue;
+        }
+        let theirs = mine.map_or("(recorded model not in this build)".to_string(), |m| {
+            cell(&m)
+        });
+        println!("{step:<5} {:<7} | {theirs} | {}", t.seq, cell(t));
+    }
+    if let Some(r) = &recorded {
+        println!("recorded: {}", r.result);
+    }
+    println!("what-if:  {}", other.result);
+    if let Some(png) = &args.png {
+        draw(png, rec, cfg, &other, &format!("what-if {label}"))?;
+    }
+    Ok(())
+}
+
+fn cell(t: &Telemetry) -> String {
+    let mv = |d: Option<[f32; 5]>| {
+        d.map_or("-".to_string(), |d| {
+            let p: Vec<String> = d.iter().map(|v| format!("{v:+.2}")).collect();
+            format!("[{}]", p.join(","))
+        })
+    };
+    format!(
+        "{} {} {} -> {} / {}",
+        t.state.as_str(),
+        t.zone.map_or("-".into(), |z| (z + 1).to_string()),
+        t.displacement_px
+            .map_or("-".into(), |d| format!("{:+.1},{:+.1}", d[0], d[1])),
+        mv(t.requested_deg),
+        mv(t.sent_deg)
+    )
+}
+
+/// The replay's trajectory as `servo-tools sim --png` draws an episode; the background is the
+/// first recorded frame, or a grey image for a features-only recording.
+pub fn draw(
+    path: &Path,
+    rec: &Recording,
+    cfg: &Config,
+    r: &Replayed,
+    title: &str,
+) -> Result<(), String> {
+    let (w, h) = (cfg.camera.width, cfg.camera.height);
+    let mut frame = Vec::new();
+    match rec.steps.iter().find_map(|s| rec.frames.get(&s.index)) {
+        Some(f) if f.width == w && f.height == h => f
+            .decompress_into(&rec.file, &mut frame)
+            .map_err(|e| e.to_string())?,
+        _ => frame = [96u8, 128].repeat(usize::from(w) * usize::from(h)),
+    }
+    let mut records = Vec::new();
+    let mut last: Option<&Telemetry> = None;
+    for (_, t) in &r.telemetry {
+        if let Some(sent) = t.sent_deg {
+            records.push(IterationRecord {
+                iteration: t.iteration,
+                phase: t.state,
+                frame: t.seq,
+                effector_px: t.markers[0].map(|b| [b.cx, b.cy]),
+                object_px: t.markers[1].map(|b| [b.cx, b.cy]),
+                error_px: t.error_px,
+                zone: t.zone,
+                requested_deg: t.requested_deg.unwrap_or(sent),
+                sent_deg: sent,
+                guards: t.guards,
+            });
+        }
+        if t.error_px.is_some() {
+            last = Some(t);
+        }
+    }
+    let result = EpisodeResult {
+        run: RunResult { ..r.result },
+        records,
+        final_effector_px: last.and_then(|t| t.markers[0].map(|b| [b.cx, b.cy])),
+        object_px: last.and_then(|t| t.markers[1].map(|b| [b.cx, b.cy])),
+        joint_limit_clamps: 0,
+        step_bound_clamps: 0,
+        final_joints: [0.0; 5],
+        miss_mm: f64::NAN,
+        t_us: 0,
+        transcript: Vec::new(),
+        violation: None,
+    };
+    crate::trajectory_plot::write_png(
+        path,
+        &format!("{title}: {}", rec.file.display()),
+        &frame,
+        w,
+        h,
+        &result,
+        Some(f64::from(cfg.control.tolerance_px)),
+    )?;
+    println!("png: {}", path.display());
+    Ok(())
+}
