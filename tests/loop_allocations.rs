@@ -141,6 +141,59 @@ fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
     );
 }
 
+/// The same loop with `--record` and every frame recorded (issue 15): the taps, the step
+/// records and the frame copies into the recorder's preallocated buffers allocate nothing.
+#[test]
+fn recording_every_frame_makes_no_heap_allocation_on_the_loop() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("never-converge-recorded.toml");
+    fs::write(
+        &config,
+        "[control]\n\
+         tolerance_px = 0.01\n\
+         max_iterations = 100000\n\
+         [record]\n\
+         frames = true\n\
+         frame_buffers = 16\n",
+    )
+    .expect("write config");
+    let rec = dir.path().join("rec");
+    let frames = FRAMES.to_string();
+    let out = Command::new(SERVO)
+        .args(["--config", config.to_str().expect("utf-8 path")])
+        .args(["--cube", "500,0,-126", "--fast", "--max-frames", &frames])
+        .arg("--record")
+        .arg(&rec)
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .output()
+        .expect("spawn servo");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+    let (n, allocations, _) = loop_line(&stderr);
+    assert_eq!(n, FRAMES, "loop ran to --max-frames");
+    assert_eq!(
+        allocations, 0,
+        "heap allocations on the loop thread with --record"
+    );
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("record: "))
+        .unwrap_or_else(|| panic!("no record: line in\n{stderr}"));
+    let field = |name: &str| -> u64 {
+        line.split_whitespace()
+            .find_map(|w| w.strip_prefix(name)?.strip_prefix('='))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no {name}= in {line:?}"))
+    };
+    // One step per frame and the last one that ended the run.
+    assert_eq!(field("steps") + field("missed_steps"), FRAMES + 1, "{line}");
+    // Unpaced (--fast), the writer cannot compress every frame in time: some are missed and
+    // counted, but it took some.
+    assert!(field("frames") >= 10, "{line}");
+    assert!(rec.join("run.srec").exists());
+}
+
 fn tail(s: &str) -> String {
     let lines: Vec<&str> = s.lines().collect();
     lines[lines.len().saturating_sub(5)..].join("\n")

@@ -35,7 +35,9 @@ use std::format;
 use std::prelude::rust_2021::*;
 
 pub mod chunk;
+pub mod replay;
 pub mod step;
+pub mod tape;
 
 mod reader;
 

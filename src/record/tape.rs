@@ -11,14 +11,17 @@
 //! Never: invents an input: what is not recorded ends the replay with a divergence.
 use std::cell::RefCell;
 use std::fmt;
+use std::prelude::rust_2021::*;
 use std::rc::Rc;
+use std::string::ToString;
 
-use servo::control::Telemetry;
-use servo::perception::{Features, FrameError, Perception};
-use servo::record::{
+use crate::control::Telemetry;
+use crate::perception::{Features, FrameError, Perception};
+use crate::runner::{Edges, Perceive, Release};
+
+use super::{
     PerceptionOutcome, Pull, ReadOutcome, Recording, ReleaseMark, StepRecord, WriteOutcome,
 };
-use servo::runner::{Edges, Perceive, Release};
 use servo_hal::link::{ByteLink, Frame, FrameSource, PixelFormat};
 
 /// The first difference between the replay and the recording.
