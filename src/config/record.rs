@@ -59,3 +59,35 @@ impl RecordConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_bad_key_is_named() {
+        let ok = RecordConfig::default();
+        assert_eq!(ok.check(), Ok(()));
+        let e = |c: RecordConfig| c.check().unwrap_err();
+        assert!(e(RecordConfig {
+            max_mb: 0,
+            ..ok.clone()
+        })
+        .starts_with("record.max_mb: 0"));
+        assert!(e(RecordConfig {
+            frame_buffers: 17,
+            ..ok.clone()
+        })
+        .starts_with("record.frame_buffers: 17"));
+        assert!(e(RecordConfig {
+            dir: Some(PathBuf::new()),
+            ..ok.clone()
+        })
+        .starts_with("record.dir:"));
+        let parsed = crate::config::parse("[record]\ndir = \"x\"\nframes = true\n", "t").unwrap();
+        assert_eq!(parsed.record.dir, Some(PathBuf::from("x")));
+        assert!(parsed.record.frames);
+        let bad = crate::config::parse("[record]\nring_seconds = 3\n", "t").unwrap_err();
+        assert!(bad.to_string().contains("ring_seconds"), "{bad}");
+    }
+}

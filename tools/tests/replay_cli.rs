@@ -1,0 +1,170 @@
+//! `servo-tools replay DIR` on the kept recordings: exit 0 when identical, 1 at a divergence
+//! (first step named, expected vs produced), 2 for a bad file (named with its chunk) or a
+//! recording made with another model (its hash named; `--model` replays it); the what-if
+//! prints the side-by-side and says the frames are the recorded ones.
+#![forbid(unsafe_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use servo::record::chunk::{chunks, file_header, write_chunk, ChunkKind};
+use servo::record::{Header, StepRecord, FILE_NAME};
+
+const TOOLS: &str = env!("CARGO_BIN_EXE_servo-tools");
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/recordings")
+        .join(name)
+}
+
+fn replay(dir: &Path, extra: &[&str]) -> (Option<i32>, String, String) {
+    let out: Output = Command::new(TOOLS)
+        .arg("replay")
+        .arg(dir)
+        .args(extra)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A copy of `name` with its chunks rewritten by `edit` (kind, payload) → payload.
+fn rewritten(name: &str, edit: impl Fn(ChunkKind, &[u8]) -> Vec<u8>) -> tempfile::TempDir {
+    let src = fixture(name).join(FILE_NAME);
+    let bytes = std::fs::read(&src).unwrap();
+    let mut out = file_header().to_vec();
+    for c in chunks(&src, &bytes).unwrap() {
+        write_chunk(&mut out, c.kind, &edit(c.kind, c.payload)).unwrap();
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(FILE_NAME), out).unwrap();
+    dir
+}
+
+#[test]
+fn kept_recordings_replay_identically_with_exit_0() {
+    for name in ["converge", "hold", "fault_link", "frames_small"] {
+        let (code, out, err) = replay(&fixture(name), &[]);
+        assert_eq!(code, Some(0), "{name}: {out}{err}");
+        assert!(out.contains("replay: identical bytes"), "{name}: {out}");
+    }
+    let (_, out, _) = replay(&fixture("frames_small"), &[]);
+    assert!(out.contains("replay: from frames"), "{out}");
+}
+
+#[test]
+fn a_changed_byte_exits_1_naming_the_first_step_with_expected_and_produced() {
+    let seen = std::cell::Cell::new(false);
+    let dir = rewritten("converge", |kind, p| {
+        let mut s = match kind {
+            ChunkKind::Step => StepRecord::decode(p).unwrap(),
+            _ => return p.to_vec(),
+        };
+        if !seen.get() && s.tx.starts_with(b"MJ ") {
+            seen.set(true);
+            let i = s.tx.iter().position(|b| b.is_ascii_digit()).unwrap();
+            s.tx[i] = if s.tx[i] == b'9' { b'0' } else { s.tx[i] + 1 };
+        }
+        let mut v = Vec::new();
+        s.encode(&mut v);
+        v
+    });
+    let (code, out, err) = replay(dir.path(), &[]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("replay: DIVERGED at step "))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        line.contains("(frame seq=") && line.contains("the bytes written differ"),
+        "{line}"
+    );
+    assert!(
+        out.contains("  expected: \"MJ ") && out.contains("  produced: \"MJ "),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_files_exit_2_naming_file_and_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join(FILE_NAME);
+    let good = std::fs::read(fixture("hold").join(FILE_NAME)).unwrap();
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x20;
+    for (bytes, want) in [
+        (flipped, "checksum mismatch"),
+        (good[..good.len() - 3].to_vec(), "truncated"),
+        (b"GIF89a".to_vec(), "not a servo recording"),
+    ] {
+        std::fs::write(&file, &bytes).unwrap();
+        let (code, out, err) = replay(dir.path(), &[]);
+        assert_eq!(code, Some(2), "{want}: {out}{err}");
+        assert!(
+            err.contains(&file.display().to_string()) && err.contains(want),
+            "{err}"
+        );
+    }
+    let (code, _, err) = replay(&dir.path().join("missing"), &[]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("cannot read"), "{err}");
+}
+
+#[test]
+fn a_recording_of_another_model_needs_that_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Another model: the compiled-in one with one weight changed, as a train-written file.
+    let source = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/src/default_model.rs"),
+    )
+    .unwrap();
+    // The plane net's output bias (the first `b_out` of the file) rewritten.
+    let at = source.find("b_out: [").unwrap() + "b_out: [".len();
+    let end = at + source[at..].find(']').unwrap();
+    let other = format!("{}-1.6{}", &source[..at], &source[end..]);
+    let model = tmp.path().join("other_model.rs");
+    std::fs::write(&model, &other).unwrap();
+    let mut m = servo_models::DEFAULT;
+    m.plane.b_out[0] = -1.6;
+    let hash = servo::record::model_sha256(&m);
+    let dir = rewritten("converge", |kind, p| match kind {
+        ChunkKind::Head => {
+            let mut h: Header = serde_json::from_slice(p).unwrap();
+            h.model_sha256 = hash.clone();
+            serde_json::to_vec(&h).unwrap()
+        }
+        _ => p.to_vec(),
+    });
+    let (code, out, err) = replay(dir.path(), &[]);
+    assert_eq!(code, Some(2), "{out}{err}");
+    assert!(
+        err.contains(&format!("recorded with the model sha256 {hash}")) && err.contains("--model"),
+        "{err}"
+    );
+    let (code, out, err) = replay(dir.path(), &["--model", model.to_str().unwrap()]);
+    // Replayed with the model it names: an identity check (the recorded bytes came from the
+    // compiled-in model, so this one may differ: exit 0 or 1, never a refusal).
+    assert!(matches!(code, Some(0 | 1)), "{out}{err}");
+    assert!(out.contains("replay: from features"), "{out}");
+}
+
+#[test]
+fn a_what_if_shows_both_runs_and_says_the_frames_are_the_recorded_ones() {
+    let png = tempfile::tempdir().unwrap();
+    let png = png.path().join("w.png");
+    let (code, out, err) = replay(
+        &fixture("converge"),
+        &["--controller", "ibvs", "--png", png.to_str().unwrap()],
+    );
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("what-if: ibvs on the inputs of"), "{out}");
+    assert!(out.contains("the frames are the recorded ones"), "{out}");
+    assert!(out.contains("No identity check"), "{out}");
+    let rows = out.lines().filter(|l| l.contains(" | approach ")).count();
+    assert!(rows >= 5, "{out}");
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
