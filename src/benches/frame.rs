@@ -216,6 +216,26 @@ fn bench_percentiles(_c: &mut Criterion) {
          ratio of medians {:.2} ({calls} timed single calls each)",
         path_med / sum_med
     );
+    // The recorder's loop side (`servo --record` with `record.frames`): after the write, the
+    // step's record is filled and the frame copied into a preallocated buffer. The path with
+    // it, against the path alone, same run.
+    let mut slot = vec![0u8; data.len()].into_boxed_slice();
+    let (rec_med, rec_p99) = percentiles(
+        || {
+            let features = fx.step();
+            let mut r = servo::record::StepRecord::new(u64::from(features.seq));
+            r.perception = servo::record::PerceptionOutcome::Features(features);
+            slot.copy_from_slice(black_box(&data));
+            black_box((&r, &slot));
+        },
+        calls,
+    );
+    println!(
+        "per-frame path + recorder loop side (step record + frame copy): median {rec_med:.1} µs, \
+         p99 {rec_p99:.1} µs; ratio to the path alone: medians {:.2}, p99 {:.2}",
+        rec_med / path_med,
+        rec_p99 / path_p99
+    );
 }
 
 criterion_group! {
