@@ -91,7 +91,10 @@ impl Tape {
     }
 
     fn step(&self) -> &StepRecord {
-        &self.rec.steps[self.at.min(self.rec.steps.len() - 1)]
+        // A recording without steps has nothing to serve: every call diverges on it.
+        static NONE: StepRecord = StepRecord::new(u64::MAX);
+        let last = self.rec.steps.len().saturating_sub(1);
+        self.rec.steps.get(self.at.min(last)).unwrap_or(&NONE)
     }
 
     /// Starts step `at` (an index into the recording's steps).
