@@ -1,8 +1,8 @@
 use super::chunk::{chunks, file_header, write_chunk, ChunkKind};
 use super::step::*;
 use crate::perception::{Blob, Features, FrameError};
-use std::prelude::rust_2021::*;
-use std::{format, vec};
+use std::string::ToString;
+use std::vec::Vec;
 
 fn sample() -> StepRecord {
     let mut s = StepRecord::new(7);

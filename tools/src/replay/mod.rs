@@ -8,21 +8,17 @@
 //! no identity check — see [`whatif`]). `--png` draws the trajectory as `servo-tools sim`.
 //! Never: moves anything; takes an input from anywhere but the recording.
 pub mod model_file;
-pub mod tape;
 pub mod whatif;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::rc::Rc;
 
-use servo::config::Config;
-use servo::control::{ApproachPolicy, Controller, LearnedPlane, Telemetry};
+use servo::record::replay::{build_controller, recorded_config, replay, Replayed};
 use servo::record::Recording;
-use servo::runner::{CameraLimits, RunOptions, RunResult, Runner, Seams, Step};
 use servo_models::ServoModel;
 
 use crate::controllers::ControllerName;
-use tape::{Divergence, SharedTape, Tape, TapeCamera, TapeEdges, TapeLink, TapePerception};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -48,140 +44,6 @@ pub struct Args {
 
 const EXIT_DIVERGED: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
-
-/// What one replay produced.
-pub struct Replayed {
-    pub result: RunResult,
-    /// Telemetry of every step that went through the controller, with its step index.
-    pub telemetry: Vec<(u64, Telemetry)>,
-    pub divergence: Option<Divergence>,
-    pub perception_differs: u64,
-    /// Steps replayed (all, unless a divergence or a gap ended the replay first).
-    pub steps: usize,
-    /// The replay stopped at a step missing from an incomplete recording.
-    pub gap_at: Option<u64>,
-}
-
-/// The config, and the model the recording needs.
-pub fn recorded_config(rec: &Recording) -> Result<Config, String> {
-    servo::config::parse(
-        &rec.header.config_toml,
-        &format!("{} (HEAD chunk)", rec.file.display()),
-    )
-    .map_err(|e| e.to_string())
-}
-
-/// Replays `rec` with `controller` (built from the recorded config's settings).
-pub fn replay<A: ApproachPolicy>(
-    rec: &Rc<Recording>,
-    cfg: &Config,
-    controller: Controller<A, LearnedPlane>,
-    check: bool,
-    use_frames: bool,
-) -> Result<Replayed, String> {
-    let tape: SharedTape = Tape::new(rec.clone(), check, use_frames);
-    let perception = if use_frames && rec.header.frames {
-        let settings = cfg.perception_settings();
-        Some(
-            servo_hal::boxed::new_in_place(|slot| {
-                servo::perception::Perception::init_in_place(slot, &settings)
-            })
-            .map_err(|e| format!("markers: {e}"))?,
-        )
-    } else {
-        None
-    };
-    let mut perceive = TapePerception {
-        tape: tape.clone(),
-        perception,
-    };
-    let seams = Seams::new(
-        TapeCamera::new(tape.clone()),
-        TapeLink::new(tape.clone(), rec.header.pending_reply.clone()),
-    );
-    let mut seams = seams;
-    if !rec.header.pending_reply.is_empty() {
-        // The bytes pending at the loop's start go into the intake first, as they did.
-        seams
-            .poll_reply()
-            .map_err(|r| format!("pending reply bytes: {}", r.as_str()))?;
-    }
-    let max_frames = rec
-        .header
-        .max_frames
-        .map(|m| m.saturating_sub(rec.header.frames_before));
-    let mut runner = Runner::with_perceive(
-        seams,
-        &mut perceive,
-        controller,
-        RunOptions {
-            camera_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
-            max_frames,
-            camera: CameraLimits {
-                first_frame_timeout_us: 0,
-                ..cfg.camera.limits()
-            },
-        },
-    );
-    let mut edges = TapeEdges { tape: tape.clone() };
-    let mut telemetry = Vec::new();
-    let mut steps = 0;
-    let mut gap_at = None;
-    for (at, s) in rec.steps.iter().enumerate() {
-        if s.index != at as u64 {
-            gap_at = Some(at as u64);
-            break;
-        }
-        tape.borrow_mut().begin(at);
-        if s.stop_requested && !runner.controller().stop_requested() {
-            runner.request_stop();
-        }
-        let ended = match runner.step_with(&mut edges) {
-            Step::Frame(r) => {
-                telemetry.push((s.index, r.telemetry));
-                r.ending.is_some()
-            }
-            Step::Ended(_) => true,
-        };
-        tape.borrow_mut().end();
-        steps = at + 1;
-        if tape.borrow().divergence.is_some() {
-            break;
-        }
-        if ended && at + 1 < rec.steps.len() {
-            tape.borrow_mut().diverge(
-                format!(
-                    "the replay ended here ({}), the recording has {} more step(s)",
-                    runner.result().ending.word(),
-                    rec.steps.len() - at - 1
-                ),
-                None,
-            );
-            break;
-        }
-    }
-    let mut result = runner.result();
-    result.frames += rec.header.frames_before;
-    let complete = rec.end.complete() && gap_at.is_none();
-    if check && complete && tape.borrow().divergence.is_none() && steps == rec.steps.len() {
-        let word = result.ending.word();
-        if word != rec.end.ending && runner.ending().is_some() {
-            tape.borrow_mut().diverge(
-                format!("the replay ended {word}, the recording {}", rec.end.ending),
-                None,
-            );
-        }
-    }
-    let t = tape.borrow();
-    Ok(Replayed {
-        result,
-        telemetry,
-        divergence: t.divergence.clone(),
-        perception_differs: t.perception_differs,
-        steps,
-        gap_at,
-    })
-}
 
 /// The model the run needs: the compiled-in one if the hashes agree, else `--model`'s.
 fn model_for(rec: &Recording, args: &Args) -> Result<ServoModel, String> {
@@ -244,19 +106,6 @@ pub fn run(args: Args) -> ExitCode {
         }
         None => ExitCode::SUCCESS,
     }
-}
-
-/// The controller the firmware built from the recorded config and `model`.
-pub fn build_controller(
-    cfg: &Config,
-    rec: &Recording,
-    model: &ServoModel,
-) -> Result<Controller, String> {
-    let mut settings = cfg.control_settings();
-    if rec.header.dry_run {
-        settings.speed = None;
-    }
-    Controller::new(&settings, model).map_err(|e| format!("control.{e}"))
 }
 
 fn print_summary(rec: &Recording, r: &Replayed, use_frames: bool) {

@@ -17,9 +17,10 @@ use servo::record::Recording;
 use servo::runner::RunResult;
 use servo_models::ServoModel;
 
-use super::{build_controller, replay, Args, Replayed};
+use super::Args;
 use crate::controllers;
 use crate::episode::{EpisodeResult, IterationRecord};
+use servo::record::replay::{build_controller, replay, Replayed};
 
 pub fn run(rec: &Rc<Recording>, cfg: &Config, model: &ServoModel, args: &Args) -> ExitCode {
     match what_if(rec, cfg, model, args) {
@@ -88,7 +89,7 @@ fn what_if(
          not as this one would have; after the first move that differs, these decisions are \
          on images of where the recorded arm went. No identity check."
     );
-    println!("step  seq     | recorded: state zone du,dv -> sent | {label}: state zone du,dv -> requested / sent");
+    println!("step  seq     | recorded: state zone du,dv -> requested / sent | {label}: the same");
     let find = |r: &Replayed, step: u64| {
         r.telemetry
             .iter()
