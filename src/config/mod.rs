@@ -275,6 +275,17 @@ pub struct ControlConfig {
     /// increment, at the configured speed (both 0 = not used).
     pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
+    // Reaching a cube anywhere in view (issue 14): `ReachSettings` key for key (the image size
+    // comes from [camera]).
+    #[serde(serialize_with = "as_written")]
+    pub border_margin_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub plane_first_step_deg: f32,
+    pub undo_limit: u8,
+    #[serde(serialize_with = "as_written")]
+    pub fine_radius_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub fine_gain: f32,
 }
 
 impl Default for ControlConfig {
@@ -305,6 +316,11 @@ impl Default for ControlConfig {
             stop_still_frames: d.stop_still_frames,
             motion_base_us: d.motion_base_us,
             motion_us_per_degree: d.motion_us_per_degree,
+            border_margin_px: d.reach.border_margin_px,
+            plane_first_step_deg: d.reach.plane_first_step_deg,
+            undo_limit: d.reach.undo_limit,
+            fine_radius_px: d.reach.fine_radius_px,
+            fine_gain: d.reach.fine_gain,
         }
     }
 }
@@ -565,6 +581,14 @@ impl Config {
             stop_still_frames: c.stop_still_frames,
             motion_base_us: c.motion_base_us,
             motion_us_per_degree: c.motion_us_per_degree,
+            reach: crate::control::ReachSettings {
+                image_size_px: [u32::from(self.camera.width), u32::from(self.camera.height)],
+                border_margin_px: c.border_margin_px,
+                plane_first_step_deg: c.plane_first_step_deg,
+                undo_limit: c.undo_limit,
+                fine_radius_px: c.fine_radius_px,
+                fine_gain: c.fine_gain,
+            },
         }
     }
 

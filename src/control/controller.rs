@@ -61,6 +61,7 @@ use super::policy::{
 };
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+use super::visibility::PlaneMotion;
 use crate::perception::{Blob, Features, Marker};
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
@@ -102,7 +103,51 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     last_sent_approach: Option<[f32; 3]>,
     er_line: CommandLine,
     start_batch: Batch,
+    /// Visibility and undo (issue 14): see [`Reach`].
+    reach: Reach,
 }
+
+/// What kind of move went out last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MoveKind {
+    Plane,
+    Approach,
+    Undo,
+}
+
+/// The controller's visibility state (issue 14): the joint-1 image-motion estimate, the last
+/// move (its re-parsed increments, for a bounded undo), the undos left, and the shrink of the
+/// approach displacement after an approach move had to be undone.
+#[derive(Clone, Copy, Debug)]
+struct Reach {
+    plane_motion: PlaneMotion,
+    /// The move released before the current decision, until a decision frame sees every
+    /// needed marker.
+    last_move: Option<([f32; 5], MoveKind)>,
+    undos_left: u8,
+    approach_scale: f32,
+    /// The last plane-state move was an approach move pulling the effector back into view.
+    pulled_back: bool,
+    /// Hold was entered because a move took a needed marker out of the image.
+    lost_by_move: bool,
+}
+
+impl Reach {
+    fn new(settings: &ControlSettings) -> Self {
+        Self {
+            plane_motion: PlaneMotion::default(),
+            last_move: None,
+            undos_left: settings.reach.undo_limit,
+            approach_scale: 1.0,
+            pulled_back: false,
+            lost_by_move: false,
+        }
+    }
+}
+
+/// A joint-1 step shortened below this (degrees, or below the wanted step if that is
+/// smaller) is not worth an iteration: the approach pulls the effector back first.
+const MIN_PLANE_STEP_DEG: f32 = 1.0;
 
 impl Controller<LearnedApproach, LearnedPlane> {
     /// The thesis controller with the networks of `model` (checked here; a bad net is a
@@ -187,6 +232,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             last_sent_approach: None,
             er_line,
             start_batch,
+            reach: Reach::new(settings),
         })
     }
 
@@ -325,6 +371,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         if let (Some(g), Some(o)) = (effector, object) {
             tel.error_px = Some([o.cx - g.cx, o.cy - g.cy]);
         }
+        if self.undo_if_lost(effector, object, fixed, f.t_us, tel, batch) {
+            return;
+        }
         // At most Acquire → Plane → Approach → (Done) on one frame; Hold → resume → ...
         for _ in 0..4 {
             match self.state {
@@ -340,9 +389,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     return;
                 }
                 State::Plane => {
-                    let (Some(o), Some(m)) = (object, fixed) else {
+                    let (Some(o), Some(m), Some(g)) = (object, fixed, effector) else {
                         return self.enter_hold(State::Plane, f.t_us);
                     };
+                    self.reach.plane_motion.observe([g.cx, g.cy]);
                     let theta = self.guards.theta_deg();
                     let ctx = PlaneContext {
                         ratio: o.area as f32 / m.area as f32,
@@ -371,8 +421,30 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         continue;
                     }
                     let b = self.settings.plane_step_bound_deg;
-                    let d1 = clamp_range(err, (-b, b));
-                    return self.release([d1, 0.0, 0.0, 0.0, 0.0], false, f.t_us, tel, batch);
+                    let want = clamp_range(err, (-b, b));
+                    let d1 = self.reach.plane_motion.allowed_step(
+                        [g.cx, g.cy],
+                        want,
+                        &self.settings.reach,
+                    );
+                    let e = [o.cx - g.cx, o.cy - g.cy];
+                    let far = libm::hypotf(e[0], e[1]) > self.settings.tolerance_px;
+                    if d1.abs() < want.abs().min(MIN_PLANE_STEP_DEG)
+                        && far
+                        && !self.reach.pulled_back
+                    {
+                        // The border is near in the direction joint 1 would take the
+                        // effector: pull it towards the object (inside the image) first.
+                        self.reach.pulled_back = true;
+                        return self.approach_move(g, o, f, tel, batch);
+                    }
+                    self.reach.pulled_back = false;
+                    let requested = [d1, 0.0, 0.0, 0.0, 0.0];
+                    self.release(requested, MoveKind::Plane, f.t_us, tel, batch);
+                    if let Some(sent) = tel.sent_deg {
+                        self.reach.plane_motion.sent([g.cx, g.cy], sent[0]);
+                    }
+                    return;
                 }
                 State::Approach => {
                     let (Some(g), Some(o)) = (effector, object) else {
@@ -387,56 +459,26 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return;
                     }
                     self.done_count = 0;
-                    let theta = self.guards.theta_deg();
-                    let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
-                    let zone = if theta[0] < z_lo {
-                        0
-                    } else if theta[0] > z_hi {
-                        2
-                    } else {
-                        1
-                    };
-                    tel.zone = Some(zone as u8);
-                    let range = self.approach.displacement_range(zone);
-                    let k = self.settings.gain;
-                    let d = [
-                        clamp_range(k * e[0], range[0]),
-                        clamp_range(k * e[1], range[1]),
-                    ];
-                    tel.displacement_px = Some(d);
-                    let ctx = ApproachContext {
-                        zone,
-                        theta_deg: theta,
-                        effector_px: [g.cx, g.cy],
-                        object_px: [o.cx, o.cy],
-                        error_px: e,
-                        displacement_px: d,
-                        last_sent_deg: self.last_sent_approach,
-                        iteration: self.iteration,
-                        seq: f.seq,
-                        t_us: f.t_us,
-                    };
-                    let inc = if d.iter().all(|v| v.is_finite()) {
-                        self.approach.increments(&ctx)
-                    } else {
-                        [f32::NAN; 3]
-                    };
-                    let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
-                    return self.release(requested, true, f.t_us, tel, batch);
+                    return self.approach_move(g, o, f, tel, batch);
                 }
                 State::Hold => {
                     let seen = match self.resume {
-                        State::Plane => object.is_some() && fixed.is_some(),
+                        State::Plane => object.is_some() && fixed.is_some() && effector.is_some(),
                         _ => effector.is_some() && object.is_some(),
                     };
                     if seen {
                         self.state = self.resume;
+                        self.reach.lost_by_move = false;
                         continue;
                     }
                     if f.t_us.saturating_sub(self.hold_since_us)
                         > self.settings.marker_loss_timeout_us
                     {
-                        self.fault(FaultReason::MarkerLost);
+                        self.fault(if self.reach.lost_by_move {
+                            FaultReason::MarkerLeftImage
+                        } else {
+                            FaultReason::MarkerLost
+                        });
                     }
                     return;
                 }
@@ -452,6 +494,102 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.done_count = 0;
     }
 
+    /// One approach move (joints 2..4) towards the object: the zone from the dead-reckoned
+    /// θ1, (du, dv) = gain·e clamped to the policy's range (the finish stage's gain inside
+    /// `fine_radius_px`; halved once per approach move that had to be undone).
+    fn approach_move(
+        &mut self,
+        g: &Blob,
+        o: &Blob,
+        f: &Features,
+        tel: &mut Telemetry,
+        batch: &mut Batch,
+    ) {
+        let e = [o.cx - g.cx, o.cy - g.cy];
+        let theta = self.guards.theta_deg();
+        let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
+        let zone = if theta[0] < z_lo {
+            0
+        } else if theta[0] > z_hi {
+            2
+        } else {
+            1
+        };
+        tel.zone = Some(zone as u8);
+        let range = self.approach.displacement_range(zone);
+        let r = &self.settings.reach;
+        let k = if libm::hypotf(e[0], e[1]) <= r.fine_radius_px {
+            r.fine_gain
+        } else {
+            self.settings.gain
+        } * self.reach.approach_scale;
+        let d = [
+            clamp_range(k * e[0], range[0]),
+            clamp_range(k * e[1], range[1]),
+        ];
+        tel.displacement_px = Some(d);
+        let ctx = ApproachContext {
+            zone,
+            theta_deg: theta,
+            effector_px: [g.cx, g.cy],
+            object_px: [o.cx, o.cy],
+            error_px: e,
+            displacement_px: d,
+            last_sent_deg: self.last_sent_approach,
+            iteration: self.iteration,
+            seq: f.seq,
+            t_us: f.t_us,
+        };
+        let inc = if d.iter().all(|v| v.is_finite()) {
+            self.approach.increments(&ctx)
+        } else {
+            [f32::NAN; 3]
+        };
+        let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
+        self.release(requested, MoveKind::Approach, f.t_us, tel, batch)
+    }
+
+    /// The first decision frame after a move: if a marker the state needs is missing, the
+    /// move took it out of the image. Undo it once (the exact negation of its re-parsed
+    /// increments, through the guards like any move) while `undo_limit` allows, and make the
+    /// next such move smaller; otherwise (or after an undo that did not bring it back) Hold,
+    /// whose timeout is then Fault `marker_left_image`. Returns whether it sent the undo.
+    fn undo_if_lost(
+        &mut self,
+        effector: Option<&Blob>,
+        object: Option<&Blob>,
+        fixed: Option<&Blob>,
+        t_us: u64,
+        tel: &mut Telemetry,
+        batch: &mut Batch,
+    ) -> bool {
+        let needed = match self.state {
+            State::Plane => effector.is_some() && object.is_some() && fixed.is_some(),
+            State::Approach => effector.is_some() && object.is_some(),
+            _ => return false,
+        };
+        let Some((sent, kind)) = self.reach.last_move.take() else {
+            return false;
+        };
+        if needed {
+            return false;
+        }
+        // Lost after an undo, or after a move with the undos used up: the timeout says so.
+        // (With `undo_limit` 0 a lost marker is the plain Hold of DESIGN.md §3.)
+        if kind == MoveKind::Undo || self.reach.undos_left == 0 {
+            self.reach.lost_by_move = self.settings.reach.undo_limit > 0;
+            return false;
+        }
+        self.reach.undos_left -= 1;
+        match kind {
+            MoveKind::Plane => self.reach.plane_motion.undone(sent[0]),
+            _ => self.reach.approach_scale *= 0.5,
+        }
+        let undo = sent.map(|v| -v);
+        self.release(undo, MoveKind::Undo, t_us, tel, batch);
+        true
+    }
+
     fn send_start(&mut self, t_us: u64, batch: &mut Batch) {
         if batch.extend_from_slice(&self.start_batch).is_err() {
             batch.clear();
@@ -464,7 +602,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     fn release(
         &mut self,
         requested: [f32; 5],
-        approach: bool,
+        kind: MoveKind,
         t_us: u64,
         tel: &mut Telemetry,
         batch: &mut Batch,
@@ -494,8 +632,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.stalled_decisions = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
-        if approach {
+        if kind == MoveKind::Approach {
             self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
+        }
+        self.reach.last_move = Some((sent, kind));
+        if kind != MoveKind::Plane {
+            self.reach.plane_motion.forget_pending();
         }
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);

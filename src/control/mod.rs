@@ -16,6 +16,7 @@ pub mod mlp;
 pub mod policy;
 pub mod settings;
 pub mod telemetry;
+pub mod visibility;
 
 pub use controller::{Batch, Controller, StepOutput, BATCH_CAPACITY};
 pub use exchange::{Exchange, Phase, StopRule};
@@ -27,8 +28,12 @@ pub use mlp::{Mlp, MlpBuildError, MlpError};
 pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
-pub use settings::{ControlSettings, PlaneNetVariant, Problem, ReplyTimeout, SettingsError};
+pub use settings::{
+    ControlSettings, PlaneNetVariant, Problem, ReachSettings, ReplyTimeout, SettingsError,
+};
 pub use telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 
+#[cfg(test)]
+mod reach_tests;
 #[cfg(test)]
 mod scripted_tests;

@@ -48,7 +48,7 @@ fn zero4() -> ApproachNet {
 
 /// Plane net: θ1* = 10° for any ratio. Zone 2 (θ1 > 5°): dθ2 = 0.1 du, dθ3 = −0.1 dv,
 /// dθ4 = 0.05 du. Zones 0 and 1: all zero (so the zone choice shows in the bytes).
-fn model() -> ServoModel {
+pub(super) fn model() -> ServoModel {
     let mut m = servo_models::DEFAULT;
     m.plane = constant1(10.0, 20.0);
     m.approach[0] = [zero4(); 3];
@@ -58,18 +58,26 @@ fn model() -> ServoModel {
 }
 
 /// The program defaults with a 5° step bound (the scripted numbers are chosen around it).
-fn settings() -> ControlSettings {
+pub(super) fn settings() -> ControlSettings {
     ControlSettings {
         gain: 0.5,
         tolerance_px: 3.0,
         done_frames: 2,
         settle_frames: 1,
         step_bound_deg: [5.0; 5],
+        // The visibility rules and the finish stage off: these scripts pin the plain plane
+        // and approach steps (tests/visibility cover those rules).
+        reach: ReachSettings {
+            plane_first_step_deg: 5.0,
+            undo_limit: 0,
+            fine_radius_px: 0.0,
+            ..ReachSettings::PROGRAM
+        },
         ..ControlSettings::default()
     }
 }
 
-type Px = Option<(f32, f32)>;
+pub(super) type Px = Option<(f32, f32)>;
 
 fn blob(p: Px, area: u32) -> Option<Blob> {
     p.map(|(cx, cy)| Blob {
@@ -84,7 +92,7 @@ fn blob(p: Px, area: u32) -> Option<Blob> {
 }
 
 /// A fake: the scripted feature stream, the controller, and the recorded transcript.
-struct Fake<A: ApproachPolicy = LearnedApproach, P: PlanePolicy = LearnedPlane> {
+pub(super) struct Fake<A: ApproachPolicy = LearnedApproach, P: PlanePolicy = LearnedPlane> {
     ctl: Controller<A, P>,
     seq: u32,
     wire: Vec<u8>,
@@ -93,14 +101,14 @@ struct Fake<A: ApproachPolicy = LearnedApproach, P: PlanePolicy = LearnedPlane> 
 }
 
 impl Fake {
-    fn new() -> Self {
+    pub(super) fn new() -> Self {
         let s = settings();
         Self::with(Controller::new(&s, &model()).unwrap(), &s)
     }
 }
 
 impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
-    fn with(ctl: Controller<A, P>, s: &ControlSettings) -> Self {
+    pub(super) fn with(ctl: Controller<A, P>, s: &ControlSettings) -> Self {
         Self {
             ctl,
             seq: 0,
@@ -111,7 +119,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
     }
 
     /// One frame at the regular period; returns the batch as text.
-    fn frame(&mut self, g: Px, o: Px, m: Px, er: Option<i32>) -> String {
+    pub(super) fn frame(&mut self, g: Px, o: Px, m: Px, er: Option<i32>) -> String {
         let t = u64::from(self.seq) * PERIOD_US + 1_000;
         self.frame_at(self.seq, t, g, o, m, er)
     }
@@ -139,18 +147,18 @@ impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
         String::from_utf8(out.batch.to_vec()).unwrap()
     }
 
-    fn tel(&self) -> Telemetry {
+    pub(super) fn tel(&self) -> Telemetry {
         self.last.unwrap()
     }
 }
 
-const G0: Px = Some((300.0, 200.0));
-const OBJ: Px = Some((340.0, 180.0));
-const FIX: Px = Some((100.0, 400.0));
-const NONE: Px = None;
+pub(super) const G0: Px = Some((300.0, 200.0));
+pub(super) const OBJ: Px = Some((340.0, 180.0));
+pub(super) const FIX: Px = Some((100.0, 400.0));
+pub(super) const NONE: Px = None;
 
 /// Drive the fake from start to the first approach move (frame 10); returns it.
-fn to_first_approach_move() -> Fake {
+pub(super) fn to_first_approach_move() -> Fake {
     let mut k = Fake::new();
     // Acquire: the start handshake goes out on the first frame, markers or not.
     assert_eq!(k.frame(NONE, NONE, NONE, None), "SP 4\rER\r");
@@ -269,7 +277,7 @@ fn hold_on_marker_loss_then_resume_on_the_frame_it_returns() {
 }
 
 #[test]
-fn hold_in_plane_needs_object_and_fixed_mark() {
+fn hold_in_plane_needs_object_fixed_mark_and_effector() {
     let mut k = Fake::new();
     k.frame(NONE, NONE, NONE, None);
     k.frame(G0, OBJ, FIX, Some(0));
@@ -279,8 +287,11 @@ fn hold_in_plane_needs_object_and_fixed_mark() {
     k.frame(G0, OBJ, FIX, None);
     assert_eq!(k.frame(G0, OBJ, NONE, None), "");
     assert_eq!(k.tel().state, State::Hold);
-    // The effector does not matter in Plane.
-    assert_eq!(k.frame(NONE, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    // The effector matters in Plane too (issue 14: the joint-1 step watches its image
+    // motion to keep it in view): still Hold without it; all three back → resume.
+    assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+    assert_eq!(k.tel().state, State::Hold);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
     assert_eq!(k.tel().state, State::Plane);
 }
 

@@ -70,6 +70,9 @@ pub enum FaultReason {
     /// After a move's reply the image never agreed that the arm had stopped (the effector kept
     /// moving) within the move's reply deadline.
     NoStop,
+    /// A commanded move took a needed marker out of the image, and the bounded undo of that
+    /// move (`undo_limit`) did not bring it back within `marker_loss_timeout_us` (issue 14).
+    MarkerLeftImage,
 }
 
 impl FaultReason {
@@ -88,6 +91,7 @@ impl FaultReason {
             FaultReason::Settings => "settings",
             FaultReason::IterationLimit => "iteration_limit",
             FaultReason::NoStop => "no_stop",
+            FaultReason::MarkerLeftImage => "marker_left_image",
         }
     }
 }

@@ -10,6 +10,9 @@ use servo_hal::command::Command;
 
 use super::mlp::MlpBuildError;
 
+mod reach;
+pub use reach::ReachSettings;
+
 /// Which joint-1 ("plane") network the controller uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PlaneNetVariant {
@@ -95,6 +98,9 @@ pub struct ControlSettings {
     /// delay and acceleration out of rest, and a settling smaller than `stop_still_px`.
     pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
+    /// Visibility during the plane step, the undo of a move that lost a marker, the finish
+    /// (issue 14; keys flat under `[control]`).
+    pub reach: ReachSettings,
 }
 
 impl Default for ControlSettings {
@@ -143,6 +149,7 @@ impl ControlSettings {
         stop_still_frames: 2,
         motion_base_us: 0,
         motion_us_per_degree: 0,
+        reach: ReachSettings::PROGRAM,
     };
 }
 
@@ -354,6 +361,11 @@ impl ControlSettings {
         positive_us("max_iterations", u64::from(self.max_iterations))?;
         positive("stop_still_px", self.stop_still_px)?;
         self.check_shortest_motion()?;
+        self.reach.validate()?;
+        let res_deg = self.mj_resolution_centideg() as f32 / 100.0;
+        if self.reach.plane_first_step_deg < res_deg {
+            return Err(err("plane_first_step_deg", Problem::BelowResolution));
+        }
         Ok(())
     }
 

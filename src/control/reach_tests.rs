@@ -1,0 +1,75 @@
+//! Scripted tests of the visibility rules (issue 14): the bounded undo of a move that took a
+//! needed marker out of the image, and what follows it. The fakes and nets are the scripted
+//! tests' own (θ1* = 10°, zone-2 nets linear).
+
+use super::scripted_tests::{model, settings, Fake, FIX, G0, NONE, OBJ};
+use super::*;
+
+fn with_undo(undo_limit: u8) -> (Fake, ControlSettings) {
+    let s = ControlSettings {
+        reach: ReachSettings {
+            undo_limit,
+            ..settings().reach
+        },
+        ..settings()
+    };
+    (Fake::with(Controller::new(&s, &model()).unwrap(), &s), s)
+}
+
+/// Start handshake and its reply; the next frame is the first decision.
+fn started(k: &mut Fake) {
+    assert_eq!(k.frame(NONE, NONE, NONE, None), "SP 4\rER\r");
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+}
+
+#[test]
+fn a_plane_move_that_loses_the_effector_is_undone_once_then_a_smaller_step_follows() {
+    let (mut k, s) = with_undo(1);
+    started(&mut k);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    k.frame(NONE, OBJ, FIX, Some(0));
+    k.frame(NONE, OBJ, FIX, None);
+    // First decision after the move, the effector gone: the exact negation, through the
+    // guards (an iteration like any move).
+    assert_eq!(k.frame(NONE, OBJ, FIX, None), "MJ -5,0,0,0,0\rER\r");
+    assert_eq!(k.tel().iteration, 2);
+    assert_eq!(k.tel().theta_deg[0], 0.0);
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    // Back in view: the next joint-1 step is at most half the undone one.
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 2.5,0,0,0,0\rER\r");
+    k.frame(NONE, OBJ, FIX, Some(0));
+    k.frame(NONE, OBJ, FIX, None);
+    // Lost again, the undo used up: Hold, and its timeout names the cause.
+    assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+    assert_eq!(k.tel().state, State::Hold);
+    let lost_at = k.tel().t_us;
+    while k.tel().state == State::Hold {
+        assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+        assert!(k.tel().t_us - lost_at <= s.marker_loss_timeout_us + 40_000);
+    }
+    assert_eq!(k.tel().fault, Some(FaultReason::MarkerLeftImage));
+}
+
+#[test]
+fn an_approach_move_that_loses_the_effector_is_undone_and_the_next_one_is_halved() {
+    let (mut k, _) = with_undo(2);
+    started(&mut k);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    // e = (40, −20) → (20, −10) → 2, 1, 1.
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,2,1,1,0\rER\r");
+    k.frame(NONE, OBJ, FIX, Some(0));
+    k.frame(NONE, OBJ, FIX, None);
+    assert_eq!(k.frame(NONE, OBJ, FIX, None), "MJ 0,-2,-1,-1,0\rER\r");
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    // Same error, half the displacement: (10, −5) → 1, 0.5, 0.5.
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,1,0.5,0.5,0\rER\r");
+    assert_eq!(k.tel().state, State::Approach);
+}

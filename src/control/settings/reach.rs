@@ -1,0 +1,64 @@
+//! The settings of reaching a cube anywhere in view (issue 14): keeping the effector in the
+//! image during the joint-1 plane step, the bounded undo of a move that lost a marker, and the
+//! finish stage.
+//!
+//! Owns: [`ReachSettings`] (a `Copy` sub-struct of `ControlSettings`, keys flat under
+//! `[control]` in the config file) and its validation, naming the field.
+//! Never: holds run-time state (the controller's `visibility` module does), or reads files.
+
+use super::{err, finite, positive, Problem, SettingsError};
+
+/// Keeping the markers in view, and the finish.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachSettings {
+    /// Image size (width, height) in px: where the border is. Not a `[control]` key: the
+    /// binary sets it from `[camera] width/height`.
+    pub image_size_px: [u32; 2],
+    /// A joint-1 plane step is shortened so that the effector's predicted image position
+    /// stays at least this far (px) inside the border.
+    pub border_margin_px: f32,
+    /// The first joint-1 step of an episode (no image motion measured yet), degrees; later
+    /// steps at most double the previous one.
+    pub plane_first_step_deg: f32,
+    /// Moves undone after they took a needed marker out of the image, per episode (0 = never
+    /// undo: a lost marker is Hold, then Fault).
+    pub undo_limit: u8,
+    /// Below this image error (px) the approach uses `fine_gain` instead of `gain`, and the
+    /// thesis nets' zero-displacement output is removed (their bias sets a floor of a few px
+    /// at gain 0.5).
+    pub fine_radius_px: f32,
+    pub fine_gain: f32,
+}
+
+impl ReachSettings {
+    /// The program's defaults.
+    pub const PROGRAM: ReachSettings = ReachSettings {
+        image_size_px: [640, 480],
+        border_margin_px: 25.0,
+        plane_first_step_deg: 2.0,
+        undo_limit: 3,
+        fine_radius_px: 20.0,
+        fine_gain: 0.8,
+    };
+
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let [w, h] = self.image_size_px;
+        if w == 0 || h == 0 {
+            return Err(err("image_size_px", Problem::NotPositive));
+        }
+        finite("border_margin_px", self.border_margin_px)?;
+        if self.border_margin_px < 0.0 || 2.0 * self.border_margin_px >= w.min(h) as f32 {
+            return Err(err("border_margin_px", Problem::OutOfRange));
+        }
+        positive("plane_first_step_deg", self.plane_first_step_deg)?;
+        finite("fine_radius_px", self.fine_radius_px)?;
+        if self.fine_radius_px < 0.0 {
+            return Err(err("fine_radius_px", Problem::OutOfRange));
+        }
+        positive("fine_gain", self.fine_gain)?;
+        if self.fine_gain > 2.0 {
+            return Err(err("fine_gain", Problem::OutOfRange));
+        }
+        Ok(())
+    }
+}
