@@ -18,14 +18,13 @@ use servo_hal::sim::scene::{Scene, SceneConfig, SceneMarker};
 /// The documented episode distribution (also written into the markdown).
 pub const DISTRIBUTION: &str = "\
 Targets: episode i is in zone (i mod 3) + 1; waist angle θ = atan2(y, x) of the cube uniform in \
-[-25, -5) deg (zone 1), [-5, 5] (zone 2) or (5, 25] (zone 3); reach sqrt(x² + y²) uniform in \
-[330, 480] mm; the 40 mm cube stands on the table (centre z = -126 mm). Kept when the cube is \
+[-35, -5) deg (zone 1), [-5, 5] (zone 2) or (5, 35] (zone 3); reach sqrt(x² + y²) uniform in \
+[300, 560] mm; the 40 mm cube stands on the table (centre z = -126 mm). Kept when the cube is \
 in view 40 px inside the image border, 50 px or more from the fixed mark in the image, and the \
 tool point can reach the cube centre with joints inside the limits minus margin (numerical IK). \
 Start poses: W uniform [-10, 10], S [15, 45], E [70, 110], P [-20, 20] deg, R = 0, at 0.01 deg; \
-kept when the effector disc is in view 30 px inside the border both at the start pose and with \
-the waist turned to the cube's azimuth (where the joint-1 step takes it: without this, some \
-zone-3 starts lose the disc out of the image during the plane step, for every controller alike), \
+kept when the effector disc is in view 30 px inside the border at the start pose (nothing is \
+assumed about where the joint-1 step takes it: keeping it in view is the controller's job), \
 the tool point is 50 mm or more above the table, and the disc is 60 px or more from the cube and \
 40 px from the fixed mark in the image. Each episode draws from its own ChaCha8 stream (seed, stream = episode index); \
 renderer noise seed = seed * 1000003 + index.";
@@ -39,9 +38,9 @@ pub struct EpisodeSpec {
     pub setup: SimSetup,
 }
 
-const REACH_MM: (f64, f64) = (330.0, 480.0);
+const REACH_MM: (f64, f64) = (300.0, 560.0);
 const CUBE_Z_MM: f64 = -126.0;
-const ZONE_THETA_DEG: [(f64, f64); 3] = [(-25.0, -5.0), (-5.0, 5.0), (5.0, 25.0)];
+const ZONE_THETA_DEG: [(f64, f64); 3] = [(-35.0, -5.0), (-5.0, 5.0), (5.0, 35.0)];
 
 fn round_centi(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
@@ -199,18 +198,7 @@ pub fn episodes(
             let Some(q) = camera.project(tool_point(&j)) else {
                 continue;
             };
-            let turned = [
-                libm::atan2(cube[1], cube[0]).to_degrees(),
-                j[1],
-                j[2],
-                j[3],
-                j[4],
-            ];
-            let Some(q1) = camera.project(tool_point(&turned)) else {
-                continue;
-            };
             if !in_view(&camera, q[0], q[1], 30.0)
-                || !in_view(&camera, q1[0], q1[1], 30.0)
                 || libm::hypot(q[0] - cube_px[0], q[1] - cube_px[1]) < 60.0
                 || libm::hypot(q[0] - fixed.u, q[1] - fixed.v) < 40.0
             {
