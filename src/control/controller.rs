@@ -55,13 +55,14 @@ use servo_hal::reply::ErReply;
 use servo_models::ServoModel;
 
 use super::exchange::{Exchange, Phase, StopRule};
+use super::finish::FinishModel;
 use super::guards::{Guards, Refusal, Released};
 use super::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
-use super::visibility::PlaneMotion;
+use super::visibility::{ObjectMemory, PlaneMotion};
 use crate::perception::{Blob, Features, Marker};
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
@@ -130,6 +131,9 @@ struct Reach {
     pulled_back: bool,
     /// Hold was entered because a move took a needed marker out of the image.
     lost_by_move: bool,
+    /// The finish stage's measured image-space correction of the policy.
+    finish: FinishModel,
+    object_memory: ObjectMemory,
 }
 
 impl Reach {
@@ -141,6 +145,8 @@ impl Reach {
             approach_scale: 1.0,
             pulled_back: false,
             lost_by_move: false,
+            finish: FinishModel::default(),
+            object_memory: ObjectMemory::default(),
         }
     }
 }
@@ -366,7 +372,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
     fn decide(&mut self, f: &Features, tel: &mut Telemetry, batch: &mut Batch) {
         let effector = usable(f.get(Marker::Effector));
-        let object = usable(f.get(Marker::Object));
+        // The object as last seen clear of the effector while the disc covers it.
+        let object_blob = self
+            .reach
+            .object_memory
+            .object(usable(f.get(Marker::Object)), effector);
+        let object = object_blob.as_ref();
         let fixed = usable(f.get(Marker::Fixed));
         if let (Some(g), Some(o)) = (effector, object) {
             tel.error_px = Some([o.cx - g.cx, o.cy - g.cy]);
@@ -517,16 +528,20 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         };
         tel.zone = Some(zone as u8);
         let range = self.approach.displacement_range(zone);
+        self.reach.finish.observe([g.cx, g.cy]);
         let r = &self.settings.reach;
-        let k = if libm::hypotf(e[0], e[1]) <= r.fine_radius_px {
+        let fine = libm::hypotf(e[0], e[1]) <= r.fine_radius_px;
+        let k = if fine {
             r.fine_gain
         } else {
             self.settings.gain
         } * self.reach.approach_scale;
-        let d = [
-            clamp_range(k * e[0], range[0]),
-            clamp_range(k * e[1], range[1]),
-        ];
+        let mut d = [k * e[0], k * e[1]];
+        if fine {
+            // What the policy's measured moves say to ask for, to get k·e in the image.
+            d = self.reach.finish.displacement(d);
+        }
+        let d = [clamp_range(d[0], range[0]), clamp_range(d[1], range[1])];
         tel.displacement_px = Some(d);
         let ctx = ApproachContext {
             zone,
@@ -546,7 +561,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             [f32::NAN; 3]
         };
         let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
-        self.release(requested, MoveKind::Approach, f.t_us, tel, batch)
+        self.release(requested, MoveKind::Approach, f.t_us, tel, batch);
+        if fine && tel.sent_deg.is_some() {
+            self.reach.finish.sent([g.cx, g.cy], d);
+        }
     }
 
     /// The first decision frame after a move: if a marker the state needs is missing, the
@@ -639,6 +657,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         if kind != MoveKind::Plane {
             self.reach.plane_motion.forget_pending();
         }
+        self.reach.finish.forget_pending();
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);

@@ -10,6 +10,7 @@
 
 pub mod controller;
 pub mod exchange;
+pub mod finish;
 pub mod guards;
 pub mod invariants;
 pub mod mlp;

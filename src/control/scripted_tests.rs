@@ -79,15 +79,17 @@ pub(super) fn settings() -> ControlSettings {
 
 pub(super) type Px = Option<(f32, f32)>;
 
+/// A small blob around its centroid (boxes matter: an effector box over the object's box is
+/// the disc covering the cube, `visibility::ObjectMemory`).
 fn blob(p: Px, area: u32) -> Option<Blob> {
     p.map(|(cx, cy)| Blob {
         area,
         cx,
         cy,
-        x_min: 0,
-        y_min: 0,
-        x_max: 1,
-        y_max: 1,
+        x_min: (cx - 3.0).max(0.0) as u16,
+        y_min: (cy - 3.0).max(0.0) as u16,
+        x_max: (cx + 3.0).max(0.0) as u16,
+        y_max: (cy + 3.0).max(0.0) as u16,
     })
 }
 

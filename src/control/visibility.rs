@@ -5,11 +5,52 @@
 //! joint 1 (measured from the previous pure joint-1 move: no kinematics, no camera model),
 //! and the shortening of the next joint-1 step so that the predicted image position keeps
 //! `border_margin_px` from the border ([`PlaneMotion::allowed_step`]).
+//! Also [`ObjectMemory`]: the effector disc is drawn over the cube when it passes in front
+//! of it, so near the goal the cube's blob loses the covered part (or splits, or vanishes)
+//! and its centroid jumps by several px; the object is taken as last seen clear of the
+//! effector while their boxes overlap.
 //! Never: sends anything (the controller does, through the guards), or guesses a motion it
 //! has not measured: before the first measurement a step is at most `plane_first_step_deg`,
 //! and a later step at most doubles the one it was measured on.
 
 use super::settings::ReachSettings;
+use crate::perception::Blob;
+
+/// Boxes closer than this (px) count as overlapping (the blobs' edges are noisy).
+const OVERLAP_MARGIN_PX: i32 = 2;
+
+fn overlaps(a: &Blob, b: &Blob) -> bool {
+    let m = OVERLAP_MARGIN_PX;
+    i32::from(a.x_min) <= i32::from(b.x_max) + m
+        && i32::from(b.x_min) <= i32::from(a.x_max) + m
+        && i32::from(a.y_min) <= i32::from(b.y_max) + m
+        && i32::from(b.y_min) <= i32::from(a.y_max) + m
+}
+
+/// The object's blob as last seen clear of the effector. The object does not move during an
+/// approach (an object that moves while covered is seen again once uncovered).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObjectMemory {
+    clear: Option<Blob>,
+}
+
+impl ObjectMemory {
+    /// The object to servo to on this frame: as seen when the effector does not touch it;
+    /// the remembered one while the effector's box overlaps it (or hides it entirely: the
+    /// object unseen while the effector covers where it was).
+    pub fn object(&mut self, seen: Option<&Blob>, effector: Option<&Blob>) -> Option<Blob> {
+        let covering = |o: &Blob| effector.is_some_and(|g| overlaps(g, o));
+        match (seen, self.clear) {
+            (Some(o), _) if !covering(o) => {
+                self.clear = Some(*o);
+                Some(*o)
+            }
+            (Some(o), remembered) => Some(remembered.unwrap_or(*o)),
+            (None, Some(r)) if covering(&r) => Some(r),
+            (None, _) => None,
+        }
+    }
+}
 
 /// How much faster than measured the image may move on the next step: the image motion per
 /// degree grows as the arm turns towards the camera (nearer = larger), so the prediction is
@@ -118,6 +159,40 @@ fn clamp_mag(v: f32, bound: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn blob(cx: f32, cy: f32, half: u16, area: u32) -> Blob {
+        Blob {
+            area,
+            cx,
+            cy,
+            x_min: cx as u16 - half,
+            y_min: cy as u16 - half,
+            x_max: cx as u16 + half,
+            y_max: cy as u16 + half,
+        }
+    }
+
+    #[test]
+    fn the_object_covered_by_the_effector_is_taken_as_last_seen_clear() {
+        let mut m = ObjectMemory::default();
+        let cube = blob(300.0, 200.0, 10, 400);
+        let far = blob(400.0, 300.0, 7, 150);
+        assert_eq!(m.object(Some(&cube), Some(&far)), Some(cube));
+        // The disc over the cube: the cube's blob shrinks and its centroid jumps.
+        let near = blob(302.0, 203.0, 7, 150);
+        let bitten = blob(295.0, 196.0, 10, 120);
+        assert_eq!(m.object(Some(&bitten), Some(&near)), Some(cube));
+        // Hidden entirely behind the disc: still the remembered cube.
+        assert_eq!(m.object(None, Some(&near)), Some(cube));
+        // Not seen and not covered: missing.
+        assert_eq!(m.object(None, Some(&far)), None);
+        // Clear again: the new view is taken (the object may have moved).
+        let moved = blob(250.0, 180.0, 10, 390);
+        assert_eq!(m.object(Some(&moved), Some(&far)), Some(moved));
+        // Never seen clear: what is seen.
+        let mut fresh = ObjectMemory::default();
+        assert_eq!(fresh.object(Some(&bitten), Some(&near)), Some(bitten));
+    }
 
     #[test]
     fn first_step_is_small_then_predicted_from_the_measured_motion() {

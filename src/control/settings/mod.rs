@@ -118,7 +118,7 @@ impl ControlSettings {
     /// took 11 in all); the lab config states its own (tools/deploy/lab.toml).
     pub const PROGRAM: ControlSettings = ControlSettings {
         gain: 0.5,
-        tolerance_px: 5.0,
+        tolerance_px: 1.0,
         done_frames: 3,
         settle_frames: 2,
         zone_thresholds_deg: (-5.0, 5.0),

@@ -23,9 +23,10 @@ pub struct ReachSettings {
     /// Moves undone after they took a needed marker out of the image, per episode (0 = never
     /// undo: a lost marker is Hold, then Fault).
     pub undo_limit: u8,
-    /// Below this image error (px) the approach uses `fine_gain` instead of `gain`, and the
-    /// thesis nets' zero-displacement output is removed (their bias sets a floor of a few px
-    /// at gain 0.5).
+    /// Below this image error (px) the approach uses `fine_gain` instead of `gain`, and asks
+    /// the policy for the displacement that its measured finish-stage moves say gives
+    /// `fine_gain·e` in the image (`control::finish`: the thesis nets' bias near d = 0 sets a
+    /// floor of a few px otherwise). 0 = no finish stage.
     pub fine_radius_px: f32,
     pub fine_gain: f32,
 }
