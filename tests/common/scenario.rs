@@ -125,6 +125,12 @@ fn firmware_defaults() -> ControlSettings {
             "stop_still_frames" => c.stop_still_frames = int(v) as u16,
             "motion_base_us" => c.motion_base_us = int(v),
             "motion_us_per_degree" => c.motion_us_per_degree = int(v),
+            // Issue 14 (visibility, undo, finish): `ReachSettings`.
+            "border_margin_px" => c.reach.border_margin_px = num(v) as f32,
+            "plane_first_step_deg" => c.reach.plane_first_step_deg = num(v) as f32,
+            "undo_limit" => c.reach.undo_limit = int(v) as u8,
+            "fine_radius_px" => c.reach.fine_radius_px = num(v) as f32,
+            "fine_gain" => c.reach.fine_gain = num(v) as f32,
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
     }
@@ -258,6 +264,15 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     control.insert("stop_still_frames".into(), i(c.stop_still_frames));
     control.insert("motion_base_us".into(), us(c.motion_base_us));
     control.insert("motion_us_per_degree".into(), us(c.motion_us_per_degree));
+    // Issue 14 (visibility, undo, finish).
+    control.insert("border_margin_px".into(), f(c.reach.border_margin_px));
+    control.insert(
+        "plane_first_step_deg".into(),
+        f(c.reach.plane_first_step_deg),
+    );
+    control.insert("undo_limit".into(), i(c.reach.undo_limit));
+    control.insert("fine_radius_px".into(), f(c.reach.fine_radius_px));
+    control.insert("fine_gain".into(), f(c.reach.fine_gain));
     control.insert(
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),

@@ -133,7 +133,7 @@ impl ControlSettings {
         joint_margin_deg: 5.0,
         start_pose_deg: [0.0, 30.0, 90.0, 0.0, 0.0],
         plane_tolerance_deg: 0.5,
-        plane_step_bound_deg: 5.0,
+        plane_step_bound_deg: 10.0,
         plane_net: PlaneNetVariant::Ratio,
         mj_fields: 5,
         mj_decimals: 1,

@@ -38,8 +38,8 @@ impl ReachSettings {
         border_margin_px: 25.0,
         plane_first_step_deg: 2.0,
         undo_limit: 3,
-        fine_radius_px: 20.0,
-        fine_gain: 0.8,
+        fine_radius_px: 30.0,
+        fine_gain: 1.0,
     };
 
     pub fn validate(&self) -> Result<(), SettingsError> {
