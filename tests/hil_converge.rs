@@ -1,12 +1,14 @@
 //! HIL: the real `servo` binary converges on the simulated rig — both thesis cube positions
-//! (start W,S,E,P,R = 0,30,90,0,0) and one target in each outer zone.
+//! (start W,S,E,P,R = 0,30,90,0,0), one target in each outer zone, and a zone-3 cube on the
+//! camera's side that the joint-1 step used to swing the effector out of the image for
+//! (issue 14).
 //!
 //! Numbers: the runs are deterministic (lockstep rig, same scene and seed: the same bytes on
 //! every run, see `hil_determinism`), so each scenario asserts exactly what was measured with
 //! the compiled-in model (`models/src/default_model.rs` of commit 1b39f1a) and the firmware's
 //! default settings (MJ at 0.1°, `control.mj_decimals = 1`): the iteration count, the frame count, and the final error at the result
-//! line's resolution (0.1 px). A bound such as "error ≤ 5 px" could not fail: Done already
-//! means the last `done_frames` errors were within the 5 px tolerance. Measured with
+//! line's resolution (0.1 px). A bound such as "error ≤ 1 px" could not fail: Done already
+//! means the last `done_frames` errors were within the 1 px tolerance (issue 14; was 5 px). Measured with
 //! `cargo test -p servo --test hil_converge -- --nocapture` (the `measured:` lines), twice,
 //! with identical results. Each is at or below the thesis (DIGEST.md: 11 iterations / 21 px at
 //! B(390, 0, −126), 16 iterations / 14 px at B(500, 0, −126)). Re-measure when the model or a
@@ -60,7 +62,10 @@ fn assert_converged(r: &Run, e: &Expect) {
         "every ER answered with 0",
     );
 
-    // Plane moves (joint 1 only) first, then approach moves (joints 2..4 only).
+    // Every move is a plane move (joint 1 only) or an approach move (joints 2..4 only). The
+    // plane moves come first; approach moves may be interleaved with them (issue 14: one
+    // pulls the effector back towards the cube when the next joint-1 step would take it out
+    // of the image); after the last plane move only approach moves follow.
     let fields: Vec<Vec<f64>> = motions
         .iter()
         .map(|m| {
@@ -70,11 +75,20 @@ fn assert_converged(r: &Run, e: &Expect) {
                 .collect()
         })
         .collect();
-    let plane = fields
-        .iter()
-        .take_while(|f| f[1..].iter().all(|v| *v == 0.0))
-        .count();
-    check(r, plane >= 1, "at least one plane move");
+    let is_plane = |f: &Vec<f64>| f[0] != 0.0 && f[1..].iter().all(|v| *v == 0.0);
+    check(
+        r,
+        fields.first().is_some_and(is_plane),
+        "a plane move first",
+    );
+    let plane = fields.iter().rposition(is_plane).map_or(0, |i| i + 1);
+    check(
+        r,
+        fields[..plane]
+            .iter()
+            .all(|f| is_plane(f) || (f[0] == 0.0 && f[4] == 0.0)),
+        "until the last plane move: plane moves or approach moves",
+    );
     check(
         r,
         fields[plane..]
@@ -164,12 +178,12 @@ fn thesis_cube_at_390_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 10 iterations, 3.7 px, 115 frames (thesis: 11, 21 px;
-        // at 0.01° MJ resolution: 10, 3.8 px, 115).
+        // Measured (see the module doc): 11 iterations, 0.4 px, 123 frames (thesis: 11, 21 px).
+        // Before issue 14 (5 px tolerance, 5° plane steps): 10, 3.7 px, 115.
         &Expect {
-            iterations: 10,
-            frames: 115,
-            error_px: 3.7,
+            iterations: 11,
+            frames: 123,
+            error_px: 0.4,
             zone: None,
         },
     );
@@ -181,11 +195,12 @@ fn thesis_cube_at_500_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 10 iterations, 3.3 px, 117 frames (thesis: 16, 14 px).
+        // Measured (see the module doc): 10 iterations, 0.6 px, 118 frames (thesis: 16, 14 px).
+        // Before issue 14: 10, 3.3 px, 117.
         &Expect {
             iterations: 10,
-            frames: 117,
-            error_px: 3.3,
+            frames: 118,
+            error_px: 0.6,
             zone: None,
         },
     );
@@ -194,7 +209,8 @@ fn thesis_cube_at_500_converges() {
 /// Both thesis cubes lie on the Y = 0 plane: the plane step must put joint 1 in zone 2
 /// (|θ1| ≤ 5°), else the approach servos the image error to zero in the wrong plane, with the
 /// tool off the cube in depth (the thesis's Fig. 5.19 failure). Measured (see the module doc):
-/// θ1 = −2.43° at 390 mm and 2.22° at 500 mm (the plane net's answers), both zone 2; the
+/// θ1 = −2.0° at 390 mm and 2.0° at 500 mm (the plane net's answers, −2.43° and 2.22°, within
+/// `plane_tolerance_deg` of the first 2° joint-1 step), both zone 2; the
 /// model before commit 1b39f1a put the 500 mm cube at 6.90°, zone 3, and failed here.
 #[test]
 fn thesis_cubes_are_approached_in_their_plane() {
@@ -226,11 +242,12 @@ fn zone_1_target_converges() {
     let r = run(&Scenario::thesis("zone 1").with_cube([420.0, -80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 13 iterations, 2.0 px, 140 frames (2.1 px at 0.01°).
+        // Measured (see the module doc): 14 iterations, 0.6 px, 145 frames. Before issue 14:
+        // 13, 2.0 px, 140.
         &Expect {
-            iterations: 13,
-            frames: 140,
-            error_px: 2.0,
+            iterations: 14,
+            frames: 145,
+            error_px: 0.6,
             zone: Some(1),
         },
     );
@@ -242,12 +259,65 @@ fn zone_3_target_converges() {
     let r = run(&Scenario::thesis("zone 3").with_cube([420.0, 80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 11 iterations, 2.8 px, 120 frames (3.0 px at 0.01°).
+        // Measured (see the module doc): 12 iterations, 0.4 px, 134 frames. Before issue 14:
+        // 11, 2.8 px, 120.
         &Expect {
-            iterations: 11,
-            frames: 120,
-            error_px: 2.8,
+            iterations: 12,
+            frames: 134,
+            error_px: 0.4,
             zone: Some(3),
         },
     );
+}
+
+/// A cube on the camera's side, θ1 = atan2(150, 390) = 21°, from the thesis start pose: the
+/// joint-1 step turns the effector towards the camera and out of the bottom of the image
+/// (before issue 14: `failed reason=marker_lost iterations=4`). Now the joint-1 steps are
+/// shortened from their measured image motion and approach moves pull the effector back
+/// towards the cube in between: every decision frame sees all three markers (no Hold, no
+/// undo), at least one approach move runs before the last plane move, and the approach ends
+/// in zone 3. Measured: 16 iterations, 0.6 px, 160 frames.
+#[test]
+fn zone_3_cube_on_the_camera_side_converges_from_the_thesis_start_pose() {
+    let r = run(&Scenario::thesis("zone 3 camera side").with_cube([390.0, 150.0, -126.0]));
+    assert_converged(
+        &r,
+        &Expect {
+            iterations: 16,
+            frames: 160,
+            error_px: 0.6,
+            zone: Some(3),
+        },
+    );
+    check(
+        &r,
+        r.telemetry.iter().all(|t| t["state"] != "hold"),
+        "no frame in Hold: the effector never left the image",
+    );
+    let fields: Vec<Vec<f64>> = r
+        .motions()
+        .iter()
+        .map(|m| {
+            m.line[3..]
+                .split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    check(
+        &r,
+        fields
+            .windows(2)
+            .all(|w| w[0].iter().zip(&w[1]).any(|(a, b)| *a != -*b)),
+        "no move is the undo of the one before",
+    );
+    let last_plane = fields.iter().rposition(|f| f[0] != 0.0).unwrap_or(0);
+    check(
+        &r,
+        fields[..last_plane].iter().any(|f| f[0] == 0.0),
+        "an approach move pulled the effector back before the last joint-1 step",
+    );
+    let p = tool_point(&r.final_joints);
+    let miss = ((p[0] - 390.0).powi(2) + (p[1] - 150.0).powi(2) + (p[2] + 126.0).powi(2)).sqrt();
+    eprintln!("[{}] measured: miss {miss:.1} mm", r.name);
 }
