@@ -11,8 +11,8 @@
 //! with the compiled-in model of commit 1b39f1a, by
 //! `cargo test -p servo --test hil_faults -- --nocapture`, twice, with identical results;
 //! re-measure when the model or a default setting changes. The thesis scenario without a
-//! fault: 10 iterations, 3.7 px, 115 frames (`hil_converge`; MJ at 0.1°, the default
-//! `control.mj_decimals = 1`).
+//! fault: 11 iterations, 0.4 px, 123 frames (`hil_converge`; MJ at 0.1°, the default
+//! `control.mj_decimals = 1`; before issue 14's 1 px finish: 10, 3.7 px, 115).
 #![forbid(unsafe_code)]
 mod common;
 
@@ -312,17 +312,16 @@ fn marker_occluded_for_some_frames_holds_then_converges() {
         r.motions().iter().any(|m| m.frame > last),
         "moves again after the marker is back",
     );
-    // Measured: 10 iterations, 4.0 px, 129 frames: the iterations and frames of the run
-    // without the occlusion (10, 115 frames) plus its 14 frames of Hold; the final error is
-    // read on other frames (their render noise), 4.0 px instead of 3.7 (at 0.01° MJ
-    // resolution both were 3.8 px).
+    // Measured: 11 iterations, 0.4 px, 137 frames: the iterations and frames of the run
+    // without the occlusion (11, 123 frames) plus its 14 frames of Hold (before issue 14:
+    // 10, 4.0 px, 115 + 14). The effector is not the hidden marker, so no undo.
     check(
         &r,
-        r.result.iterations() == 10
-            && (r.result.error_px() - 4.0).abs() < 0.05
-            && r.result.frames() == 115 + hold.len() as u32,
+        r.result.iterations() == 11
+            && (r.result.error_px() - 0.4).abs() < 0.05
+            && r.result.frames() == 123 + hold.len() as u32,
         &format!(
-            "converges as without the occlusion, {} frames of Hold later (measured: 10 iterations, 4.0 px, 115 + 14 frames)",
+            "converges as without the occlusion, {} frames of Hold later (measured: 11 iterations, 0.4 px, 123 + 14 frames)",
             hold.len()
         ),
     );
@@ -388,14 +387,14 @@ fn lighting(factor: f64, name: &str) -> Run {
 fn dim_lighting_still_converges() {
     let r = lighting(0.6, "lighting x0.6");
     expect_ending(&r, "converged", 0);
-    // Measured: 10 iterations, 3.6 px, 115 frames (normal light: 10, 3.7 px, 115; the same
-    // 3.6 px at 0.01° MJ resolution).
+    // Measured: 11 iterations, 0.4 px, 123 frames (normal light: the same; before issue 14:
+    // 10, 3.6 px, 115).
     check(
         &r,
-        r.result.iterations() == 10
-            && (r.result.error_px() - 3.6).abs() < 0.05
-            && r.result.frames() == 115,
-        "converges as measured in dim light: 10 iterations, 3.6 px, 115 frames",
+        r.result.iterations() == 11
+            && (r.result.error_px() - 0.4).abs() < 0.05
+            && r.result.frames() == 123,
+        "converges as measured in dim light: 11 iterations, 0.4 px, 123 frames",
     );
     eprintln!(
         "lighting x0.6: converged iterations={} error_px={}",
@@ -408,14 +407,14 @@ fn dim_lighting_still_converges() {
 fn bright_lighting_still_converges() {
     let r = lighting(1.4, "lighting x1.4");
     expect_ending(&r, "converged", 0);
-    // Measured: 10 iterations, 3.7 px, 115 frames (normal light: 10, 3.7 px, 115; 3.8 px at
-    // 0.01° MJ resolution).
+    // Measured: 11 iterations, 0.4 px, 123 frames (normal light: the same; before issue 14:
+    // 10, 3.7 px, 115).
     check(
         &r,
-        r.result.iterations() == 10
-            && (r.result.error_px() - 3.7).abs() < 0.05
-            && r.result.frames() == 115,
-        "converges as measured in bright light: 10 iterations, 3.7 px, 115 frames",
+        r.result.iterations() == 11
+            && (r.result.error_px() - 0.4).abs() < 0.05
+            && r.result.frames() == 123,
+        "converges as measured in bright light: 11 iterations, 0.4 px, 123 frames",
     );
     eprintln!(
         "lighting x1.4: converged iterations={} error_px={}",

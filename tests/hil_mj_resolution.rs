@@ -132,8 +132,15 @@ fn a_firmware_finer_than_the_controller_is_caught_not_mis_moved() {
         refused + 1 == motions.len(),
         "nothing is sent to move after the refusal",
     );
-    // Measured: the very first move (the plane step, −2.43°) is refused: the arm never moved.
-    check(&r, refused == 0, "caught on the first move");
+    // Measured: the third move (the second approach move, `MJ 0,6.05,10,0.22,0`) is refused;
+    // the two before it are whole tenths and were taken (the first joint-1 step is at most
+    // 2°, `plane_first_step_deg`: −2.00°; before issue 14 the plane step was −2.43° and the
+    // very first move was refused).
+    check(
+        &r,
+        refused == 2,
+        "caught on the first move with hundredths, the third",
+    );
     // The arm is exactly where the accepted moves put it: start + their increments.
     let mut expect = r.checked.theta_deg.map(centideg);
     let refused_line = servo_hal::command::Command::parse(motions[refused].line.as_bytes())

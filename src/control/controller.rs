@@ -28,13 +28,30 @@
 //!    - Acquire: the first decision frame sends the start handshake `[SP n\r]ER\r` (a link and
 //!      arm-error check; its reply is waited for like any other). Then, when all three markers
 //!      are seen → Plane.
-//!    - Plane (needs object + fixed mark): θ1* = plane policy (ratio object/fixed, or the
-//!      image variant), clamped into joint 1's window. |θ1* − θ1| ≤ `plane_tolerance_deg` →
-//!      Approach; else `MJ d,0,0,0,0` with d = θ1* − θ1 clamped to ±`plane_step_bound_deg`.
+//!    - Plane (needs object + fixed mark + effector): θ1* = plane policy (ratio object/fixed,
+//!      or the image variant), clamped into joint 1's window. |θ1* − θ1| ≤
+//!      `plane_tolerance_deg` → Approach; else `MJ d,0,0,0,0` with d = θ1* − θ1 clamped to
+//!      ±`plane_step_bound_deg` and shortened so that the effector stays `border_margin_px`
+//!      inside the image ([`super::visibility::PlaneMotion`]: image motion per degree measured
+//!      on the previous joint-1 move; the first at most `plane_first_step_deg`). Shortened
+//!      below 1° (and the effector not on the object): one approach move instead, pulling the
+//!      effector towards the object, then the plane step again.
 //!    - Approach (needs effector + object): e = c_obj − c_g; |e| ≤ `tolerance_px` on
 //!      `done_frames` consecutive decision frames → Done (no motion while counting). Else the
 //!      zone from the dead-reckoned θ1, (du, dv) = gain·e clamped to the policy's range, and
-//!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy.
+//!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy. Within `fine_radius_px`: fine_gain·e,
+//!      corrected by the policy's measured image motion ([`super::finish::FinishModel`]).
+//!    - The object is taken as last seen clear of the effector while the effector's box
+//!      overlaps it (the disc drawn over the cube bites its blob:
+//!      [`super::visibility::ObjectMemory`]).
+//!    - Undo: on the first decision frame after a move, the effector missing (the only marker
+//!      that moves), last seen within 2·`border_margin_px` of the border and the other
+//!      needed markers seen, means that move took it out of the image (missing elsewhere, it
+//!      is occluded: the plain Hold): the exact negation of its re-parsed increments goes out
+//!      (through the guards, an iteration like any move), at most `undo_limit` times per run;
+//!      the next joint-1 step is then at most half as long, the next approach displacement
+//!      halved. Lost again after an undo (or with the undos used up) → Hold, whose timeout is
+//!      Fault(`marker_left_image`).
 //!    - Hold (entered from Plane/Approach when a needed marker is missing): no motion; when the
 //!      marker is seen again, back to the interrupted state on that frame; lost for longer than
 //!      `marker_loss_timeout_us` (from the first frame it was missing) → Fault(`marker_lost`).
@@ -134,6 +151,9 @@ struct Reach {
     /// The finish stage's measured image-space correction of the policy.
     finish: FinishModel,
     object_memory: ObjectMemory,
+    /// Where the effector was last seen (any frame, moving or not): a move took it out of the
+    /// image only if that was near the border; elsewhere it is occluded (plain Hold).
+    last_effector_px: Option<[f32; 2]>,
 }
 
 impl Reach {
@@ -147,6 +167,7 @@ impl Reach {
             lost_by_move: false,
             finish: FinishModel::default(),
             object_memory: ObjectMemory::default(),
+            last_effector_px: None,
         }
     }
 }
@@ -354,6 +375,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
         // Reply handling, reply watchdog and settle frames: the handshake's rules.
         let effector = usable(f.get(Marker::Effector)).map(|b| [b.cx, b.cy]);
+        if effector.is_some() {
+            self.reach.last_effector_px = effector;
+        }
         let rule = StopRule {
             settle_frames: self.settings.settle_frames,
             still_px: self.settings.stop_still_px,
@@ -581,15 +605,18 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         tel: &mut Telemetry,
         batch: &mut Batch,
     ) -> bool {
-        let needed = match self.state {
-            State::Plane => effector.is_some() && object.is_some() && fixed.is_some(),
-            State::Approach => effector.is_some() && object.is_some(),
+        let others = match self.state {
+            State::Plane => object.is_some() && fixed.is_some(),
+            State::Approach => object.is_some(),
             _ => return false,
         };
         let Some((sent, kind)) = self.reach.last_move.take() else {
             return false;
         };
-        if needed {
+        // Only the effector moves: a move can take it (and nothing else) out of the image,
+        // and then it was last seen near the border. Missing anywhere else, or another marker
+        // missing, is an occlusion: the plain Hold.
+        if effector.is_some() || !others || !self.effector_left_near_border() {
             return false;
         }
         // Lost after an undo, or after a move with the undos used up: the timeout says so.
@@ -606,6 +633,17 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let undo = sent.map(|v| -v);
         self.release(undo, MoveKind::Undo, t_us, tel, batch);
         true
+    }
+
+    /// The effector was last seen within twice `border_margin_px` of the image border.
+    fn effector_left_near_border(&self) -> bool {
+        let r = &self.settings.reach;
+        let Some([u, v]) = self.reach.last_effector_px else {
+            return false;
+        };
+        let near = 2.0 * r.border_margin_px;
+        let [w, h] = [r.image_size_px[0] as f32, r.image_size_px[1] as f32];
+        u < near || v < near || u > w - near || v > h - near
     }
 
     fn send_start(&mut self, t_us: u64, batch: &mut Batch) {

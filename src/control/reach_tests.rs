@@ -2,8 +2,11 @@
 //! needed marker out of the image, and what follows it. The fakes and nets are the scripted
 //! tests' own (θ1* = 10°, zone-2 nets linear).
 
-use super::scripted_tests::{model, settings, Fake, FIX, G0, NONE, OBJ};
+use super::scripted_tests::{model, settings, Fake, Px, FIX, G0, NONE, OBJ};
 use super::*;
+
+/// The effector seen near the right border while a move is out (before it leaves).
+const EDGE: Px = Some((630.0, 200.0));
 
 fn with_undo(undo_limit: u8) -> (Fake, ControlSettings) {
     let s = ControlSettings {
@@ -28,10 +31,11 @@ fn a_plane_move_that_loses_the_effector_is_undone_once_then_a_smaller_step_follo
     let (mut k, s) = with_undo(1);
     started(&mut k);
     assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    k.frame(EDGE, OBJ, FIX, None);
     k.frame(NONE, OBJ, FIX, Some(0));
     k.frame(NONE, OBJ, FIX, None);
-    // First decision after the move, the effector gone: the exact negation, through the
-    // guards (an iteration like any move).
+    // First decision after the move, the effector gone, last seen at the border: the exact
+    // negation, through the guards (an iteration like any move).
     assert_eq!(k.frame(NONE, OBJ, FIX, None), "MJ -5,0,0,0,0\rER\r");
     assert_eq!(k.tel().iteration, 2);
     assert_eq!(k.tel().theta_deg[0], 0.0);
@@ -39,6 +43,7 @@ fn a_plane_move_that_loses_the_effector_is_undone_once_then_a_smaller_step_follo
     k.frame(G0, OBJ, FIX, None);
     // Back in view: the next joint-1 step is at most half the undone one.
     assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 2.5,0,0,0,0\rER\r");
+    k.frame(EDGE, OBJ, FIX, None);
     k.frame(NONE, OBJ, FIX, Some(0));
     k.frame(NONE, OBJ, FIX, None);
     // Lost again, the undo used up: Hold, and its timeout names the cause.
@@ -64,6 +69,7 @@ fn an_approach_move_that_loses_the_effector_is_undone_and_the_next_one_is_halved
     k.frame(G0, OBJ, FIX, None);
     // e = (40, −20) → (20, −10) → 2, 1, 1.
     assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,2,1,1,0\rER\r");
+    k.frame(EDGE, OBJ, FIX, None);
     k.frame(NONE, OBJ, FIX, Some(0));
     k.frame(NONE, OBJ, FIX, None);
     assert_eq!(k.frame(NONE, OBJ, FIX, None), "MJ 0,-2,-1,-1,0\rER\r");
@@ -72,4 +78,21 @@ fn an_approach_move_that_loses_the_effector_is_undone_and_the_next_one_is_halved
     // Same error, half the displacement: (10, −5) → 1, 0.5, 0.5.
     assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 0,1,0.5,0.5,0\rER\r");
     assert_eq!(k.tel().state, State::Approach);
+}
+
+#[test]
+fn an_effector_missing_after_a_move_but_last_seen_inside_the_image_is_occluded_not_undone() {
+    let (mut k, _) = with_undo(3);
+    started(&mut k);
+    assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+    k.frame(NONE, OBJ, FIX, Some(0));
+    k.frame(NONE, OBJ, FIX, None);
+    // Last seen at (300, 200), far from every border: something covers it. No undo: Hold,
+    // and the plain marker-loss watchdog.
+    assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+    assert_eq!(k.tel().state, State::Hold);
+    while k.tel().state == State::Hold {
+        assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+    }
+    assert_eq!(k.tel().fault, Some(FaultReason::MarkerLost));
 }

@@ -67,10 +67,11 @@ pub fn markdown(
     let _ = writeln!(
         s,
         "| controller | success | iterations median | iterations p90 | final \\|e\\| median (px) \
-         | final \\|e\\| p90 (px) | miss median (mm) | joint-limit clamps (moves / episodes) \
+         | final \\|e\\| p90 (px) | miss median (mm) | miss p90 (mm) \
+         | joint-limit clamps (moves / episodes) \
          | faults | not converged, by reason | safety-invariant breaches |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for m in summaries {
         let reasons = if m.failures.is_empty() {
             "—".to_string()
@@ -83,7 +84,7 @@ pub fn markdown(
         };
         let _ = writeln!(
             s,
-            "| {} | {}/{} ({:.1} %) | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} |",
+            "| {} | {}/{} ({:.1} %) | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} |",
             m.name.as_str(),
             m.converged,
             m.episodes,
@@ -97,6 +98,7 @@ pub fn markdown(
             opt(m.error_median, 1),
             opt(m.error_p90, 1),
             opt(m.miss_median_mm, 1),
+            opt(m.miss_p90_mm, 1),
             m.joint_limit_moves,
             m.joint_limit_episodes,
             m.faults,

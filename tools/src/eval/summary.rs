@@ -23,6 +23,7 @@ pub struct Summary {
     pub error_p90: Option<f64>,
     /// Over converged episodes.
     pub miss_median_mm: Option<f64>,
+    pub miss_p90_mm: Option<f64>,
     pub joint_limit_moves: u32,
     pub joint_limit_episodes: usize,
     pub faults: usize,
@@ -77,6 +78,7 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
         error_median: quantile(&mut errs, 0.5),
         error_p90: quantile(&mut errs, 0.9),
         miss_median_mm: quantile(&mut miss, 0.5),
+        miss_p90_mm: quantile(&mut miss, 0.9),
         joint_limit_moves: results.iter().map(|r| r.joint_limit_clamps).sum(),
         joint_limit_episodes: results.iter().filter(|r| r.joint_limit_clamps > 0).count(),
         faults: results
