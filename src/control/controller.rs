@@ -627,7 +627,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         }
         self.reach.undos_left -= 1;
         match kind {
-            MoveKind::Plane => self.reach.plane_motion.undone(sent[0]),
+            MoveKind::Plane => {
+                self.reach.plane_motion.undone(sent[0]);
+                if let Some(d) = self.effector_border_distance() {
+                    self.reach.plane_motion.lost_at(d);
+                }
+            }
             _ => self.reach.approach_scale *= 0.5,
         }
         let undo = sent.map(|v| -v);
@@ -637,13 +642,16 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
     /// The effector was last seen within twice `border_margin_px` of the image border.
     fn effector_left_near_border(&self) -> bool {
+        self.effector_border_distance()
+            .is_some_and(|d| d < 2.0 * self.settings.reach.border_margin_px)
+    }
+
+    /// Distance (px) from where the effector was last seen to the nearest image border.
+    fn effector_border_distance(&self) -> Option<f32> {
         let r = &self.settings.reach;
-        let Some([u, v]) = self.reach.last_effector_px else {
-            return false;
-        };
-        let near = 2.0 * r.border_margin_px;
+        let [u, v] = self.reach.last_effector_px?;
         let [w, h] = [r.image_size_px[0] as f32, r.image_size_px[1] as f32];
-        u < near || v < near || u > w - near || v > h - near
+        Some(u.min(v).min(w - u).min(h - v))
     }
 
     fn send_start(&mut self, t_us: u64, batch: &mut Batch) {

@@ -69,6 +69,9 @@ pub struct PlaneMotion {
     last_step_deg: Option<f32>,
     /// A joint-1 move is out: the effector's position on its decision frame, and its d1.
     pending: Option<([f32; 2], f32)>,
+    /// A border margin learned from where the effector vanished (px; 0 = none): a webcam
+    /// may lose the disc before its edge reaches the border (vignetting, distortion, light).
+    lost_margin_px: f32,
 }
 
 impl PlaneMotion {
@@ -108,6 +111,14 @@ impl PlaneMotion {
         self.last_step_deg = Some(d1.abs() / 4.0);
     }
 
+    /// The effector vanished with `distance_px` (its last seen centroid) left to the nearest
+    /// border: from now on keep it 10 px further inside than that.
+    pub fn lost_at(&mut self, distance_px: f32) {
+        if distance_px.is_finite() {
+            self.lost_margin_px = self.lost_margin_px.max(distance_px + 10.0);
+        }
+    }
+
     /// The largest part of the wanted step `d1` (same sign, degrees) that keeps the
     /// effector's predicted position `border_margin_px` inside the image. With no measurement
     /// yet: at most `plane_first_step_deg`; then at most twice the measured step.
@@ -120,7 +131,7 @@ impl PlaneMotion {
         let Some(rate) = self.rate else {
             return d1;
         };
-        let m = reach.border_margin_px;
+        let m = reach.border_margin_px.max(self.lost_margin_px);
         let size = [reach.image_size_px[0] as f32, reach.image_size_px[1] as f32];
         // Largest fraction s in [0, 1] of d1 with g + s·GROWTH·rate·d1 inside [m, size − m].
         let mut s: f32 = 1.0;
@@ -215,6 +226,16 @@ mod tests {
         m.undone(2.0);
         let s = m.allowed_step([300.0, 440.0], 15.0, &r);
         assert!((s - 1.0).abs() < 1e-4, "{s}");
+        // Lost with 40 px left to the border: the margin grows from 25 to 50 px. At v = 415,
+        // 7.5 px/° predicted: 4° fit inside 25 px (30 px of motion, 40 px of room), only 2°
+        // inside 50 px (15 px of room).
+        let mut m2 = PlaneMotion::default();
+        m2.sent([300.0, 300.0], 2.0);
+        m2.observe([300.0, 310.0]);
+        assert_eq!(m2.allowed_step([300.0, 415.0], 15.0, &r), 4.0);
+        m2.lost_at(40.0);
+        let s = m2.allowed_step([300.0, 415.0], 15.0, &r);
+        assert!((s - 2.0).abs() < 1e-4, "{s}");
         // Without a measurement, an undo halves the step.
         let mut m = PlaneMotion::default();
         m.undone(2.0);
