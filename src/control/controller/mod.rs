@@ -71,16 +71,17 @@ use servo_hal::command::{Command, CommandLine};
 use servo_hal::reply::ErReply;
 use servo_models::ServoModel;
 
-use super::exchange::{Exchange, Phase, StopRule};
-use super::finish::FinishModel;
-use super::guards::{Guards, Refusal, Released};
-use super::policy::{
+use crate::control::exchange::{Exchange, Phase, StopRule};
+use crate::control::guards::{Guards, Refusal, Released};
+use crate::control::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
-use super::settings::{ControlSettings, Problem, SettingsError};
-use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
-use super::visibility::{ObjectMemory, PlaneMotion};
+use crate::control::settings::{ControlSettings, Problem, SettingsError};
+use crate::control::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 use crate::perception::{Blob, Features, Marker};
+use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
+
+mod reach;
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
 pub const BATCH_CAPACITY: usize = 128;
@@ -124,57 +125,6 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     /// Visibility and undo (issue 14): see [`Reach`].
     reach: Reach,
 }
-
-/// What kind of move went out last.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum MoveKind {
-    Plane,
-    Approach,
-    Undo,
-}
-
-/// The controller's visibility state (issue 14): the joint-1 image-motion estimate, the last
-/// move (its re-parsed increments, for a bounded undo), the undos left, and the shrink of the
-/// approach displacement after an approach move had to be undone.
-#[derive(Clone, Copy, Debug)]
-struct Reach {
-    plane_motion: PlaneMotion,
-    /// The move released before the current decision, until a decision frame sees every
-    /// needed marker.
-    last_move: Option<([f32; 5], MoveKind)>,
-    undos_left: u8,
-    approach_scale: f32,
-    /// The last plane-state move was an approach move pulling the effector back into view.
-    pulled_back: bool,
-    /// Hold was entered because a move took a needed marker out of the image.
-    lost_by_move: bool,
-    /// The finish stage's measured image-space correction of the policy.
-    finish: FinishModel,
-    object_memory: ObjectMemory,
-    /// Where the effector was last seen (any frame, moving or not): a move took it out of the
-    /// image only if that was near the border; elsewhere it is occluded (plain Hold).
-    last_effector_px: Option<[f32; 2]>,
-}
-
-impl Reach {
-    fn new(settings: &ControlSettings) -> Self {
-        Self {
-            plane_motion: PlaneMotion::default(),
-            last_move: None,
-            undos_left: settings.reach.undo_limit,
-            approach_scale: 1.0,
-            pulled_back: false,
-            lost_by_move: false,
-            finish: FinishModel::default(),
-            object_memory: ObjectMemory::default(),
-            last_effector_px: None,
-        }
-    }
-}
-
-/// A joint-1 step shortened below this (degrees, or below the wanted step if that is
-/// smaller) is not worth an iteration: the approach pulls the effector back first.
-const MIN_PLANE_STEP_DEG: f32 = 1.0;
 
 impl Controller<LearnedApproach, LearnedPlane> {
     /// The thesis controller with the networks of `model` (checked here; a bad net is a
@@ -589,69 +539,6 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         if fine && tel.sent_deg.is_some() {
             self.reach.finish.sent([g.cx, g.cy], d);
         }
-    }
-
-    /// The first decision frame after a move: if a marker the state needs is missing, the
-    /// move took it out of the image. Undo it once (the exact negation of its re-parsed
-    /// increments, through the guards like any move) while `undo_limit` allows, and make the
-    /// next such move smaller; otherwise (or after an undo that did not bring it back) Hold,
-    /// whose timeout is then Fault `marker_left_image`. Returns whether it sent the undo.
-    fn undo_if_lost(
-        &mut self,
-        effector: Option<&Blob>,
-        object: Option<&Blob>,
-        fixed: Option<&Blob>,
-        t_us: u64,
-        tel: &mut Telemetry,
-        batch: &mut Batch,
-    ) -> bool {
-        let others = match self.state {
-            State::Plane => object.is_some() && fixed.is_some(),
-            State::Approach => object.is_some(),
-            _ => return false,
-        };
-        let Some((sent, kind)) = self.reach.last_move.take() else {
-            return false;
-        };
-        // Only the effector moves: a move can take it (and nothing else) out of the image,
-        // and then it was last seen near the border. Missing anywhere else, or another marker
-        // missing, is an occlusion: the plain Hold.
-        if effector.is_some() || !others || !self.effector_left_near_border() {
-            return false;
-        }
-        // Lost after an undo, or after a move with the undos used up: the timeout says so.
-        // (With `undo_limit` 0 a lost marker is the plain Hold of DESIGN.md §3.)
-        if kind == MoveKind::Undo || self.reach.undos_left == 0 {
-            self.reach.lost_by_move = self.settings.reach.undo_limit > 0;
-            return false;
-        }
-        self.reach.undos_left -= 1;
-        match kind {
-            MoveKind::Plane => {
-                self.reach.plane_motion.undone(sent[0]);
-                if let Some(d) = self.effector_border_distance() {
-                    self.reach.plane_motion.lost_at(d);
-                }
-            }
-            _ => self.reach.approach_scale *= 0.5,
-        }
-        let undo = sent.map(|v| -v);
-        self.release(undo, MoveKind::Undo, t_us, tel, batch);
-        true
-    }
-
-    /// The effector was last seen within twice `border_margin_px` of the image border.
-    fn effector_left_near_border(&self) -> bool {
-        self.effector_border_distance()
-            .is_some_and(|d| d < 2.0 * self.settings.reach.border_margin_px)
-    }
-
-    /// Distance (px) from where the effector was last seen to the nearest image border.
-    fn effector_border_distance(&self) -> Option<f32> {
-        let r = &self.settings.reach;
-        let [u, v] = self.reach.last_effector_px?;
-        let [w, h] = [r.image_size_px[0] as f32, r.image_size_px[1] as f32];
-        Some(u.min(v).min(w - u).min(h - v))
     }
 
     fn send_start(&mut self, t_us: u64, batch: &mut Batch) {
