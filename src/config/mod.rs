@@ -293,6 +293,17 @@ pub struct ControlConfig {
     /// Once mode: Fault `acquire_timeout` after waiting this long (ms of frame time) for a
     /// marker never seen; 0 = wait forever.
     pub acquire_timeout_ms: u64,
+    // Reaching a cube anywhere in view (issue 14): `ReachSettings` key for key (the image size
+    // comes from [camera]).
+    #[serde(serialize_with = "as_written")]
+    pub border_margin_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub plane_first_step_deg: f32,
+    pub undo_limit: u8,
+    #[serde(serialize_with = "as_written")]
+    pub fine_radius_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub fine_gain: f32,
 }
 
 /// `control.mode`.
@@ -337,6 +348,11 @@ impl Default for ControlConfig {
             track_move_frames: d.run.track_move_frames,
             track_still_px: d.run.track_still_px,
             acquire_timeout_ms: d.run.acquire_timeout_ms,
+            border_margin_px: d.reach.border_margin_px,
+            plane_first_step_deg: d.reach.plane_first_step_deg,
+            undo_limit: d.reach.undo_limit,
+            fine_radius_px: d.reach.fine_radius_px,
+            fine_gain: d.reach.fine_gain,
         }
     }
 }
@@ -607,6 +623,14 @@ impl Config {
                 track_move_frames: c.track_move_frames,
                 track_still_px: c.track_still_px,
                 acquire_timeout_ms: c.acquire_timeout_ms,
+            },
+            reach: crate::control::ReachSettings {
+                image_size_px: [u32::from(self.camera.width), u32::from(self.camera.height)],
+                border_margin_px: c.border_margin_px,
+                plane_first_step_deg: c.plane_first_step_deg,
+                undo_limit: c.undo_limit,
+                fine_radius_px: c.fine_radius_px,
+                fine_gain: c.fine_gain,
             },
         }
     }

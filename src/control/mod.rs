@@ -11,6 +11,7 @@
 
 pub mod controller;
 pub mod exchange;
+pub mod finish;
 pub mod guards;
 pub mod invariants;
 pub mod mlp;
@@ -18,6 +19,7 @@ pub mod policy;
 pub mod settings;
 pub mod telemetry;
 pub mod track;
+pub mod visibility;
 pub mod waiting;
 
 pub use controller::{Batch, Controller, StepOutput, BATCH_CAPACITY};
@@ -30,12 +32,16 @@ pub use mlp::{Mlp, MlpBuildError, MlpError};
 pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
-pub use settings::{ControlSettings, PlaneNetVariant, Problem, ReplyTimeout, SettingsError};
+pub use settings::{
+    ControlSettings, PlaneNetVariant, Problem, ReachSettings, ReplyTimeout, SettingsError,
+};
 pub use settings::{RunMode, RunSettings};
 pub use telemetry::TrackTelemetry;
 pub use telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 pub use track::MoveWatch;
 pub use waiting::{MarkerSet, Waiting};
 
+#[cfg(test)]
+mod reach_tests;
 #[cfg(test)]
 mod scripted_tests;

@@ -78,6 +78,9 @@ pub enum FaultReason {
     NoStop,
     /// Acquire never saw these markers within `acquire_timeout_ms` (once mode).
     AcquireTimeout { missing: MarkerSet },
+    /// A commanded move took a needed marker out of the image, and the bounded undo of that
+    /// move (`undo_limit`) did not bring it back within `marker_loss_timeout_us` (issue 14).
+    MarkerLeftImage,
 }
 
 impl FaultReason {
@@ -97,6 +100,7 @@ impl FaultReason {
             FaultReason::IterationLimit => "iteration_limit",
             FaultReason::NoStop => "no_stop",
             FaultReason::AcquireTimeout { .. } => "acquire_timeout",
+            FaultReason::MarkerLeftImage => "marker_left_image",
         }
     }
 }

@@ -12,6 +12,8 @@ use super::mlp::MlpBuildError;
 
 mod run;
 pub use run::{RunMode, RunSettings, ACQUIRE_TIMEOUT_MAX_MS};
+mod reach;
+pub use reach::ReachSettings;
 
 /// Which joint-1 ("plane") network the controller uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -100,6 +102,9 @@ pub struct ControlSettings {
     pub motion_us_per_degree: u64,
     /// Once or track, the track mode's move detection, the Acquire timeout ([`RunSettings`]).
     pub run: RunSettings,
+    /// Visibility during the plane step, the undo of a move that lost a marker, the finish
+    /// (issue 14; keys flat under `[control]`).
+    pub reach: ReachSettings,
 }
 
 impl Default for ControlSettings {
@@ -117,7 +122,7 @@ impl ControlSettings {
     /// took 11 in all); the lab config states its own (tools/deploy/lab.toml).
     pub const PROGRAM: ControlSettings = ControlSettings {
         gain: 0.5,
-        tolerance_px: 5.0,
+        tolerance_px: 1.0,
         done_frames: 3,
         settle_frames: 2,
         zone_thresholds_deg: (-5.0, 5.0),
@@ -132,7 +137,7 @@ impl ControlSettings {
         joint_margin_deg: 5.0,
         start_pose_deg: [0.0, 30.0, 90.0, 0.0, 0.0],
         plane_tolerance_deg: 0.5,
-        plane_step_bound_deg: 5.0,
+        plane_step_bound_deg: 10.0,
         plane_net: PlaneNetVariant::Ratio,
         mj_fields: 5,
         mj_decimals: 1,
@@ -149,6 +154,7 @@ impl ControlSettings {
         motion_base_us: 0,
         motion_us_per_degree: 0,
         run: RunSettings::PROGRAM,
+        reach: ReachSettings::PROGRAM,
     };
 }
 
@@ -361,6 +367,11 @@ impl ControlSettings {
         positive("stop_still_px", self.stop_still_px)?;
         self.check_shortest_motion()?;
         self.run.validate()?;
+        self.reach.validate()?;
+        let res_deg = self.mj_resolution_centideg() as f32 / 100.0;
+        if self.reach.plane_first_step_deg < res_deg {
+            return Err(err("plane_first_step_deg", Problem::BelowResolution));
+        }
         Ok(())
     }
 

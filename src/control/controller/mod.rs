@@ -28,13 +28,30 @@
 //!    - Acquire: the first decision frame sends the start handshake `[SP n\r]ER\r` (a link and
 //!      arm-error check; its reply is waited for like any other). Then, when all three markers
 //!      are seen → Plane.
-//!    - Plane (needs object + fixed mark): θ1* = plane policy (ratio object/fixed, or the
-//!      image variant), clamped into joint 1's window. |θ1* − θ1| ≤ `plane_tolerance_deg` →
-//!      Approach; else `MJ d,0,0,0,0` with d = θ1* − θ1 clamped to ±`plane_step_bound_deg`.
+//!    - Plane (needs object + fixed mark + effector): θ1* = plane policy (ratio object/fixed,
+//!      or the image variant), clamped into joint 1's window. |θ1* − θ1| ≤
+//!      `plane_tolerance_deg` → Approach; else `MJ d,0,0,0,0` with d = θ1* − θ1 clamped to
+//!      ±`plane_step_bound_deg` and shortened so that the effector stays `border_margin_px`
+//!      inside the image ([`super::visibility::PlaneMotion`]: image motion per degree measured
+//!      on the previous joint-1 move; the first at most `plane_first_step_deg`). Shortened
+//!      below 1° (and the effector not on the object): one approach move instead, pulling the
+//!      effector towards the object, then the plane step again.
 //!    - Approach (needs effector + object): e = c_obj − c_g; |e| ≤ `tolerance_px` on
 //!      `done_frames` consecutive decision frames → Done (no motion while counting). Else the
 //!      zone from the dead-reckoned θ1, (du, dv) = gain·e clamped to the policy's range, and
-//!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy.
+//!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy. Within `fine_radius_px`: fine_gain·e,
+//!      corrected by the policy's measured image motion ([`super::finish::FinishModel`]).
+//!    - The object is taken as last seen clear of the effector while the effector's box
+//!      overlaps it (the disc drawn over the cube bites its blob:
+//!      [`super::visibility::ObjectMemory`]).
+//!    - Undo: on the first decision frame after a move, the effector missing (the only marker
+//!      that moves), last seen within 2·`border_margin_px` of the border and the other
+//!      needed markers seen, means that move took it out of the image (missing elsewhere, it
+//!      is occluded: the plain Hold): the exact negation of its re-parsed increments goes out
+//!      (through the guards, an iteration like any move), at most `undo_limit` times per run;
+//!      the next joint-1 step is then at most half as long, the next approach displacement
+//!      halved. Lost again after an undo (or with the undos used up) → Hold, whose timeout is
+//!      Fault(`marker_left_image`).
 //!    - Hold (entered from Plane/Approach when a needed marker is missing): no motion; when the
 //!      marker is seen again, back to the interrupted state on that frame; lost for longer than
 //!      `marker_loss_timeout_us` (from the first frame it was missing) → Fault(`marker_lost`).
@@ -67,17 +84,20 @@ use servo_hal::command::{Command, CommandLine};
 use servo_hal::reply::ErReply;
 use servo_models::ServoModel;
 
-use super::exchange::{Exchange, Phase, StopRule};
-use super::guards::{Guards, Refusal, Released};
-use super::policy::{
-    ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
-};
 use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 use super::track::MoveWatch;
 use super::waiting::{MarkerSet, Waiting};
+use crate::control::exchange::{Exchange, Phase, StopRule};
+use crate::control::guards::{Guards, Refusal, Released};
+use crate::control::policy::{
+    ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
+};
 use crate::perception::{Blob, Features, Marker};
+use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
+
+mod reach;
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
 pub const BATCH_CAPACITY: usize = 128;
@@ -120,6 +140,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     start_batch: Batch,
     /// Track mode and waiting (see the module doc).
     keep: Keep,
+    /// Visibility and undo (issue 14): see [`Reach`].
+    reach: Reach,
 }
 
 /// The controller's state of track mode and of waiting for markers.
@@ -218,6 +240,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             er_line,
             start_batch,
             keep: Keep::default(),
+            reach: Reach::new(settings),
         })
     }
 
@@ -340,6 +363,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
         // Reply handling, reply watchdog and settle frames: the handshake's rules.
         let effector = usable(f.get(Marker::Effector)).map(|b| [b.cx, b.cy]);
+        if effector.is_some() {
+            self.reach.last_effector_px = effector;
+        }
         let rule = StopRule {
             settle_frames: self.settings.settle_frames,
             still_px: self.settings.stop_still_px,
@@ -358,10 +384,18 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
     fn decide(&mut self, f: &Features, tel: &mut Telemetry, batch: &mut Batch) {
         let effector = usable(f.get(Marker::Effector));
-        let object = usable(f.get(Marker::Object));
+        // The object as last seen clear of the effector while the disc covers it.
+        let object_blob = self
+            .reach
+            .object_memory
+            .object(usable(f.get(Marker::Object)), effector);
+        let object = object_blob.as_ref();
         let fixed = usable(f.get(Marker::Fixed));
         if let (Some(g), Some(o)) = (effector, object) {
             tel.error_px = Some([o.cx - g.cx, o.cy - g.cy]);
+        }
+        if self.undo_if_lost(effector, object, fixed, f.t_us, tel, batch) {
+            return;
         }
         // At most Acquire → Plane → Approach → (Done) on one frame; Hold → resume → ...
         for _ in 0..4 {
@@ -393,9 +427,10 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     continue;
                 }
                 State::Plane => {
-                    let (Some(o), Some(m)) = (object, fixed) else {
+                    let (Some(o), Some(m), Some(g)) = (object, fixed, effector) else {
                         return self.enter_hold(State::Plane, f.t_us);
                     };
+                    self.reach.plane_motion.observe([g.cx, g.cy]);
                     let theta = self.guards.theta_deg();
                     let ctx = PlaneContext {
                         ratio: o.area as f32 / m.area as f32,
@@ -424,8 +459,30 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         continue;
                     }
                     let b = self.settings.plane_step_bound_deg;
-                    let d1 = clamp_range(err, (-b, b));
-                    return self.release([d1, 0.0, 0.0, 0.0, 0.0], false, f.t_us, tel, batch);
+                    let want = clamp_range(err, (-b, b));
+                    let d1 = self.reach.plane_motion.allowed_step(
+                        [g.cx, g.cy],
+                        want,
+                        &self.settings.reach,
+                    );
+                    let e = [o.cx - g.cx, o.cy - g.cy];
+                    let far = libm::hypotf(e[0], e[1]) > self.settings.tolerance_px;
+                    if d1.abs() < want.abs().min(MIN_PLANE_STEP_DEG)
+                        && far
+                        && !self.reach.pulled_back
+                    {
+                        // The border is near in the direction joint 1 would take the
+                        // effector: pull it towards the object (inside the image) first.
+                        self.reach.pulled_back = true;
+                        return self.approach_move(g, o, f, tel, batch);
+                    }
+                    self.reach.pulled_back = false;
+                    let requested = [d1, 0.0, 0.0, 0.0, 0.0];
+                    self.release(requested, MoveKind::Plane, f.t_us, tel, batch);
+                    if let Some(sent) = tel.sent_deg {
+                        self.reach.plane_motion.sent([g.cx, g.cy], sent[0]);
+                    }
+                    return;
                 }
                 State::Approach => {
                     let (Some(g), Some(o)) = (effector, object) else {
@@ -440,56 +497,26 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return;
                     }
                     self.done_count = 0;
-                    let theta = self.guards.theta_deg();
-                    let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
-                    let zone = if theta[0] < z_lo {
-                        0
-                    } else if theta[0] > z_hi {
-                        2
-                    } else {
-                        1
-                    };
-                    tel.zone = Some(zone as u8);
-                    let range = self.approach.displacement_range(zone);
-                    let k = self.settings.gain;
-                    let d = [
-                        clamp_range(k * e[0], range[0]),
-                        clamp_range(k * e[1], range[1]),
-                    ];
-                    tel.displacement_px = Some(d);
-                    let ctx = ApproachContext {
-                        zone,
-                        theta_deg: theta,
-                        effector_px: [g.cx, g.cy],
-                        object_px: [o.cx, o.cy],
-                        error_px: e,
-                        displacement_px: d,
-                        last_sent_deg: self.last_sent_approach,
-                        iteration: self.iteration,
-                        seq: f.seq,
-                        t_us: f.t_us,
-                    };
-                    let inc = if d.iter().all(|v| v.is_finite()) {
-                        self.approach.increments(&ctx)
-                    } else {
-                        [f32::NAN; 3]
-                    };
-                    let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
-                    return self.release(requested, true, f.t_us, tel, batch);
+                    return self.approach_move(g, o, f, tel, batch);
                 }
                 State::Hold => {
                     let seen = match self.resume {
-                        State::Plane => object.is_some() && fixed.is_some(),
+                        State::Plane => object.is_some() && fixed.is_some() && effector.is_some(),
                         _ => effector.is_some() && object.is_some(),
                     };
                     if seen {
                         self.state = self.resume;
+                        self.reach.lost_by_move = false;
                         continue;
                     }
                     if f.t_us.saturating_sub(self.hold_since_us)
                         > self.settings.marker_loss_timeout_us
                     {
-                        self.fault(FaultReason::MarkerLost);
+                        self.fault(if self.reach.lost_by_move {
+                            FaultReason::MarkerLeftImage
+                        } else {
+                            FaultReason::MarkerLost
+                        });
                     }
                     return;
                 }
@@ -560,6 +587,68 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.done_count = 0;
     }
 
+    /// One approach move (joints 2..4) towards the object: the zone from the dead-reckoned
+    /// θ1, (du, dv) = gain·e clamped to the policy's range (the finish stage's gain inside
+    /// `fine_radius_px`; halved once per approach move that had to be undone).
+    fn approach_move(
+        &mut self,
+        g: &Blob,
+        o: &Blob,
+        f: &Features,
+        tel: &mut Telemetry,
+        batch: &mut Batch,
+    ) {
+        let e = [o.cx - g.cx, o.cy - g.cy];
+        let theta = self.guards.theta_deg();
+        let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
+        let zone = if theta[0] < z_lo {
+            0
+        } else if theta[0] > z_hi {
+            2
+        } else {
+            1
+        };
+        tel.zone = Some(zone as u8);
+        let range = self.approach.displacement_range(zone);
+        self.reach.finish.observe([g.cx, g.cy]);
+        let r = &self.settings.reach;
+        let fine = libm::hypotf(e[0], e[1]) <= r.fine_radius_px;
+        let k = if fine {
+            r.fine_gain
+        } else {
+            self.settings.gain
+        } * self.reach.approach_scale;
+        let mut d = [k * e[0], k * e[1]];
+        if fine {
+            // What the policy's measured moves say to ask for, to get k·e in the image.
+            d = self.reach.finish.displacement(d);
+        }
+        let d = [clamp_range(d[0], range[0]), clamp_range(d[1], range[1])];
+        tel.displacement_px = Some(d);
+        let ctx = ApproachContext {
+            zone,
+            theta_deg: theta,
+            effector_px: [g.cx, g.cy],
+            object_px: [o.cx, o.cy],
+            error_px: e,
+            displacement_px: d,
+            last_sent_deg: self.last_sent_approach,
+            iteration: self.iteration,
+            seq: f.seq,
+            t_us: f.t_us,
+        };
+        let inc = if d.iter().all(|v| v.is_finite()) {
+            self.approach.increments(&ctx)
+        } else {
+            [f32::NAN; 3]
+        };
+        let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
+        self.release(requested, MoveKind::Approach, f.t_us, tel, batch);
+        if fine && tel.sent_deg.is_some() {
+            self.reach.finish.sent([g.cx, g.cy], d);
+        }
+    }
+
     fn send_start(&mut self, t_us: u64, batch: &mut Batch) {
         if batch.extend_from_slice(&self.start_batch).is_err() {
             batch.clear();
@@ -572,7 +661,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     fn release(
         &mut self,
         requested: [f32; 5],
-        approach: bool,
+        kind: MoveKind,
         t_us: u64,
         tel: &mut Telemetry,
         batch: &mut Batch,
@@ -602,9 +691,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.stalled_decisions = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
-        if approach {
+        if kind == MoveKind::Approach {
             self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
         }
+        self.reach.last_move = Some((sent, kind));
+        if kind != MoveKind::Plane {
+            self.reach.plane_motion.forget_pending();
+        }
+        self.reach.finish.forget_pending();
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);
