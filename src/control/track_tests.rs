@@ -194,3 +194,34 @@ fn track_mode_and_a_zero_timeout_wait_for_ever() {
         assert_eq!(k.tel().track.waiting, None);
     }
 }
+
+#[test]
+fn a_cube_that_moves_a_little_under_the_disc_is_seen_to_move() {
+    // After the convergence the disc's box overlaps the cube's, so the approach takes the
+    // cube as last seen clear of it. Watch must compare the cube as seen: a 6 px move that
+    // keeps the boxes overlapping is a move, and the replan forgets the stale clear sighting.
+    let s = track(10);
+    let mut k = fake(&s);
+    to_first_convergence(&mut k);
+    assert_eq!(k.tel().state, State::Watch);
+    let at = Some((339.0, 181.0));
+    let nudged = Some((346.0, 180.0));
+    let mut sent = None;
+    for i in 0..6 {
+        let out = k.frame(at, nudged, FIX, None);
+        if !out.is_empty() {
+            sent = Some((i, out));
+            break;
+        }
+    }
+    let (i, line) = sent.expect("the nudged cube is planned for");
+    assert!(i <= 3, "planned on frame {i}");
+    assert!(line.starts_with("MJ "), "{line:?}");
+    assert_eq!(k.tel().track.replans, 1);
+    // The move goes towards where the cube is now (+u), not where it was seen clear.
+    assert!(
+        k.tel().error_px.expect("error")[0] > 5.0,
+        "{:?}",
+        k.tel().error_px
+    );
+}

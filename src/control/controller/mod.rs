@@ -94,6 +94,7 @@ use crate::control::guards::{Guards, Refusal, Released};
 use crate::control::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
+use crate::control::visibility::ObjectMemory;
 use crate::perception::{Blob, Features, Marker};
 use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
 
@@ -384,11 +385,11 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
     fn decide(&mut self, f: &Features, tel: &mut Telemetry, batch: &mut Batch) {
         let effector = usable(f.get(Marker::Effector));
+        // As seen: what Watch compares (a cube that moves a little under the disc changes
+        // its seen centroid, never the remembered one).
+        let seen_object = usable(f.get(Marker::Object));
         // The object as last seen clear of the effector while the disc covers it.
-        let object_blob = self
-            .reach
-            .object_memory
-            .object(usable(f.get(Marker::Object)), effector);
+        let object_blob = self.reach.object_memory.object(seen_object, effector);
         let object = object_blob.as_ref();
         let fixed = usable(f.get(Marker::Fixed));
         if let (Some(g), Some(o)) = (effector, object) {
@@ -420,7 +421,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     return;
                 }
                 State::Watch => {
-                    let seen = self.watch_frame([effector, object, fixed], f.t_us, tel);
+                    let seen = self.watch_frame([effector, seen_object, fixed], f.t_us, tel);
                     if !seen {
                         return;
                     }
@@ -492,7 +493,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px {
                         self.done_count = self.done_count.saturating_add(1);
                         if self.done_count >= self.settings.done_frames {
-                            self.converged([o.cx, o.cy]);
+                            let at = seen_object.unwrap_or(o);
+                            self.converged([at.cx, at.cy]);
                         }
                         return;
                     }
@@ -572,6 +574,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             return false;
         }
         self.keep.replans = self.keep.replans.saturating_add(1);
+        // The object moved: where it was last seen clear of the effector is stale.
+        self.reach.object_memory = ObjectMemory::default();
         self.keep.episode_start = self.iteration;
         self.keep.waiting_since_us = None;
         self.stalled_decisions = 0;
