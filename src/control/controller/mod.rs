@@ -87,17 +87,16 @@ use servo_models::ServoModel;
 use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
-use super::track::MoveWatch;
-use super::waiting::{MarkerSet, Waiting};
 use crate::control::exchange::{Exchange, Phase, StopRule};
 use crate::control::guards::{Guards, Refusal, Released};
 use crate::control::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
-use crate::control::visibility::ObjectMemory;
 use crate::perception::{Blob, Features, Marker};
+use keep::Keep;
 use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
 
+mod keep;
 mod reach;
 
 /// Capacity of one step's batch (an MJ line is at most 52 bytes, ER 3, SP 6).
@@ -143,18 +142,6 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     keep: Keep,
     /// Visibility and undo (issue 14): see [`Reach`].
     reach: Reach,
-}
-
-/// The controller's state of track mode and of waiting for markers.
-#[derive(Clone, Copy, Debug, Default)]
-struct Keep {
-    convergences: u32,
-    replans: u32,
-    /// `iteration` when the current episode began (0, or at the last replan).
-    episode_start: u32,
-    watch: MoveWatch,
-    /// The current wait for missing markers began on this frame (Acquire or Watch).
-    waiting_since_us: Option<u64>,
 }
 
 impl Controller<LearnedApproach, LearnedPlane> {
@@ -525,63 +512,6 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                 State::Done | State::Fault => return,
             }
         }
-    }
-
-    /// Approach converged with the object at `object_px`: Done (once), or Watch (track).
-    fn converged(&mut self, object_px: [f32; 2]) {
-        self.keep.convergences = self.keep.convergences.saturating_add(1);
-        match self.settings.run.mode {
-            RunMode::Once => self.state = State::Done,
-            RunMode::Track => {
-                self.state = State::Watch;
-                self.keep.watch.arm(object_px);
-                self.keep.waiting_since_us = None;
-            }
-        }
-    }
-
-    /// Records the markers of `seen` that are missing as this frame's wait (none: the wait
-    /// ends) and returns them.
-    fn report_waiting(
-        &mut self,
-        seen: [Option<&Blob>; 3],
-        t_us: u64,
-        tel: &mut Telemetry,
-    ) -> MarkerSet {
-        let mut missing = MarkerSet::EMPTY;
-        for (m, b) in crate::perception::MARKERS.into_iter().zip(seen) {
-            if b.is_none() {
-                missing = missing.with(m);
-            }
-        }
-        if missing.is_empty() {
-            self.keep.waiting_since_us = None;
-        } else {
-            let since_us = *self.keep.waiting_since_us.get_or_insert(t_us);
-            tel.track.waiting = Some(Waiting { missing, since_us });
-        }
-        missing
-    }
-
-    /// One Watch decision frame: true when the object moved and the controller plans again
-    /// (the state is then Plane, to decide on this same frame).
-    fn watch_frame(&mut self, seen: [Option<&Blob>; 3], t_us: u64, tel: &mut Telemetry) -> bool {
-        self.report_waiting(seen, t_us, tel);
-        let object = seen[Marker::Object as usize].map(|o| [o.cx, o.cy]);
-        let observed = self.keep.watch.observe(object, &self.settings.run);
-        tel.track.moved_px = observed.moved_px;
-        if !observed.replan {
-            return false;
-        }
-        self.keep.replans = self.keep.replans.saturating_add(1);
-        // The object moved: where it was last seen clear of the effector is stale.
-        self.reach.object_memory = ObjectMemory::default();
-        self.keep.episode_start = self.iteration;
-        self.keep.waiting_since_us = None;
-        self.stalled_decisions = 0;
-        self.done_count = 0;
-        self.state = State::Plane;
-        true
     }
 
     fn enter_hold(&mut self, from: State, t_us: u64) {

@@ -1,0 +1,140 @@
+//! The `[control]` section: [`ControlConfig`] mirrors the core's `ControlSettings` key for key
+//! (flat, as the file writes them), with its defaults taken from the core's.
+//! Never: validates a value; the core's `ControlSettings::validate` does, naming the key.
+use std::prelude::rust_2021::*;
+
+use super::as_written;
+use crate::control::ControlSettings;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlaneNetConfig {
+    #[default]
+    Ratio,
+    Image,
+}
+
+/// Mirrors [`ControlSettings`] key for key, so that the core's errors (`control.<field>`)
+/// name the key of this file. Joint limits are optional here only so that hardware mode can
+/// insist on them being written.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    #[serde(serialize_with = "as_written")]
+    pub gain: f32,
+    #[serde(serialize_with = "as_written")]
+    pub tolerance_px: f32,
+    pub done_frames: u16,
+    pub settle_frames: u16,
+    #[serde(serialize_with = "as_written")]
+    pub zone_thresholds_deg: [f32; 2],
+    #[serde(serialize_with = "as_written")]
+    pub step_bound_deg: [f32; 5],
+    /// `[[min, max]; 5]` for W, S, E, P, R in degrees. Required with a real arm.
+    #[serde(serialize_with = "as_written")]
+    pub joint_limits_deg: Option<[[f32; 2]; 5]>,
+    #[serde(serialize_with = "as_written")]
+    pub joint_margin_deg: f32,
+    #[serde(serialize_with = "as_written")]
+    pub start_pose_deg: [f32; 5],
+    #[serde(serialize_with = "as_written")]
+    pub plane_tolerance_deg: f32,
+    #[serde(serialize_with = "as_written")]
+    pub plane_step_bound_deg: f32,
+    pub plane_net: PlaneNetConfig,
+    pub mj_fields: u8,
+    /// Fraction digits of MJ's angles: 0 (1°), 1 (0.1°) or 2 (0.01°), the controller's
+    /// resolution (RV-M1: 0.1°; the E3J's is unconfirmed).
+    pub mj_decimals: u8,
+    pub speed: Option<u8>,
+    pub frame_timeout_us: u64,
+    pub reply_timeout_base_us: u64,
+    pub reply_timeout_per_degree_us: u64,
+    pub marker_loss_timeout_us: u64,
+    pub max_iterations: u32,
+    /// The image must agree a move ended: effector still within this (px) ...
+    #[serde(serialize_with = "as_written")]
+    pub stop_still_px: f32,
+    /// ... on this many frames in a row (0: trust ER alone).
+    pub stop_still_frames: u16,
+    /// Shortest move time: this (µs) plus `motion_us_per_degree` per degree of the largest
+    /// increment, at the configured speed (both 0 = not used).
+    pub motion_base_us: u64,
+    pub motion_us_per_degree: u64,
+    /// `once` (Done ends the run) or `track` (keep servoing until SIGTERM; issue 14).
+    pub mode: RunModeConfig,
+    /// Track mode: the object moved when its centroid is this far (px) from where it was at
+    /// the convergence ...
+    #[serde(serialize_with = "as_written")]
+    pub track_move_px: f32,
+    /// ... on this many frames in a row, at rest (each within `track_still_px` of the last).
+    pub track_move_frames: u16,
+    #[serde(serialize_with = "as_written")]
+    pub track_still_px: f32,
+    /// Once mode: Fault `acquire_timeout` after waiting this long (ms of frame time) for a
+    /// marker never seen; 0 = wait forever.
+    pub acquire_timeout_ms: u64,
+    // Reaching a cube anywhere in view (issue 14): `ReachSettings` key for key (the image size
+    // comes from [camera]).
+    #[serde(serialize_with = "as_written")]
+    pub border_margin_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub plane_first_step_deg: f32,
+    pub undo_limit: u8,
+    #[serde(serialize_with = "as_written")]
+    pub fine_radius_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub fine_gain: f32,
+}
+
+/// `control.mode`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunModeConfig {
+    #[default]
+    Once,
+    Track,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        let d = ControlSettings::default();
+        ControlConfig {
+            gain: d.gain,
+            tolerance_px: d.tolerance_px,
+            done_frames: d.done_frames,
+            settle_frames: d.settle_frames,
+            zone_thresholds_deg: [d.zone_thresholds_deg.0, d.zone_thresholds_deg.1],
+            step_bound_deg: d.step_bound_deg,
+            joint_limits_deg: None,
+            joint_margin_deg: d.joint_margin_deg,
+            start_pose_deg: d.start_pose_deg,
+            plane_tolerance_deg: d.plane_tolerance_deg,
+            plane_step_bound_deg: d.plane_step_bound_deg,
+            plane_net: PlaneNetConfig::Ratio,
+            mj_fields: d.mj_fields,
+            mj_decimals: d.mj_decimals,
+            speed: d.speed,
+            frame_timeout_us: d.frame_timeout_us,
+            reply_timeout_base_us: d.reply_timeout.base_us,
+            reply_timeout_per_degree_us: d.reply_timeout.per_degree_us,
+            marker_loss_timeout_us: d.marker_loss_timeout_us,
+            max_iterations: d.max_iterations,
+            stop_still_px: d.stop_still_px,
+            stop_still_frames: d.stop_still_frames,
+            motion_base_us: d.motion_base_us,
+            motion_us_per_degree: d.motion_us_per_degree,
+            mode: RunModeConfig::Once,
+            track_move_px: d.run.track_move_px,
+            track_move_frames: d.run.track_move_frames,
+            track_still_px: d.run.track_still_px,
+            acquire_timeout_ms: d.run.acquire_timeout_ms,
+            border_margin_px: d.reach.border_margin_px,
+            plane_first_step_deg: d.reach.plane_first_step_deg,
+            undo_limit: d.reach.undo_limit,
+            fine_radius_px: d.reach.fine_radius_px,
+            fine_gain: d.reach.fine_gain,
+        }
+    }
+}
