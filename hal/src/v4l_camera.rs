@@ -235,6 +235,18 @@ pub struct V4lCamera {
     width: u16,
     height: u16,
     controls: Vec<ControlOutcome>,
+    /// The last good frame, lent again by [`V4lCamera::last_frame`] (the recorder's copy after
+    /// the serial write); `None` from the start of every `next_frame` until it succeeds.
+    last: Option<HeldFrame>,
+}
+
+/// Where the last good frame lies: inside the buffer the stream holds dequeued.
+#[derive(Clone, Copy, Debug)]
+struct HeldFrame {
+    seq: u32,
+    t_us: u64,
+    data: *const u8,
+    len: usize,
 }
 
 impl core::fmt::Debug for V4lCamera {
@@ -389,6 +401,29 @@ impl V4lCamera {
             width: settings.width,
             height: settings.height,
             controls,
+            last: None,
+        })
+    }
+
+    /// The frame the last `next_frame` returned, lent again until the next `next_frame` (or
+    /// `close`): the buffer stays dequeued, so the driver does not write into it. `None` before
+    /// the first good frame and after a failed `next_frame`.
+    pub fn last_frame(&self) -> Option<Frame<'_>> {
+        let held = self.last?;
+        // SAFETY: `held.data..+len` lies in the mmap arena owned by `self.stream`, in the buffer
+        // the v4l crate's stream dequeued last and holds until its next `next()` (which
+        // re-queues it) or until the stream is stopped; both need `&mut self` (`next_frame`,
+        // `close`/drop, which clear `last` first), and the frame returned here borrows `self`,
+        // so no such call can run while it lives. The arena's mapping lives as long as the
+        // stream (ManuallyDrop, dropped only in `stop_and_release`).
+        let data = unsafe { core::slice::from_raw_parts(held.data, held.len) };
+        Some(Frame {
+            seq: held.seq,
+            t_us: held.t_us,
+            width: self.width,
+            height: self.height,
+            format: PixelFormat::Yuyv,
+            data,
         })
     }
 
@@ -410,6 +445,7 @@ impl V4lCamera {
     }
 
     fn stop_and_release(&mut self) -> Result<(), V4lError> {
+        self.last = None;
         if self.closed {
             return Ok(());
         }
@@ -532,6 +568,8 @@ impl FrameSource for V4lCamera {
     }
 
     fn next_frame(&mut self, timeout_us: u32) -> Result<Frame<'_>, V4lError> {
+        // The held buffer is re-queued by the stream's `next` below.
+        self.last = None;
         if self.closed {
             return Err(self.stream_err(io::Error::new(
                 io::ErrorKind::NotConnected,
@@ -593,13 +631,20 @@ impl FrameSource for V4lCamera {
             .unwrap_or(0)
             .saturating_mul(1_000_000)
             .saturating_add(u64::try_from(ts.usec).unwrap_or(0));
+        let data = &bytes[..used];
+        self.last = Some(HeldFrame {
+            seq: meta.sequence,
+            t_us,
+            data: data.as_ptr(),
+            len: data.len(),
+        });
         Ok(Frame {
             seq: meta.sequence,
             t_us,
             width,
             height,
             format: PixelFormat::Yuyv,
-            data: &bytes[..used],
+            data,
         })
     }
 }

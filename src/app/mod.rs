@@ -157,14 +157,25 @@ pub fn run(cli: Cli) -> ExitCode {
         },
     );
     let summary = std::thread::scope(|s| {
-        let logger = s.spawn(|| match sinks {
-            Some(sinks) => logger::drain(sinks, consumer, &done),
-            None => Ok(()),
+        let rt = &cfg.realtime;
+        let logger = s.spawn(|| {
+            for w in realtime::background(rt) {
+                eprintln!("servo: warning: logger: {w}");
+            }
+            match sinks {
+                Some(sinks) => logger::drain(sinks, consumer, &done),
+                None => Ok(()),
+            }
         });
         let logger_thread = logger.thread().clone();
         let wake = move || logger_thread.unpark();
         let writer = match (record_writer, record_sink.take()) {
-            (Some(w), Some(sink)) => Some(s.spawn(|| recorder::drain(w, sink, &record_done))),
+            (Some(w), Some(sink)) => Some(s.spawn(|| {
+                for warning in realtime::background(rt) {
+                    eprintln!("servo: warning: recorder: {warning}");
+                }
+                recorder::drain(w, sink, &record_done)
+            })),
             _ => None,
         };
         let writer_thread = writer.as_ref().map(|w| w.thread().clone());

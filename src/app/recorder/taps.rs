@@ -23,10 +23,9 @@ impl RetainsFrame for Camera {
     fn retained(&self) -> Option<Frame<'_>> {
         match self {
             Camera::Sim(c) => c.last_frame(),
-            // The v4l crate's mmap stream does not lend a dequeued buffer twice: frames of a
-            // V4L2 camera are not recorded (features are; see `record.frames`).
+            // The buffer the stream holds dequeued until the next frame.
             #[cfg(feature = "v4l")]
-            Camera::V4l(_) => None,
+            Camera::V4l(c) => c.last_frame(),
         }
     }
 }
