@@ -19,12 +19,51 @@ use std::fmt::Write as _;
 const THESIS_A_ERROR: (u32, [f32; 2]) = (11, [11.0, -18.0]);
 const THESIS_B_ERROR: (u32, [f32; 2]) = (16, [14.0, 0.0]);
 
-fn opt(v: Option<f64>, digits: usize) -> String {
+/// A table cell: `v` at `digits`, `∞`, or `—` when there is none.
+pub(super) fn opt(v: Option<f64>, digits: usize) -> String {
     match v {
         Some(x) if x.is_finite() => format!("{x:.digits$}"),
         Some(_) => "∞".into(),
         None => "—".into(),
     }
+}
+
+/// Converged episodes in percent of all (0 when there were none).
+pub(super) fn percent(m: &Summary) -> f64 {
+    if m.episodes > 0 {
+        100.0 * m.converged as f64 / m.episodes as f64
+    } else {
+        0.0
+    }
+}
+
+/// The "not converged, by reason" cell.
+pub(super) fn reasons(m: &Summary) -> String {
+    if m.failures.is_empty() {
+        "—".to_string()
+    } else {
+        m.failures
+            .iter()
+            .map(|(w, n)| format!("{w} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// The markdown's command sentence: `servo-tools eval {flags}` and the controllers and
+/// limits it ran with.
+pub(super) fn command_sentence(flags: &str, names: &[ControllerName], args: &Args) -> String {
+    format!(
+        "Command: `servo-tools eval {flags}` (controllers: {}; at most {} iterations; step \
+         bound {} deg).\n",
+        names
+            .iter()
+            .map(|n| n.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        args.max_iterations,
+        args.step_bound_deg
+    )
 }
 
 fn uv(e: Option<[f32; 2]>) -> String {
@@ -46,24 +85,12 @@ pub fn markdown(
         "### Closed-loop evaluation: {} random episodes, seed {}\n",
         args.episodes, args.seed
     );
-    let _ = writeln!(
-        s,
-        "Command: `servo-tools eval --episodes {} --seed {}{}` (controllers: {}; at most {} \
-         iterations; step bound {} deg).\n",
-        args.episodes,
-        args.seed,
-        match args.camera_habits {
-            super::CameraCondition::Ideal => String::new(),
-            c => format!(" --camera-habits {}", c.as_str()),
-        },
-        names
-            .iter()
-            .map(|n| n.as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-        args.max_iterations,
-        args.step_bound_deg
-    );
+    let habits = match args.camera_habits {
+        super::CameraCondition::Ideal => String::new(),
+        c => format!(" --camera-habits {}", c.as_str()),
+    };
+    let flags = format!("--episodes {} --seed {}{habits}", args.episodes, args.seed);
+    let _ = writeln!(s, "{}", command_sentence(&flags, names, args));
     let _ = writeln!(
         s,
         "| controller | success | iterations median | iterations p90 | final \\|e\\| median (px) \
@@ -73,26 +100,14 @@ pub fn markdown(
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for m in summaries {
-        let reasons = if m.failures.is_empty() {
-            "—".to_string()
-        } else {
-            m.failures
-                .iter()
-                .map(|(w, n)| format!("{w} {n}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+        let reasons = reasons(m);
         let _ = writeln!(
             s,
             "| {} | {}/{} ({:.1} %) | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} |",
             m.name.as_str(),
             m.converged,
             m.episodes,
-            if m.episodes > 0 {
-                100.0 * m.converged as f64 / m.episodes as f64
-            } else {
-                0.0
-            },
+            percent(m),
             opt(m.iterations_median, 0),
             opt(m.iterations_p90, 0),
             opt(m.error_median, 1),

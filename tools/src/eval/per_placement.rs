@@ -9,11 +9,11 @@
 //! evaluates a placement with anything learned through another camera.
 
 use super::distribution::DISTRIBUTION as EPISODES;
-use super::formats::csv;
+use super::formats::{command_sentence, csv, opt, percent, reasons};
 use super::placements::{camera_toml, draw, read_camera_file, Placement, DISTRIBUTION};
 use super::relearn::{relearn, Relearned};
 use super::running::{resources_for, run_set, Plan, RunSet};
-use super::summary::{summarise, Summary};
+use super::summary::summarise;
 use super::Args;
 use crate::controllers;
 use crate::episode::EpisodeResult;
@@ -162,34 +162,6 @@ fn describe(p: &Placement) -> String {
     }
 }
 
-fn opt(v: Option<f64>, digits: usize) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x:.digits$}"),
-        Some(_) => "∞".into(),
-        None => "—".into(),
-    }
-}
-
-fn percent(m: &Summary) -> f64 {
-    if m.episodes > 0 {
-        100.0 * m.converged as f64 / m.episodes as f64
-    } else {
-        0.0
-    }
-}
-
-fn reasons(m: &Summary) -> String {
-    if m.failures.is_empty() {
-        "—".to_string()
-    } else {
-        m.failures
-            .iter()
-            .map(|(w, n)| format!("{w} {n}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-}
-
 /// The target of issue 14 for the learned controllers on every placement.
 const TARGET_PERCENT: f64 = 98.0;
 
@@ -209,23 +181,13 @@ fn markdown(args: &Args, plan: &Plan, outcomes: &[Outcome]) -> String {
         Some(p) => format!("--camera {}", p.display()),
         None => format!("--cameras {} --seed {}", outcomes.len(), args.seed),
     };
-    let _ = writeln!(
-        s,
-        "Command: `servo-tools eval {command}{}` (controllers: {}; at most {} iterations; step \
-         bound {} deg).\n",
-        if args.episodes == 100 {
-            String::new()
-        } else {
-            format!(" --episodes {}", args.episodes)
-        },
-        names
-            .iter()
-            .map(|n| n.as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-        args.max_iterations,
-        args.step_bound_deg
-    );
+    let episodes = if args.episodes == 100 {
+        String::new()
+    } else {
+        format!(" --episodes {}", args.episodes)
+    };
+    let flags = format!("{command}{episodes}");
+    let _ = writeln!(s, "{}", command_sentence(&flags, names, args));
     let _ = writeln!(
         s,
         "Re-learned for each placement: the default model's babbling protocol re-collected \
