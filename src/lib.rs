@@ -19,6 +19,9 @@ extern crate std;
 #[cfg(feature = "std")]
 pub mod config;
 pub mod control;
+// The console feed a running `servo` publishes for `servo-tools console` (std: sockets, JSON).
+#[cfg(feature = "std")]
+pub mod feed;
 pub mod perception;
 // The recording format of `servo --record` / `servo-tools replay` (std: files, JSON, LZ4).
 #[cfg(feature = "std")]
