@@ -110,7 +110,7 @@ impl SerialSettings {
     pub fn validate(&self) -> Result<(), SerialError> {
         let bad = |key: &'static str, reason: String| {
             Err(SerialError::Settings {
-                path: self.path.clone(),
+                path: Arc::from(self.path.as_str()),
                 key,
                 reason,
             })
@@ -145,26 +145,26 @@ impl SerialSettings {
 pub enum SerialError {
     /// A settings value is unusable.
     Settings {
-        path: String,
+        path: Arc<str>,
         key: &'static str,
         reason: String,
     },
     /// The port could not be opened or configured.
     Open {
-        path: String,
+        path: Arc<str>,
         source: serialport::Error,
     },
     /// A read or write failed.
     Io {
-        path: String,
+        path: Arc<str>,
         op: &'static str,
         source: io::Error,
     },
     /// The other end went away (hang-up, cable unplugged, PTY master closed).
-    Disconnected { path: String },
+    Disconnected { path: Arc<str> },
     /// `write_all` could not hand every byte to the port in time.
     WriteTimeout {
-        path: String,
+        path: Arc<str>,
         written: usize,
         total: usize,
     },
@@ -209,7 +209,9 @@ impl std::error::Error for SerialError {
 #[derive(Debug)]
 pub struct SerialLink {
     port: TTYPort,
-    path: String,
+    /// Shared, not owned: an error names the port by cloning this, and the link's errors
+    /// are made on the per-frame path (a cable unplugged mid-run), which must not allocate.
+    path: Arc<str>,
     write_timeout: Duration,
     tx: TxCounter,
     stale: StaleInput,
@@ -268,12 +270,12 @@ impl SerialLink {
             .timeout(write_timeout)
             .open_native()
             .map_err(|source| SerialError::Open {
-                path: settings.path.clone(),
+                path: Arc::from(settings.path.as_str()),
                 source,
             })?;
         let mut link = SerialLink {
             port,
-            path: settings.path.clone(),
+            path: Arc::from(settings.path.as_str()),
             write_timeout,
             tx: TxCounter::new(),
             stale: StaleInput::default(),

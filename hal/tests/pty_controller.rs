@@ -306,7 +306,7 @@ fn serial_link_talks_to_the_rig_and_sees_the_unplug() {
     server.unplug().expect("unplug");
     assert!(!server.is_running());
     match link.read_timeout(&mut buf, 2_000_000) {
-        Err(SerialError::Disconnected { path }) => assert_eq!(path, settings.path),
+        Err(SerialError::Disconnected { path }) => assert_eq!(&*path, settings.path),
         other => panic!("expected a disconnect, got {other:?}"),
     }
 }

@@ -192,15 +192,11 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         (true, None) => Some(FaultAt::After(result.frames())),
     };
 
-    // Invariant 6. The one exception: when the binary ends the loop on an I/O error, the
-    // error value it is handed was built (e.g. `SerialError::Disconnected` clones the port's
-    // path) before the loop stops counting — one allocation on the way out, not per frame.
-    let allowed = match fault_frame {
-        Some(FaultAt::After(_)) => 1,
-        _ => 0,
-    };
+    // Invariant 6, on every run, the faulted ones too: a link's error (a cable unplugged
+    // mid-run) is made on the per-frame path, so building it must not allocate either
+    // (`SerialError` shares the port's path instead of cloning a String).
     ctx.check(
-        allocations <= allowed,
+        allocations == 0,
         &format!("invariant 6: the per-frame loop allocated {allocations} times"),
     );
 
