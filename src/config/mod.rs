@@ -19,7 +19,7 @@ use crate::perception::{Connectivity, PerceptionSettings, YuvRange};
 use crate::runner::{BadFrameLimit, CameraLimits, MAX_BAD_FRAME_WINDOW};
 use serde::{Deserialize, Serialize};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
-use servo_hal::sim::config::RigConfig;
+use servo_hal::sim::config::{ConfigError as RigConfigError, RigConfig};
 
 mod camera_controls;
 mod control;
@@ -400,10 +400,11 @@ impl Config {
                 None => format!("markers.{field}: {}", e.problem),
             }
         })?;
-        self.sim
-            .rig
-            .validate()
-            .map_err(|e| format!("sim.rig.{e}"))?;
+        self.sim.rig.validate().map_err(|e| match e {
+            // The rig's own messages say "rig config: `key` …": here the key is under sim.rig.
+            RigConfigError::Invalid { key, problem } => format!("sim.rig.{key}: {problem}"),
+            RigConfigError::Parse { message } => format!("sim.rig: {}", message.trim_end()),
+        })?;
         if self.serial.origin_on_start && self.serial.start_position.is_none() {
             return Err("serial.origin_on_start: after NT the arm is at its nest pose, not at control.start_pose_deg: set serial.start_position to a position taught at the start pose".into());
         }

@@ -111,5 +111,17 @@ fn track_mode_and_acquire_keys_are_read_and_bad_values_named() {
         Err(e) => e.0,
         Ok(c) => c.check().unwrap_err(),
     };
-    assert!(e.contains("scene_events[0].to_frame"), "{e}");
+    assert!(e.contains("sim.rig.scene_events[0].to_frame"), "{e}");
+}
+
+#[test]
+fn a_bad_rig_value_is_named_by_its_full_key() {
+    let e = parse("[sim.rig.camera]\nfx = -5\n", "t.toml")
+        .map_err(|e| e.0)
+        .and_then(|c| c.check().map(|_| ()))
+        .unwrap_err();
+    assert_eq!(
+        e,
+        "config t.toml: sim.rig.camera.fx: must be a finite number > 0, got -5"
+    );
 }
