@@ -43,6 +43,10 @@ pub struct Cli {
     /// `record.frames`) and every byte written to DIR/run.srec, for `servo-tools replay DIR`.
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
+    /// Publish the run (the latest frame at `console.rate_hz`, the controller's state, the
+    /// iterations) on the Unix socket SOCKET for `servo-tools console` (sets `console.socket`).
+    #[arg(long, value_name = "SOCKET")]
+    pub console: Option<PathBuf>,
     /// Built-in rig: run as fast as possible instead of at the simulated frame rate.
     #[arg(long)]
     pub fast: bool,

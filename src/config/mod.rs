@@ -22,11 +22,14 @@ use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::RigConfig;
 
 mod camera_controls;
+// [console] (issue 13)
+mod console;
 mod control;
 mod markers;
 // [record] (issue 15)
 mod record;
 pub use camera_controls::CameraControlsConfig;
+pub use console::ConsoleConfig;
 pub use control::{ControlConfig, PlaneNetConfig, RunModeConfig};
 pub use markers::{ConnectivityConfig, MarkerConfig, MarkersConfig};
 pub use record::RecordConfig;
@@ -55,6 +58,8 @@ pub struct Config {
     pub safety: SafetyConfig,
     /// `[record]`: `servo --record DIR` (issue 15).
     pub record: RecordConfig,
+    /// `[console]`: `servo --console SOCKET` (issue 13).
+    pub console: ConsoleConfig,
 }
 
 /// `[safety]`: what keeps the arm from moving unattended after a fault.
@@ -308,6 +313,7 @@ impl Config {
     /// validation, whose field names are this file's keys).
     pub fn check(&self) -> Result<(), String> {
         self.record.check()?;
+        self.console.check()?;
         let hardware = self.camera.backend == CameraBackend::V4l;
         if hardware && self.control.joint_limits_deg.is_none() {
             return Err("control.joint_limits_deg: required with a real arm (camera.backend = \"v4l\"): write the installation's own limits".into());
