@@ -3,7 +3,8 @@
 //! Owns: what only the Linux program adds to `servo::runner` — pacing the built-in rig's
 //! frames to their timestamps, the capture-to-write latency clock ([`super::latency`]), one
 //! telemetry record per frame pushed to the logger's wait-free queue, the systemd watchdog
-//! ping, the stop request (SIGINT/SIGTERM) and the allocation counter around the loop.
+//! ping, the stop request (SIGINT/SIGTERM), the allocation counter around the loop, and the
+//! hand-over of frames to the recorder and to the console publisher after the step's write.
 //! Never: allocates on the per-frame path (measured by the counting allocator: see
 //! `alloc_count`), sends anything itself (the runner writes what the controller released), or
 //! formats the failure text before the loop has ended.
@@ -15,6 +16,7 @@ use servo::runner::{CameraCounts, Edges, Release, RunResult, Runner, Step};
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 
 use super::alloc_count;
+use super::console_feed;
 use super::latency::{Latency, LatencySummary};
 use super::logger::{Record, QUEUE_LEN};
 use super::notify::SystemdNotifier;
@@ -48,12 +50,14 @@ pub struct LoopOptions {
 
 /// Where the loop's records and liveness go: the logger's queue (and how to wake it) and
 /// systemd's watchdog.
-pub struct Outlets<'a, 'q> {
+pub struct Outlets<'a, 'q, 'c> {
     pub records: &'a mut Producer<'q, Record, QUEUE_LEN>,
     pub wake_logger: &'a dyn Fn(),
     pub notifier: &'a mut SystemdNotifier,
     /// `--record`: the recorder's loop side and how to wake its writer.
     pub recorder: Option<(&'a mut LoopSide<'q>, &'a dyn Fn())>,
+    /// `[console]`: the publisher's frame hand-over (the publisher is on the logger thread).
+    pub console: Option<&'a mut console_feed::LoopSide<'c>>,
 }
 
 /// The firmware's edges inside the runner's frame sequence.
@@ -97,7 +101,7 @@ impl Edges for FirmwareEdges {
 pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
     runner: &mut Runner<'_, TapCamera<F>, TapLink<L>>,
     latency: Latency,
-    outlets: Outlets<'_, '_>,
+    outlets: Outlets<'_, '_, '_>,
     options: &LoopOptions,
 ) -> Summary {
     let Outlets {
@@ -105,6 +109,7 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
         wake_logger,
         notifier,
         mut recorder,
+        mut console,
     } = outlets;
     let mut edges = FirmwareEdges {
         pace_to_frame_time: options.pace_to_frame_time,
@@ -142,10 +147,18 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
             }
             Step::Ended(_) => (None, true),
         };
+        let framed = features.is_some();
         // After the step's write: the recorder's copy costs the latency clock nothing.
         if let Some((rec, wake)) = recorder.as_mut() {
             rec.after_step(runner, features, stop_asked, edges.last_release.take());
             wake();
+        }
+        // The same frame for the console, also after the write; nobody connected costs one
+        // atomic load.
+        if let (Some(feed), true) = (console.as_mut(), framed) {
+            if feed.offer(|| runner.seams().camera().retained()) {
+                wake_logger();
+            }
         }
         if ended {
             break;

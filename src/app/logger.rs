@@ -5,7 +5,8 @@
 //! with, on the same stdout, what the run waits for once a second of frame time and track
 //! mode's convergences and replans ([`TrackLines`]),
 //! JSON lines (one per frame), and the transcript of every byte written to the serial link
-//! (one command per line).
+//! (one command per line). An [`Observer`] (the console's publisher) sees every record on
+//! this thread too.
 //! Never: runs on the loop thread, or blocks the loop (the queue is wait-free; a full queue
 //! is counted by the loop, not waited for).
 use std::fs::File;
@@ -257,22 +258,42 @@ impl TrackLines {
     }
 }
 
+/// What else runs on the logger thread, with every record (the console's publisher): it must
+/// not block (the logger's lines would wait).
+pub trait Observer {
+    fn record(&mut self, r: &Record);
+    /// After the records of a pass.
+    fn after_records(&mut self);
+    /// The loop has ended and every record was drained.
+    fn finish(&mut self);
+}
+
 /// The logger thread's body: drain until `done` is set and the queue is empty.
 pub fn drain(
     mut sinks: Sinks,
     mut queue: Consumer<'_, Record, QUEUE_LEN>,
     done: &AtomicBool,
+    mut observer: Option<&mut dyn Observer>,
 ) -> io::Result<()> {
     loop {
         let mut wrote = false;
         while let Some(r) = queue.dequeue() {
             sinks.write(&r)?;
+            if let Some(o) = observer.as_deref_mut() {
+                o.record(&r);
+            }
             wrote = true;
         }
         if wrote {
             sinks.flush()?;
         }
+        if let Some(o) = observer.as_deref_mut() {
+            o.after_records();
+        }
         if done.load(Ordering::Acquire) && !queue.ready() {
+            if let Some(o) = observer {
+                o.finish();
+            }
             return sinks.flush();
         }
         // Woken by the loop's unpark after each push; the timeout only bounds a lost wake-up.

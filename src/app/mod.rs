@@ -6,6 +6,7 @@
 //! Never: sends a byte to the arm before every check has passed.
 pub mod alloc_count;
 pub mod camera;
+pub mod console_feed;
 pub mod episode;
 pub mod latch;
 pub mod latency;
@@ -19,6 +20,7 @@ pub mod workbench;
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 use crate::Cli;
 use episode::{LoopOptions, Summary};
@@ -75,6 +77,20 @@ pub fn run(cli: Cli) -> ExitCode {
             eprintln!("servo: {e}");
             return ExitCode::from(EXIT_CONFIG);
         }
+    };
+    // `[console]`: the socket is bound before anything is sent (a bad path is exit 2); the
+    // file is removed when `console_file` is dropped, on every return from here on.
+    let console_plan = console_feed::Plan::from_config(&cfg);
+    let (console_listener, console_file) = match console_plan
+        .as_ref()
+        .map(|p| console_feed::socket::bind(&p.socket))
+    {
+        Some(Ok((l, f))) => (Some(l), Some(f)),
+        Some(Err(e)) => {
+            eprintln!("servo: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+        None => (None, None),
     };
     let mut parts = match startup::open(&cfg, latch.as_ref(), cli.dry_run) {
         Ok(p) => p,
@@ -137,6 +153,24 @@ pub fn run(cli: Cli) -> ExitCode {
         None => (None, None),
     };
     let record_done = AtomicBool::new(false);
+    // The console's buffers and its publisher (which runs on the logger thread).
+    let mut handoff = console_plan
+        .as_ref()
+        .map(|p| console_feed::Handoff::new(p.frame_len));
+    let run_result = OnceLock::new();
+    let (mut console_loop, mut publisher) = match (handoff.as_mut(), &console_plan) {
+        (Some(h), Some(plan)) => {
+            let (l, p) = h.split(plan.period_us);
+            let publisher = console_listener
+                .map(|listener| console_feed::Publisher::new(listener, p, &run_result));
+            (Some(l), publisher)
+        }
+        _ => (None, None),
+    };
+    if let Some(f) = &console_file {
+        // The tests' sync point: a client may connect from here on.
+        eprintln!("console: feed on {}", f.path().display());
+    }
     let sinks = parts.sinks.take();
     let startup::Parts {
         _rig,
@@ -162,8 +196,9 @@ pub fn run(cli: Cli) -> ExitCode {
             for w in realtime::background(rt) {
                 eprintln!("servo: warning: logger: {w}");
             }
+            let observer = publisher.as_mut().map(|p| p as &mut dyn logger::Observer);
             match sinks {
-                Some(sinks) => logger::drain(sinks, consumer, &done),
+                Some(sinks) => logger::drain(sinks, consumer, &done, observer),
                 None => Ok(()),
             }
         });
@@ -193,9 +228,12 @@ pub fn run(cli: Cli) -> ExitCode {
                 wake_logger: &wake,
                 notifier: &mut notifier,
                 recorder: record_loop.as_mut().map(|l| (l, &wake_writer as &dyn Fn())),
+                console: console_loop.as_mut(),
             },
             &options,
         );
+        // The console's last message carries the result line as printed.
+        let _ = run_result.set(summary.result);
         notifier.stopping();
         done.store(true, Ordering::Release);
         wake();
@@ -224,7 +262,10 @@ pub fn run(cli: Cli) -> ExitCode {
         _ => None,
     };
     finish_latch(latch.as_ref(), fault);
-    report(&summary)
+    let code = report(&summary);
+    // Every connection was closed by the publisher; the socket file goes now.
+    drop(console_file);
+    code
 }
 
 /// `--clear-fault`: the operator has checked the arm; logged on stderr (the journal).
@@ -297,6 +338,9 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     }
     if let Some(d) = &cli.record {
         cfg.record.dir = Some(d.clone());
+    }
+    if let Some(s) = &cli.console {
+        cfg.console.socket = Some(s.clone());
     }
     cfg.check().map_err(|e| match &cli.config {
         Some(p) => format!("config {}: {e}", p.display()),

@@ -9,6 +9,9 @@
 //! Never: allocates inside the measured closures, or runs long (criterion's measurement time
 //! is kept at 3 s per bench to spare shared CPUs).
 //!
+//! The console's loop side (`[console]`, issue 13) is the binary's own code: its module
+//! `src/app/console_feed/handoff.rs` is self-contained and included here as is.
+//!
 //! Run: `cargo bench --bench frame` (add `-- --quick` for a smoke run).
 //! To bench another host edge: put its state in `Fixture`, call it in `per_frame_path`, and
 //! add one `bench_*` function to `criterion_group!`.
@@ -25,6 +28,11 @@ use servo_hal::sim::camera::Camera;
 use servo_hal::sim::kinematics::START_POSE;
 use servo_hal::sim::render::{Conditions, RenderSettings, Renderer};
 use servo_hal::sim::scene::{Scene, SceneConfig};
+
+/// The binary's frame hand-over to the console publisher (`servo --console`).
+#[allow(dead_code)]
+#[path = "../app/console_feed/handoff.rs"]
+mod handoff;
 
 const WIDTH: u16 = 640;
 const HEIGHT: u16 = 480;
@@ -238,11 +246,64 @@ fn bench_percentiles(_c: &mut Criterion) {
     );
 }
 
+/// The console's loop side after the step (`[console]`): nobody connected (one atomic load),
+/// and a client connected at the default 5 Hz of frame time (every 6th frame of the 30 Hz
+/// fixture copied into a preallocated buffer, handed over and given back, as the publisher
+/// does). Each against the path alone, same run.
+fn bench_console_percentiles(_c: &mut Criterion) {
+    let mut fx = Fixture::new();
+    let calls = 3000;
+    let (path_med, path_p99) = percentiles(
+        || {
+            fx.step();
+        },
+        calls,
+    );
+    let mut h = handoff::Handoff::new(usize::from(WIDTH) * usize::from(HEIGHT) * 2);
+    let (mut feed, mut publisher) = h.split(200_000);
+    let mut with = |connected: bool| {
+        publisher.set_connected(connected);
+        percentiles(
+            || {
+                fx.step();
+                let camera = fx.runner.as_ref().expect("runner").seams().camera();
+                let offered = feed.offer(|| {
+                    Some(Frame {
+                        seq: camera.seq,
+                        t_us: u64::from(camera.seq) * 33_333,
+                        width: WIDTH,
+                        height: HEIGHT,
+                        format: PixelFormat::Yuyv,
+                        data: &camera.data,
+                    })
+                });
+                // The publisher's side, on the bench thread: the buffer straight back.
+                if black_box(offered) {
+                    if let Some(slot) = publisher.take() {
+                        black_box(slot.data().len());
+                        publisher.give_back(slot);
+                    }
+                }
+            },
+            calls,
+        )
+    };
+    let (none_med, none_p99) = with(false);
+    let (client_med, client_p99) = with(true);
+    println!(
+        "per-frame path + console loop side: nobody connected median {none_med:.1} µs, p99          {none_p99:.1} µs (ratio to the path alone: medians {:.3}, p99 {:.3}); a client          connected (5 Hz: a 600 kB copy every 6th frame) median {client_med:.1} µs, p99          {client_p99:.1} µs (ratios {:.3}, {:.3}); path alone median {path_med:.1} µs, p99          {path_p99:.1} µs",
+        none_med / path_med,
+        none_p99 / path_p99,
+        client_med / path_med,
+        client_p99 / path_p99
+    );
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .measurement_time(Duration::from_secs(3))
         .warm_up_time(Duration::from_secs(1));
-    targets = bench_byte_sum, bench_perception, bench_percentiles
+    targets = bench_byte_sum, bench_perception, bench_percentiles, bench_console_percentiles
 }
 criterion_main!(benches);

@@ -1,0 +1,44 @@
+//! `[console]` / `servo --console SOCKET`: the run published on a local Unix socket for the
+//! operator's console (`servo-tools console`), in `servo::feed`'s wire format.
+//!
+//! Owns: the plan from the config ([`Plan`]), and its three parts, one concept each:
+//! - `socket`: the socket file (bound at start-up, every refusal exit 2 naming
+//!   `console.socket`; removed at exit);
+//! - `handoff`: the loop's end (after the step's serial write, a due frame copied into one of
+//!   a few preallocated buffers when a client is connected) and the publisher's end;
+//! - `publisher`: on the logger thread, the run's state from every telemetry record, the
+//!   clients (at most [`publisher::MAX_CLIENTS`]), a snapshot per frame handed over, and the
+//!   last message with the result line.
+//!
+//! Never: blocks or allocates on the loop, changes what is written to the port (the console
+//! only reads), or lets a slow or dead client hold the logger thread.
+pub mod handoff;
+pub mod publisher;
+pub mod socket;
+
+use std::path::PathBuf;
+
+pub use handoff::{Handoff, LoopSide};
+pub use publisher::Publisher;
+
+/// What the publisher is asked to do (from `[console]` and `--console`).
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub socket: PathBuf,
+    /// Frame time (µs) between published frames (`1 / console.rate_hz`).
+    pub period_us: u64,
+    /// Bytes of the largest frame (camera width × height × 2).
+    pub frame_len: usize,
+}
+
+impl Plan {
+    /// The plan of a checked config (`console.socket` set by the file or `--console`).
+    pub fn from_config(cfg: &servo::config::Config) -> Option<Plan> {
+        let c = &cfg.console;
+        Some(Plan {
+            socket: c.socket.clone()?,
+            period_us: c.period_us(),
+            frame_len: usize::from(cfg.camera.width) * usize::from(cfg.camera.height) * 2,
+        })
+    }
+}
