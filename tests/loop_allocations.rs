@@ -10,6 +10,8 @@
 //!
 //! Never: trusts the allocation count of a run that did not move the arm.
 #![forbid(unsafe_code)]
+mod feed_client;
+
 use std::fs;
 use std::process::Command;
 
@@ -250,4 +252,58 @@ fn track_mode_loop_makes_no_heap_allocation() {
         "heap allocations on the loop thread in track mode"
     );
     assert_eq!(dropped, 0, "telemetry records dropped");
+}
+
+/// `[console]` (issue 13): with nobody connected (one atomic load per frame), and with a
+/// console connected and reading (a frame copied into a preallocated buffer at 5 Hz of
+/// frame time, after the write) — no allocation on the loop either way.
+#[test]
+fn publishing_to_the_console_makes_no_heap_allocation_on_the_loop() {
+    use servo::feed::Reader;
+    for connect in [false, true] {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let sock = dir.path().join("console.sock");
+        let config = feed_client::never_converge(
+            dir.path(),
+            &format!("[console]\nsocket = {:?}\n", sock.display().to_string()),
+        );
+        let frames = FRAMES.to_string();
+        let args = [
+            "--config",
+            config.to_str().expect("utf-8 path"),
+            "--cube",
+            "500,0,-126",
+            "--fast",
+            "--max-frames",
+            &frames,
+        ];
+        let (out, read) = feed_client::run_with_client(&args, move |path, _| {
+            if !connect {
+                return 0;
+            }
+            let stream = std::os::unix::net::UnixStream::connect(path).expect("connect");
+            let mut r = Reader::new(stream).expect("HELLO");
+            let mut framed = 0;
+            while let Some((s, frame)) = r.next_message().expect("a whole message") {
+                framed += usize::from(s.frame.is_some() && !frame.is_empty());
+            }
+            framed
+        });
+        assert_eq!(out.status.code(), Some(0), "stderr:\n{}", out.stderr);
+        let (n, allocations, dropped) = loop_line(&out.stderr);
+        assert_eq!(n, FRAMES, "loop ran to --max-frames");
+        assert_eq!(
+            allocations, 0,
+            "heap allocations on the loop thread with [console] (client connected: {connect})"
+        );
+        assert_eq!(dropped, 0, "telemetry records dropped");
+        let framed = read.expect("the feed line");
+        if connect {
+            // 1200 frames = 40 s of frame time: up to 200 published at 5 Hz.
+            assert!(framed >= 5, "the console read {framed} frames");
+            assert!(out.field("console: clients=", "frames_sent") >= 5);
+        } else {
+            assert_eq!(out.field("console: clients=", "clients"), 0);
+        }
+    }
 }

@@ -61,6 +61,9 @@ fn print_config_of_the_default_reads_back() {
         get(&t, "camera.first_frame_timeout_ms").as_integer(),
         Some(5000)
     );
+    // Nothing is published by default; the rate is stated.
+    assert_eq!(get(&t, "console.rate_hz").as_integer(), Some(5));
+    assert!(get(&t, "console").get("socket").is_none());
     // The rig's webcam habits are listed, off.
     assert_eq!(
         get(&t, "sim.rig.render.exposure_drift").as_float(),
@@ -79,6 +82,7 @@ fn print_config_of_the_default_reads_back() {
         "realtime",
         "telemetry",
         "sim",
+        "console",
     ] {
         assert!(t.contains_key(section), "section [{section}] printed");
     }
@@ -86,7 +90,11 @@ fn print_config_of_the_default_reads_back() {
 
 #[test]
 fn print_config_shows_command_line_overrides_and_reads_back() {
-    let t = assert_round_trip(&["--cube", "500,0,-126", "--fast"], "overrides.toml");
+    let t = assert_round_trip(
+        &["--cube", "500,0,-126", "--fast", "--console", "/tmp/c.sock"],
+        "overrides.toml",
+    );
+    assert_eq!(get(&t, "console.socket").as_str(), Some("/tmp/c.sock"));
     let centre: Vec<f64> = get(&t, "sim.rig.scene.object.centre")
         .as_array()
         .expect("centre array")
@@ -133,6 +141,10 @@ fn print_config_of_the_lab_config_reads_back() {
         Some(5000)
     );
     assert_eq!(get(&t, "control.mj_decimals").as_integer(), Some(1));
+    assert_eq!(
+        get(&t, "console.socket").as_str(),
+        Some("/run/servo/console.sock")
+    );
 }
 
 /// Every float of a printed config, with its dotted path.
