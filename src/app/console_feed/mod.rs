@@ -10,6 +10,14 @@
 //!   clients (at most [`publisher::MAX_CLIENTS`]), a snapshot per frame handed over, and the
 //!   last message with the result line.
 //!
+//! Why the logger thread (not a thread of its own): it already receives every record, in
+//! order, and the publisher's work there is bounded and small — per pass an accept, a read
+//! and a non-blocking send per client; per published frame (≤ 5 a second) one JSON header
+//! and one copy of the frame per client (~0.6 MB each at 640×480) — next to the 33 ms between
+//! frames, so the logger's lines are not held back; a client that does not keep up costs a
+//! skipped message, never a wait. Only the end of the run waits, at most
+//! [`publisher::FINISH_BOUND`], for the clients to take the result.
+//!
 //! Never: blocks or allocates on the loop, changes what is written to the port (the console
 //! only reads), or lets a slow or dead client hold the logger thread.
 pub mod handoff;
