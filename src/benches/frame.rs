@@ -247,7 +247,7 @@ fn bench_percentiles(_c: &mut Criterion) {
 }
 
 /// The console's loop side after the step (`[console]`): nobody connected (one atomic load),
-/// and a client connected at the default 5 Hz of frame time (every 7th frame of the 30 Hz
+/// and a client connected at the default 5 Hz of frame time (every 6th frame of the 30 Hz
 /// fixture, 200 ms of frame time after the last, copied into a preallocated buffer, handed
 /// over and given back, as the publisher does). Each against the path alone, same run.
 fn bench_console_percentiles(_c: &mut Criterion) {
@@ -293,7 +293,7 @@ fn bench_console_percentiles(_c: &mut Criterion) {
     println!(
         "per-frame path + console loop side: nobody connected median {none_med:.1} µs, \
          p99 {none_p99:.1} µs (ratio to the path alone: medians {:.3}, p99 {:.3}); a client \
-         connected (5 Hz of frame time: a 600 kB copy every 7th frame) median \
+         connected (5 Hz of frame time: a 600 kB copy every 6th frame) median \
          {client_med:.1} µs, p99 {client_p99:.1} µs (ratios {:.3}, {:.3}); path alone \
          median {path_med:.1} µs, p99 {path_p99:.1} µs ({calls} timed single calls each)",
         none_med / path_med,

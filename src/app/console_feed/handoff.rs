@@ -17,6 +17,8 @@ use servo_hal::link::Frame;
 
 /// Frame buffers between the loop and the publisher.
 pub const BUFFERS: usize = 3;
+/// A frame this fraction of a period early is due (see [`LoopSide::offer`]).
+const DUE_ALLOWANCE: u64 = 16;
 /// A heapless queue of N holds N − 1.
 const SLOTS: usize = BUFFERS + 1;
 
@@ -78,7 +80,7 @@ impl Handoff {
                 filled: filled_tx,
                 free: free_rx,
                 period_us,
-                last_t_us: None,
+                next_due_us: None,
                 copied: 0,
                 busy: 0,
             },
@@ -97,7 +99,8 @@ pub struct LoopSide<'q> {
     filled: Producer<'q, FrameSlot, SLOTS>,
     free: Consumer<'q, FrameSlot, SLOTS>,
     period_us: u64,
-    last_t_us: Option<u64>,
+    /// When the next frame is due: whole periods after the first copied frame.
+    next_due_us: Option<u64>,
     /// Frames copied for the publisher.
     pub copied: u64,
     /// Frames that were due while every buffer was still with the publisher.
@@ -121,9 +124,11 @@ impl LoopSide<'_> {
         let Some(frame) = frame() else {
             return false;
         };
-        if let Some(last) = self.last_t_us {
-            // A frame time that went backwards is not waited for (the run faults on it).
-            if frame.t_us >= last && frame.t_us - last < self.period_us {
+        if let Some(due) = self.next_due_us {
+            // A frame a hair early counts as due (a 30 Hz camera's sixth frame lands 2 µs
+            // short of 200 ms: without the allowance every seventh frame went, 4.3 Hz); the
+            // schedule then moves by whole periods, so the average rate stays ≤ rate_hz.
+            if frame.t_us.saturating_add(self.period_us / DUE_ALLOWANCE) < due {
                 return false;
             }
         }
@@ -141,7 +146,14 @@ impl LoopSide<'_> {
         slot.t_us = frame.t_us;
         slot.width = frame.width;
         slot.height = frame.height;
-        self.last_t_us = Some(frame.t_us);
+        let next = self.next_due_us.map_or(frame.t_us, |d| d) + self.period_us;
+        // After a gap (nobody connected, buffers busy, dropped frames) the schedule restarts
+        // from this frame instead of letting frames through back to back to catch up.
+        self.next_due_us = Some(if next <= frame.t_us {
+            frame.t_us + self.period_us
+        } else {
+            next
+        });
         self.copied += 1;
         // Every buffer came from the free queue, so the filled one has room.
         self.filled.enqueue(slot).is_ok()
@@ -224,5 +236,25 @@ mod tests {
             .map(|s| (s.seq, s.data().len()))
             .collect();
         assert_eq!(seqs, [(14, 4), (21, 4), (30, 0)]);
+    }
+
+    #[test]
+    fn a_30_hz_camera_is_published_at_5_hz_not_less_and_never_more() {
+        let mut h = Handoff::new(4);
+        let (mut l, mut p) = h.split(200_000);
+        p.set_connected(true);
+        let data = [0u8; 4];
+        let mut copied = Vec::new();
+        // 10 s of frames at 30 Hz (integer µs, as a camera stamps them).
+        for seq in 0..300u32 {
+            let t = u64::from(seq) * 1_000_000 / 30;
+            if l.offer(|| Some(frame(seq, t, &data))) {
+                copied.push(seq);
+                let s = p.take().unwrap();
+                p.give_back(s);
+            }
+        }
+        assert_eq!(copied.len(), 50, "{copied:?}");
+        assert!(copied.windows(2).all(|w| w[1] - w[0] == 6), "{copied:?}");
     }
 }
