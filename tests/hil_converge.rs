@@ -28,6 +28,10 @@ struct Expect {
     error_px: f32,
     /// Zone (1..=3) the approach must run in (`None`: checked by `..._in_their_plane`).
     zone: Option<u8>,
+    /// The cube's centre (mm), and the tool point's final distance from it, as measured (to
+    /// 0.1 mm): the 3D miss that only the simulator knows (the depth stage's result).
+    cube: [f64; 3],
+    miss_mm: f64,
 }
 
 fn assert_converged(r: &Run, e: &Expect) {
@@ -62,10 +66,11 @@ fn assert_converged(r: &Run, e: &Expect) {
         "every ER answered with 0",
     );
 
-    // Every move is a plane move (joint 1 only) or an approach move (joints 2..4 only). The
-    // plane moves come first; approach moves may be interleaved with them (issue 14: one
-    // pulls the effector back towards the cube when the next joint-1 step would take it out
-    // of the image); after the last plane move only approach moves follow.
+    // Every move is a plane move (joint 1 only) or an approach move (joints 2..4, with a
+    // joint-1 part for the depth near the goal). The plane moves come first; approach moves
+    // may be interleaved with them (issue 14: one pulls the effector back towards the cube
+    // when the next joint-1 step would take it out of the image); after the last plane move
+    // only approach moves follow.
     let fields: Vec<Vec<f64>> = motions
         .iter()
         .map(|m| {
@@ -93,8 +98,39 @@ fn assert_converged(r: &Run, e: &Expect) {
         r,
         fields[plane..]
             .iter()
-            .all(|f| f[0] == 0.0 && f[4] == 0.0 && f[1..4].iter().any(|v| *v != 0.0)),
-        "after the plane moves only joints 2..4 move",
+            .all(|f| f[4] == 0.0 && f[1..4].iter().any(|v| *v != 0.0)),
+        "after the plane moves only approach moves (joints 2..4, joint 1 for the depth)",
+    );
+    // The depth stage's joint-1 parts come with the last approach moves only: each such move
+    // was decided with a depth error in the telemetry.
+    let depth_moves = fields[plane..].iter().filter(|f| f[0] != 0.0).count();
+    let depth_decisions = r
+        .telemetry
+        .iter()
+        .filter(|t| {
+            t["depth_error"].is_number()
+                && t["sent_deg"]
+                    .as_array()
+                    .is_some_and(|a| a.first().and_then(|v| v.as_f64()) != Some(0.0))
+        })
+        .count();
+    check(
+        r,
+        depth_moves <= depth_decisions,
+        &format!("{depth_moves} depth moves, {depth_decisions} decided on a depth error"),
+    );
+    let p = tool_point(&r.final_joints);
+    let miss =
+        ((p[0] - e.cube[0]).powi(2) + (p[1] - e.cube[1]).powi(2) + (p[2] - e.cube[2]).powi(2))
+            .sqrt();
+    eprintln!(
+        "[{}] measured: miss_mm={miss:.1} depth_moves={depth_moves}",
+        r.name
+    );
+    check(
+        r,
+        (miss - e.miss_mm).abs() < 0.05,
+        &format!("3D miss {miss:.1} mm, measured {:.1} mm", e.miss_mm),
     );
 
     // The zone follows the dead-reckoned θ1 and shows on the iteration lines.
@@ -185,6 +221,8 @@ fn thesis_cube_at_390_converges() {
             frames: 123,
             error_px: 0.4,
             zone: None,
+            cube: [390.0, 0.0, -126.0],
+            miss_mm: 0.0,
         },
     );
 }
@@ -202,6 +240,8 @@ fn thesis_cube_at_500_converges() {
             frames: 118,
             error_px: 0.6,
             zone: None,
+            cube: [500.0, 0.0, -126.0],
+            miss_mm: 0.0,
         },
     );
 }
@@ -249,6 +289,8 @@ fn zone_1_target_converges() {
             frames: 145,
             error_px: 0.6,
             zone: Some(1),
+            cube: [420.0, -80.0, -126.0],
+            miss_mm: 0.0,
         },
     );
 }
@@ -266,6 +308,8 @@ fn zone_3_target_converges() {
             frames: 134,
             error_px: 0.4,
             zone: Some(3),
+            cube: [420.0, 80.0, -126.0],
+            miss_mm: 0.0,
         },
     );
 }
@@ -287,6 +331,8 @@ fn zone_3_cube_on_the_camera_side_converges_from_the_thesis_start_pose() {
             frames: 160,
             error_px: 0.6,
             zone: Some(3),
+            cube: [390.0, 150.0, -126.0],
+            miss_mm: 0.0,
         },
     );
     check(

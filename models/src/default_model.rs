@@ -9,7 +9,7 @@
 //! Weights map premnmx-normalised inputs to the normalised output (see `MlpWeights`).
 #![allow(clippy::approx_constant, clippy::excessive_precision)]
 
-use crate::{ApproachNet, MlpWeights, PlaneImageNet, PlaneNet, ServoModel};
+use crate::{ApproachNet, GoalFit, MlpWeights, PlaneImageNet, PlaneNet, ServoModel};
 
 /// Hidden units of the joint-1 nets.
 pub const PLANE_HIDDEN: usize = 3;
@@ -49,147 +49,157 @@ const PLANE_IMAGE: PlaneImageNet = MlpWeights {
 };
 
 /// Zone 1, joint 2: effector image position and wanted displacement → dθ2.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.01435, validation 0.01721, test 0.02286;
-/// epochs 30 (best 24); test mean |error| 0.6863.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.01482, validation 0.01713, test 0.02299;
+/// epochs 31 (best 25); test mean |error| 0.6849.
 const ZONE1_JOINT2: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.2697751, 0.06910506, -1.1121874, -0.36596426],
-        [0.3417441, 0.1711815, 1.0042084, 0.48580235],
-        [0.03525605, 0.038337138, 1.0096203, 0.07497713],
+        [0.27244446, 0.07566577, -1.142018, -0.36276415],
+        [0.3556469, 0.17573026, 1.051839, 0.5000848],
+        [0.032471262, 0.03391615, 1.0535799, 0.062201414],
     ],
-    b_hidden: [0.71120733, 0.3031746, -0.26022142],
-    w_out: [[6.4573264, -4.340572, 10.118835]],
-    b_out: [0.19927943],
-    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.34, 45.0), (-42.853, 35.241)],
-    output_range: [(-5.99, 5.99)],
+    b_hidden: [0.6980427, 0.33248398, -0.2443296],
+    w_out: [[6.0771375, -3.9304676, 9.245808]],
+    b_out: [0.10868933],
+    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.196, 45.474), (-42.898, 34.94)],
+    output_range: [(-6.0, 6.0)],
 };
 
 /// Zone 1, joint 3: effector image position and wanted displacement → dθ3.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01591, validation 0.02602, test 0.02719;
-/// epochs 52 (best 46); test mean |error| 0.7902.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01587, validation 0.02621, test 0.02724;
+/// epochs 54 (best 48); test mean |error| 0.7951.
 const ZONE1_JOINT3: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.15785395, -0.0061117876, -0.10228319, -0.63111424],
-        [-0.39358455, -0.13431452, 0.1556222, 0.4092928],
-        [-0.63670087, -0.29894507, -0.39762518, 0.2668692],
+        [0.15572214, -0.008080195, -0.100237906, -0.63233405],
+        [-0.3966773, -0.13600403, 0.16054666, 0.40768474],
+        [-0.64339525, -0.30432448, -0.40850726, 0.26441497],
     ],
-    b_hidden: [-0.99356174, 1.1539801, 0.70641786],
-    w_out: [[-19.921114, -32.33622, 7.983114]],
-    b_out: [6.236816],
-    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.34, 45.0), (-42.853, 35.241)],
+    b_hidden: [-0.99617803, 1.16175, 0.7011881],
+    w_out: [[-19.490091, -31.468956, 7.6951056]],
+    b_out: [6.08036],
+    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.196, 45.474), (-42.898, 34.94)],
     output_range: [(-5.9, 6.0)],
 };
 
 /// Zone 1, joint 4: effector image position and wanted displacement → dθ4.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.26035, validation 0.33178, test 0.30757;
-/// epochs 21 (best 15); test mean |error| 0.5427.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.28609, validation 0.33013, test 0.30166;
+/// epochs 9 (best 3); test mean |error| 0.5479.
 const ZONE1_JOINT4: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.2738757, -3.797446, -0.58831555, 3.9212255],
-        [-0.20783101, 1.5059296, -8.337979, -2.960487],
-        [-0.327956, 0.64246005, 0.4747593, -0.17936216],
+        [-0.24399994, -0.13142344, 1.9073948, -0.15753098],
+        [0.8119781, 0.11247563, -0.16469081, -0.19381928],
+        [0.34986025, 0.85308605, -0.5310121, 0.61062235],
     ],
-    b_hidden: [0.63725406, -1.9034045, -0.011421926],
-    w_out: [[0.2952539, 0.3052091, 0.4210076]],
-    b_out: [0.038221862],
-    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.34, 45.0), (-42.853, 35.241)],
-    output_range: [(-1.18, 1.18)],
+    b_hidden: [0.6885607, 0.8763004, -0.026560323],
+    w_out: [[-0.3220064, -0.08333078, 0.054457795]],
+    b_out: [0.20031345],
+    input_range: [(176.842, 492.857), (171.0, 410.774), (-40.196, 45.474), (-42.898, 34.94)],
+    output_range: [(-1.2, 1.2)],
 };
 
 /// Zone 2, joint 2: effector image position and wanted displacement → dθ2.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.00959, validation 0.00935, test 0.00877;
-/// epochs 35 (best 35); test mean |error| 0.4461.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.00973, validation 0.00934, test 0.00889;
+/// epochs 30 (best 30); test mean |error| 0.4457.
 const ZONE2_JOINT2: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.43749574, 0.17303512, 0.3078351, -0.45689762],
-        [0.4975673, 0.16668366, -0.8409889, -0.3801375],
-        [-0.29741317, -0.16500321, -0.739216, -0.46694592],
+        [0.42890653, 0.16627537, 0.29490888, -0.4665727],
+        [0.51042557, 0.17334786, -0.88264275, -0.36561283],
+        [-0.33544278, -0.17535143, -0.794, -0.4945104],
     ],
-    b_hidden: [-0.19978978, -0.9645253, -0.8302059],
-    w_out: [[5.1445527, -4.3413844, 5.251261]],
-    b_out: [1.2311263],
-    input_range: [(173.749, 556.431), (161.594, 453.126), (-46.154, 47.213), (-45.543, 47.931)],
-    output_range: [(-5.9, 5.98)],
+    b_hidden: [-0.1879898, -0.9887475, -0.8536013],
+    w_out: [[5.0207744, -4.1446385, 4.744531]],
+    b_out: [0.9609599],
+    input_range: [(173.749, 556.431), (161.578, 453.126), (-46.487, 47.346), (-45.566, 47.966)],
+    output_range: [(-5.9, 6.0)],
 };
 
 /// Zone 2, joint 3: effector image position and wanted displacement → dθ3.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01242, validation 0.01864, test 0.01210;
-/// epochs 40 (best 34); test mean |error| 0.5621.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01166, validation 0.01745, test 0.01641;
+/// epochs 200 (best 198); test mean |error| 0.6189.
 const ZONE2_JOINT3: ApproachNet = MlpWeights {
     w_hidden: [
-        [-0.21428765, -0.117202945, 0.57644606, 0.38543513],
-        [-0.20628408, -0.20137542, -0.6058051, -0.5595138],
-        [0.32418635, 0.223897, 0.43540987, -0.22233276],
+        [-0.26447123, -0.1765838, 0.13309652, -0.2833452],
+        [-0.016992526, 0.05573681, -0.49508348, -0.3699508],
+        [0.06649612, -0.017988224, 0.47218043, 0.35691938],
     ],
-    b_hidden: [0.93678755, -0.7900171, 0.01717275],
-    w_out: [[-8.988233, -6.98417, -6.108553]],
-    b_out: [2.1448348],
-    input_range: [(173.749, 556.431), (161.594, 453.126), (-46.154, 47.213), (-45.543, 47.931)],
-    output_range: [(-5.91, 5.95)],
+    b_hidden: [-0.003577468, 0.61357415, -0.61680436],
+    w_out: [[-11.142937, -74.03431, -81.35266]],
+    b_out: [-4.2143846],
+    input_range: [(173.749, 556.431), (161.578, 453.126), (-46.487, 47.346), (-45.566, 47.966)],
+    output_range: [(-5.9, 6.0)],
 };
 
 /// Zone 2, joint 4: effector image position and wanted displacement → dθ4.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.30680, validation 0.25808, test 0.35280;
-/// epochs 9 (best 3); test mean |error| 0.6192.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.30877, validation 0.26527, test 0.35171;
+/// epochs 8 (best 2); test mean |error| 0.6206.
 const ZONE2_JOINT4: ApproachNet = MlpWeights {
     w_hidden: [
-        [0.5314732, 0.0516628, -0.5353755, 0.9398052],
-        [-1.750664, -0.14792421, -0.64672834, 1.5818886],
-        [1.0219555, -0.595401, -0.5158231, -1.7577488],
+        [0.4506756, -0.10611037, -0.41447267, 0.5686501],
+        [-0.9113641, -0.14538823, -0.3354924, -0.34183806],
+        [0.6403608, -0.38584343, -0.044703312, -1.3882484],
     ],
-    b_hidden: [-0.17275353, -0.3342549, -0.5378344],
-    w_out: [[-0.119457744, 0.047324486, 0.14208467]],
-    b_out: [0.053766184],
-    input_range: [(173.749, 556.431), (161.594, 453.126), (-46.154, 47.213), (-45.543, 47.931)],
-    output_range: [(-1.19, 1.2)],
+    b_hidden: [-0.15325584, -0.039633952, -0.2647573],
+    w_out: [[-0.07443669, 0.080819696, 0.17644937]],
+    b_out: [0.0537561],
+    input_range: [(173.749, 556.431), (161.578, 453.126), (-46.487, 47.346), (-45.566, 47.966)],
+    output_range: [(-1.2, 1.2)],
 };
 
 /// Zone 3, joint 2: effector image position and wanted displacement → dθ2.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.01732, validation 0.03362, test 0.02495;
-/// epochs 65 (best 59); test mean |error| 0.7375.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta2_deg. MSE (normalised) train 0.01726, validation 0.03358, test 0.02480;
+/// epochs 65 (best 59); test mean |error| 0.7370.
 const ZONE3_JOINT2: ApproachNet = MlpWeights {
     w_hidden: [
-        [-0.90251297, -0.34078178, 0.10842723, -0.8004804],
-        [1.0208373, 0.4508118, -0.44199532, 0.52005845],
-        [0.95787835, 0.117466, 2.8757234, -3.5168102],
+        [-0.89898616, -0.34015617, 0.109875895, -0.79891],
+        [1.0168365, 0.44914377, -0.4414231, 0.52109456],
+        [0.9585994, 0.11805524, 2.8877094, -3.5173202],
     ],
-    b_hidden: [-1.3171467, 1.6145228, -0.008676387],
-    w_out: [[10.370244, 9.890756, 0.72602296]],
-    b_out: [0.14148962],
-    input_range: [(166.53, 628.573), (149.157, 470.898), (-56.669, 51.537), (-71.702, 56.394)],
-    output_range: [(-5.95, 5.99)],
+    b_hidden: [-1.3209046, 1.6127245, -0.010026187],
+    w_out: [[10.49018, 9.982289, 0.72224647]],
+    b_out: [0.17341615],
+    input_range: [(166.53, 628.573), (149.176, 470.898), (-56.797, 51.94), (-71.756, 56.67)],
+    output_range: [(-6.0, 6.0)],
 };
 
 /// Zone 3, joint 3: effector image position and wanted displacement → dθ3.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01371, validation 0.01848, test 0.01178;
-/// epochs 200 (best 200); test mean |error| 0.4999.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta3_deg. MSE (normalised) train 0.01375, validation 0.01844, test 0.01194;
+/// epochs 200 (best 200); test mean |error| 0.5014.
 const ZONE3_JOINT3: ApproachNet = MlpWeights {
     w_hidden: [
-        [-0.07649095, -0.091961205, -0.5364614, -0.19646534],
-        [0.14915355, 0.1538483, 0.51844406, 0.1392243],
-        [-0.19458885, -0.18971172, -0.50109935, -0.060460262],
+        [-0.077864595, -0.09300449, -0.5373882, -0.19797412],
+        [0.14851598, 0.15301438, 0.5195088, 0.14117569],
+        [-0.19302568, -0.18809353, -0.50271535, -0.064420424],
     ],
-    b_hidden: [-0.5570818, 0.5140846, -0.45468017],
-    w_out: [[82.674706, 177.1563, 99.32713]],
-    b_out: [0.14382634],
-    input_range: [(166.53, 628.573), (149.157, 470.898), (-56.669, 51.537), (-71.702, 56.394)],
-    output_range: [(-5.9, 5.99)],
+    b_hidden: [-0.55563164, 0.51317036, -0.45524102],
+    w_out: [[86.5213, 185.95735, 104.20734]],
+    b_out: [0.087376356],
+    input_range: [(166.53, 628.573), (149.176, 470.898), (-56.797, 51.94), (-71.756, 56.67)],
+    output_range: [(-5.9, 6.0)],
 };
 
 /// Zone 3, joint 4: effector image position and wanted displacement → dθ4.
-/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.35214, validation 0.38550, test 0.39881;
-/// epochs 7 (best 1); test mean |error| 0.6743.
+/// Inputs (u_g_px, v_g_px, du_px, dv_px) → dtheta4_deg. MSE (normalised) train 0.26607, validation 0.38174, test 0.43166;
+/// epochs 33 (best 27); test mean |error| 0.7028.
 const ZONE3_JOINT4: ApproachNet = MlpWeights {
     w_hidden: [
-        [-0.046901003, 0.6693391, 1.0951868, 1.6006911],
-        [-0.16752084, 0.19691427, -0.2606802, 0.6729628],
-        [-1.7816746, 1.3918188, -6.9133387, 2.3274636],
+        [1.1357397, 0.8669985, -0.0001955518, 0.82615113],
+        [4.094464, 8.332741, -13.320358, 11.517594],
+        [2.6166735, 3.8754249, 8.010409, -20.09936],
     ],
-    b_hidden: [-0.8102608, 0.3392747, 0.30529162],
-    w_out: [[0.04890908, -0.12580591, 0.033248127]],
-    b_out: [0.18830928],
-    input_range: [(166.53, 628.573), (149.157, 470.898), (-56.669, 51.537), (-71.702, 56.394)],
-    output_range: [(-1.19, 1.2)],
+    b_hidden: [-2.602245, -4.8557253, -0.45413134],
+    w_out: [[-1.5569791, 0.4966329, -0.20458356]],
+    b_out: [-1.3141599],
+    input_range: [(166.53, 628.573), (149.176, 470.898), (-56.797, 51.94), (-71.756, 56.67)],
+    output_range: [(-1.2, 1.2)],
+};
+
+/// Depth goal and image offset at the object: cubic fits in the object's image position over 305 joint-1 rows with the effector pass; RMS residual ln(effector area) 0.0096, offset u 0.208 px, v 0.182 px.
+const GOAL: GoalFit = GoalFit {
+    input_range: [(271.082, 468.12), (116.555, 188.5)],
+    coef: [
+        [5.817798, -0.000675512, -0.81027704, 0.0036869769, -0.0044862563, -0.18137231, -0.010213609, 0.0033867767, -0.018660424, -0.06613746],
+        [-0.49946636, -0.5191855, 0.3434548, 0.6630031, 0.23781869, -0.3569725, -0.2915758, 0.003048339, 0.4098214, 0.2617694],
+        [0.6376976, -0.19360358, -0.569707, -0.010198647, 0.16374786, 0.2408072, 0.14420807, -0.05613047, -0.005119835, -0.13416657],
+    ],
 };
 
 /// The default model.
@@ -201,4 +211,5 @@ pub const DEFAULT: ServoModel = ServoModel {
         [ZONE2_JOINT2, ZONE2_JOINT3, ZONE2_JOINT4],
         [ZONE3_JOINT2, ZONE3_JOINT3, ZONE3_JOINT4],
     ],
+    goal: Some(GOAL),
 };

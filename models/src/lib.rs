@@ -42,6 +42,66 @@ pub type PlaneImageNet = MlpWeights<3, PLANE_HIDDEN, 1>;
 /// Approach net for one joint in one zone: (u_g, v_g, du, dv) → dθ (degrees).
 pub type ApproachNet = MlpWeights<4, APPROACH_HIDDEN, 1>;
 
+/// Terms of the goal fit's polynomial in the object's normalised image position (x, y):
+/// `1, x, y, x², x·y, y², x³, x²·y, x·y², y³`.
+pub const GOAL_TERMS: usize = 10;
+
+/// Where the effector is when the tool point is at the object's centre, as a function of the
+/// object's image position: learned from the joint-1 sweep's paired rows (the object held at
+/// the tool point, then the effector alone at the same poses). Three cubic polynomials in
+/// `x = 2 (u_obj − min) / (max − min) − 1` (and `y` from `v_obj`), each input clamped to its
+/// range first:
+/// - `coef[0]`: ln(effector area, px) with the tool point at the object's centre (the disc
+///   faces the camera, so its area carries its depth). The object lies on the table as it
+///   was held in the sweep (centre at table height), so its image position fixes its depth;
+///   the object's own area is not used: with its faces' changing share of the silhouette it
+///   scatters 2 % about any smooth fit, the effector's 1 %;
+/// - `coef[1]`, `coef[2]`: effector centroid − object centroid (u, v), px (the cube's
+///   silhouette centroid is not the projection of its centre).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalFit {
+    /// (min, max) of u_obj and v_obj over the fitted rows.
+    pub input_range: [(f32, f32); 2],
+    pub coef: [[f32; GOAL_TERMS]; 3],
+}
+
+impl GoalFit {
+    /// The polynomial's terms at the object position `(u, v)` (px), inputs clamped into range.
+    pub fn terms(&self, u: f32, v: f32) -> [f32; GOAL_TERMS] {
+        let norm = |x: f32, (lo, hi): (f32, f32)| {
+            let x = if x < lo {
+                lo
+            } else if x > hi {
+                hi
+            } else {
+                x
+            };
+            2.0 * (x - lo) / (hi - lo) - 1.0
+        };
+        let x = norm(u, self.input_range[0]);
+        let y = norm(v, self.input_range[1]);
+        [
+            1.0,
+            x,
+            y,
+            x * x,
+            x * y,
+            y * y,
+            x * x * x,
+            x * x * y,
+            x * y * y,
+            y * y * y,
+        ]
+    }
+
+    /// `[ln effector area, du, dv]` at the object position `(u, v)` (px).
+    pub fn eval(&self, u: f32, v: f32) -> [f32; 3] {
+        let t = self.terms(u, v);
+        self.coef
+            .map(|row| row.iter().zip(t.iter()).map(|(c, x)| c * x).sum::<f32>())
+    }
+}
+
 /// Every network the controller uses.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ServoModel {
@@ -49,4 +109,7 @@ pub struct ServoModel {
     pub plane_image: PlaneImageNet,
     /// `approach[zone][j]` gives dθ of joint `j + 2` (joints 2, 3, 4) in `zone` (0, 1, 2).
     pub approach: [[ApproachNet; 3]; ZONES],
+    /// The depth goal and the image offset at the object (`None`: data without the effector
+    /// pass; the controller then servoes the image only).
+    pub goal: Option<GoalFit>,
 }

@@ -158,6 +158,9 @@ impl std::fmt::Display for IterationLine<'_> {
                 (eu * eu + ev * ev).sqrt()
             )?;
         }
+        if let Some(d) = t.depth_error {
+            write!(f, " depth={d:+.3}")?;
+        }
         if let Some(d) = t.sent_deg {
             write!(
                 f,

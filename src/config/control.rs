@@ -86,6 +86,17 @@ pub struct ControlConfig {
     pub fine_radius_px: f32,
     #[serde(serialize_with = "as_written")]
     pub fine_gain: f32,
+    /// The depth stage (issue 14 item 2): ln(effector area / the learned area at the
+    /// object's depth) within this at Done; 0 = off.
+    #[serde(serialize_with = "as_written")]
+    pub depth_tolerance: f32,
+    #[serde(serialize_with = "as_written")]
+    pub depth_radius_px: f32,
+    #[serde(serialize_with = "as_written")]
+    pub depth_step_bound_deg: f32,
+    #[serde(serialize_with = "as_written")]
+    pub depth_probe_deg: f32,
+    pub depth_max_moves: u8,
 }
 
 /// `control.mode`.
@@ -135,6 +146,11 @@ impl Default for ControlConfig {
             undo_limit: d.reach.undo_limit,
             fine_radius_px: d.reach.fine_radius_px,
             fine_gain: d.reach.fine_gain,
+            depth_tolerance: d.reach.depth_tolerance,
+            depth_radius_px: d.reach.depth_radius_px,
+            depth_step_bound_deg: d.reach.depth_step_bound_deg,
+            depth_probe_deg: d.reach.depth_probe_deg,
+            depth_max_moves: d.reach.depth_max_moves,
         }
     }
 }

@@ -501,6 +501,11 @@ impl Config {
                 undo_limit: c.undo_limit,
                 fine_radius_px: c.fine_radius_px,
                 fine_gain: c.fine_gain,
+                depth_tolerance: c.depth_tolerance,
+                depth_radius_px: c.depth_radius_px,
+                depth_step_bound_deg: c.depth_step_bound_deg,
+                depth_probe_deg: c.depth_probe_deg,
+                depth_max_moves: c.depth_max_moves,
             },
         }
     }

@@ -2,7 +2,7 @@
 //!
 //! Owns: the network inference ([`mlp`]), the settings ([`settings`]), the decision seams and
 //! their learned implementations ([`policy`]), the safety guards and dead reckoning
-//! ([`guards`]), the motion handshake's rules ([`exchange`]), the state machine with its handshake and watchdogs ([`controller`]), the
+//! ([`guards`]), the motion handshake's rules ([`exchange`]), the depth stage ([`depth`]), the state machine with its handshake and watchdogs ([`controller`]), the
 //! per-frame record ([`telemetry`]), track mode's move detection ([`track`]), what a state
 //! waits for ([`waiting`]) and the transcript checker of the safety invariants
 //! ([`invariants`], shared with the HIL suite).
@@ -10,6 +10,7 @@
 //! ([`crate::runner`]) feeds it features and replies and writes the bytes it releases.
 
 pub mod controller;
+pub mod depth;
 pub mod exchange;
 pub mod finish;
 pub mod guards;

@@ -54,6 +54,8 @@ pub(super) fn model() -> ServoModel {
     m.approach[0] = [zero4(); 3];
     m.approach[1] = [zero4(); 3];
     m.approach[2] = [linear4(2, 0.1), linear4(3, -0.1), linear4(2, 0.05)];
+    // Image only: the scripted blobs' areas say nothing about depth.
+    m.goal = None;
     m
 }
 

@@ -159,6 +159,9 @@ pub struct Telemetry {
     pub zone: Option<u8>,
     /// θ1 target of the plane net on this frame.
     pub theta1_target_deg: Option<f32>,
+    /// The depth stage's error on this frame: ln(effector area / the area expected at the
+    /// object's depth) (`control::depth`; positive = the effector nearer the camera).
+    pub depth_error: Option<f32>,
     /// The wanted (du, dv) after gain and clamping, fed to the approach policy.
     pub displacement_px: Option<[f32; 2]>,
     /// Increments asked for by the policy, before the guards.
@@ -211,6 +214,7 @@ impl Telemetry {
             theta_deg,
             zone: None,
             theta1_target_deg: None,
+            depth_error: None,
             displacement_px: None,
             requested_deg: None,
             sent_deg: None,
@@ -267,6 +271,11 @@ impl Telemetry {
         }
         w.write_str(",\"theta1_target_deg\":")?;
         match self.theta1_target_deg {
+            Some(t) => num(w, t)?,
+            None => w.write_str("null")?,
+        }
+        w.write_str(",\"depth_error\":")?;
+        match self.depth_error {
             Some(t) => num(w, t)?,
             None => w.write_str("null")?,
         }

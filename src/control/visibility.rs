@@ -35,6 +35,11 @@ pub struct ObjectMemory {
 }
 
 impl ObjectMemory {
+    /// The object as last seen clear of the effector (its whole blob), if ever.
+    pub fn clear(&self) -> Option<Blob> {
+        self.clear
+    }
+
     /// The object to servo to on this frame: as seen when the effector does not touch it;
     /// the remembered one while the effector's box overlaps it (or hides it entirely: the
     /// object unseen while the effector covers where it was).
@@ -75,6 +80,11 @@ pub struct PlaneMotion {
 }
 
 impl PlaneMotion {
+    /// The effector's measured image motion per degree of joint 1 (u, v), if measured.
+    pub fn rate(&self) -> Option<[f32; 2]> {
+        self.rate
+    }
+
     /// A pure joint-1 move of `d1` degrees was released on a frame where the effector was at
     /// `effector_px`.
     pub fn sent(&mut self, effector_px: [f32; 2], d1: f32) {
@@ -127,7 +137,14 @@ impl PlaneMotion {
             Some(last) => 2.0 * last,
             None => reach.plane_first_step_deg,
         };
-        let d1 = clamp_mag(d1, cap);
+        self.keep_inside(effector_px, clamp_mag(d1, cap), reach)
+    }
+
+    /// The largest part of `d1` that keeps the effector's predicted position
+    /// `border_margin_px` inside the image (no cap on the step: the depth stage's joint-1
+    /// part, bounded by `depth_step_bound_deg`, near the object, which is in view). With no
+    /// measured motion: `d1`.
+    pub fn keep_inside(&self, effector_px: [f32; 2], d1: f32, reach: &ReachSettings) -> f32 {
         let Some(rate) = self.rate else {
             return d1;
         };

@@ -136,6 +136,18 @@ pub fn model_sha256(model: &servo_models::ServoModel) -> String {
             net(&mut h, n);
         }
     }
+    // The depth goal (issue 14): a model without one hashes as before it existed.
+    if let Some(g) = &model.goal {
+        h.update(b"goal");
+        for &(a, b) in &g.input_range {
+            h.update(a.to_le_bytes());
+            h.update(b.to_le_bytes());
+        }
+        g.coef
+            .iter()
+            .flatten()
+            .for_each(|v| h.update(v.to_le_bytes()));
+    }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 

@@ -143,6 +143,11 @@ fn firmware_defaults() -> ControlSettings {
             "undo_limit" => c.reach.undo_limit = int(v) as u8,
             "fine_radius_px" => c.reach.fine_radius_px = num(v) as f32,
             "fine_gain" => c.reach.fine_gain = num(v) as f32,
+            "depth_tolerance" => c.reach.depth_tolerance = num(v) as f32,
+            "depth_radius_px" => c.reach.depth_radius_px = num(v) as f32,
+            "depth_step_bound_deg" => c.reach.depth_step_bound_deg = num(v) as f32,
+            "depth_probe_deg" => c.reach.depth_probe_deg = num(v) as f32,
+            "depth_max_moves" => c.reach.depth_max_moves = int(v) as u8,
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
     }
@@ -285,6 +290,14 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     control.insert("undo_limit".into(), i(c.reach.undo_limit));
     control.insert("fine_radius_px".into(), f(c.reach.fine_radius_px));
     control.insert("fine_gain".into(), f(c.reach.fine_gain));
+    control.insert("depth_tolerance".into(), f(c.reach.depth_tolerance));
+    control.insert("depth_radius_px".into(), f(c.reach.depth_radius_px));
+    control.insert(
+        "depth_step_bound_deg".into(),
+        f(c.reach.depth_step_bound_deg),
+    );
+    control.insert("depth_probe_deg".into(), f(c.reach.depth_probe_deg));
+    control.insert("depth_max_moves".into(), i(c.reach.depth_max_moves));
     control.insert(
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),

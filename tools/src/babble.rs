@@ -68,6 +68,11 @@ pub struct PlaneSweepConfig {
     pub w_min_deg: f64,
     pub w_max_deg: f64,
     pub w_step_deg: f64,
+    /// Before the held sweeps, the same sweeps with the gripper open and no object in it (on
+    /// the real arm: the cube kept out of view until GC): the effector's blob at each pose,
+    /// which is where and how large the effector is when the tool point is at the held
+    /// object's centre. `train` fits the depth goal and the image offset from these pairs.
+    pub effector_pass: bool,
 }
 
 impl Default for ProtocolConfig {
@@ -99,6 +104,7 @@ impl Default for PlaneSweepConfig {
             w_min_deg: -30.0,
             w_max_deg: 30.0,
             w_step_deg: 1.0,
+            effector_pass: true,
         }
     }
 }
@@ -125,6 +131,8 @@ pub struct SweepPlan {
 pub struct Plan {
     pub poses: Vec<PosePlan>,
     pub sweeps: Vec<SweepPlan>,
+    /// The sweeps are visited twice: first with the gripper open (the effector alone).
+    pub effector_pass: bool,
 }
 
 impl Plan {
@@ -133,7 +141,8 @@ impl Plan {
     pub fn steps(&self) -> u64 {
         let a: usize = self.poses.iter().map(|p| p.perturbations.len()).sum();
         let s: usize = self.sweeps.iter().map(|s| s.w_deg.len()).sum();
-        (a + s) as u64
+        let passes = if self.effector_pass { 2 } else { 1 };
+        (a + passes * s) as u64
     }
 }
 
@@ -295,7 +304,11 @@ pub fn plan(cfg: &ProtocolConfig, windows: &Windows) -> Result<Plan, String> {
             });
         }
     }
-    Ok(Plan { poses, sweeps })
+    Ok(Plan {
+        poses,
+        sweeps,
+        effector_pass: pl.enabled && pl.effector_pass,
+    })
 }
 
 #[cfg(test)]
@@ -323,7 +336,8 @@ mod tests {
         assert_eq!(p.sweeps.len(), 3);
         assert_eq!(p.sweeps[0].w_deg.len(), 61);
         assert_eq!(p.sweeps[0].w_deg[60], 30.0);
-        assert_eq!(p.steps(), 810 + 183);
+        // The sweeps twice: the effector pass, then the object held.
+        assert_eq!(p.steps(), 810 + 2 * 183);
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //!
 //! Owns: the column names and units (the header row), the two kinds of rows (`approach`:
 //! one joint perturbation around a pose; `plane`: one joint-1 sample with the object held at
-//! the tool point), the rules saying which fields a kind of row needs, the row formatting
+//! the tool point, and optionally the effector seen alone at the same pose: `u_g_px`,
+//! `v_g_px`, `area_g_px2` all three or none), the rules saying which fields a kind of row needs, the row formatting
 //! used by `collect`, and the equal-spacing split into training / validation / test sets.
 //! Never: trains, normalises or guesses. A malformed file is an error naming the file, the
 //! line and the column; nothing in a file can make it panic.
@@ -30,6 +31,9 @@ pub enum Need {
     Both,
     ApproachOnly,
     PlaneOnly,
+    /// Required in approach rows; in plane rows the effector pass's sighting (the three
+    /// such columns all given, or all empty).
+    ApproachAndPlaneEffector,
 }
 
 /// Index of each column in [`COLUMNS`].
@@ -84,11 +88,11 @@ pub const COLUMNS: [Column; 19] = [
     },
     Column {
         name: "u_g_px",
-        needed_by: Need::ApproachOnly,
+        needed_by: Need::ApproachAndPlaneEffector,
     },
     Column {
         name: "v_g_px",
-        needed_by: Need::ApproachOnly,
+        needed_by: Need::ApproachAndPlaneEffector,
     },
     Column {
         name: "du_px",
@@ -112,7 +116,7 @@ pub const COLUMNS: [Column; 19] = [
     },
     Column {
         name: "area_g_px2",
-        needed_by: Need::ApproachOnly,
+        needed_by: Need::ApproachAndPlaneEffector,
     },
     Column {
         name: "u_obj_px",
@@ -175,6 +179,17 @@ pub struct PlaneSample {
     pub area_mark: f64,
     /// area_obj / area_mark.
     pub area_ratio: f64,
+    /// The effector seen at the same pose without the object (the sweep's effector pass):
+    /// where the effector is, and how large, when the tool point is at the object's centre.
+    pub effector: Option<EffectorSighting>,
+}
+
+/// The effector's blob in the sweep's effector pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EffectorSighting {
+    pub u_g: f64,
+    pub v_g: f64,
+    pub area_g: f64,
 }
 
 /// A row of the data file.
@@ -401,11 +416,24 @@ fn parse_row(fields: &[&str]) -> Result<Sample, RowError> {
     };
     let kind_name = if approach { "approach" } else { "plane" };
     let mut values = [0.0f64; 19];
+    // A plane row's effector sighting: all three columns or none.
+    let effector_cols = [col::U_G, col::V_G, col::AREA_G];
+    let plane_effector = !approach && effector_cols.iter().any(|&i| !fields[i].is_empty());
+    if plane_effector {
+        if let Some(&i) = effector_cols.iter().find(|&&i| fields[i].is_empty()) {
+            return Err((
+                Some(i),
+                "missing value: in `plane` rows u_g_px, v_g_px and area_g_px2 go together                  (the effector pass), all three or none"
+                    .into(),
+            ));
+        }
+    }
     for (i, c) in COLUMNS.iter().enumerate().skip(1) {
         let needed = match c.needed_by {
             Need::Both => true,
             Need::ApproachOnly => approach,
             Need::PlaneOnly => !approach,
+            Need::ApproachAndPlaneEffector => approach || plane_effector,
         };
         let f = fields[i];
         if !needed {
@@ -478,6 +506,15 @@ fn parse_row(fields: &[&str]) -> Result<Sample, RowError> {
             area_obj: positive(col::AREA_OBJ)?,
             area_mark: positive(col::AREA_MARK)?,
             area_ratio: positive(col::AREA_RATIO)?,
+            effector: if plane_effector {
+                Some(EffectorSighting {
+                    u_g: values[col::U_G],
+                    v_g: values[col::V_G],
+                    area_g: positive(col::AREA_G)?,
+                })
+            } else {
+                None
+            },
         }))
     }
 }
@@ -518,6 +555,11 @@ pub fn format_row(s: &Sample) -> String {
             f[col::V_OBJ] = px(p.v_obj);
             f[col::AREA_OBJ] = px(p.area_obj);
             f[col::AREA_RATIO] = format!("{:.6}", p.area_ratio);
+            if let Some(g) = p.effector {
+                f[col::U_G] = px(g.u_g);
+                f[col::V_G] = px(g.v_g);
+                f[col::AREA_G] = px(g.area_g);
+            }
         }
     }
     f.join(",")
@@ -674,9 +716,23 @@ mod tests {
     fn kind_rules_are_enforced() {
         let e = parse_err(&file(&[approach_row().replacen("approach", "other", 1)]));
         assert_eq!(e.column, Some((1, "kind")));
-        let e = parse_err(&file(&[plane_row().replace(",,,,,,,,,", ",1,,,,,,,,")]));
-        assert_eq!(e.column, Some((7, "u_g_px")));
+        let e = parse_err(&file(&[plane_row().replace(",,,,,,,,,", ",,,1,,,,,,")]));
+        assert_eq!(e.column, Some((9, "du_px")));
         assert!(e.message.contains("must be empty"));
+        // The effector pass's three columns go together in plane rows.
+        let e = parse_err(&file(&[plane_row().replace(",,,,,,,,,", ",1,,,,,,,,")]));
+        assert_eq!(e.column, Some((8, "v_g_px")));
+        assert!(e.message.contains("go together"), "{}", e.message);
+        let row = plane_row().replace(",,,,,,,,,", ",301.5,181.0,,,,,,210,");
+        let d = parse(Path::new("d.csv"), &file(&[row])).unwrap();
+        let g = d.plane[0].1.effector.unwrap();
+        assert_eq!((g.u_g, g.v_g, g.area_g), (301.5, 181.0, 210.0));
+        let back = format_row(&Sample::Plane(d.plane[0].1));
+        assert_eq!(
+            back,
+            "plane,1,-12.00,30.00,90.00,0.00,301.500,181.000,,,,,,210.000,300.500,180.000,\
+             4100.000,2800.000,1.464286"
+        );
         let e = parse_err(&file(&[approach_row().replace(",320.5,", ",,")]));
         assert!(e.message.contains("missing value"));
         let e = parse_err(&file(&[approach_row().replacen(",2,", ",4,", 1)]));

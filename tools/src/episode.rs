@@ -152,6 +152,8 @@ pub struct IterationRecord {
     pub error_px: Option<[f32; 2]>,
     /// Zone of the approach move.
     pub zone: Option<u8>,
+    /// The depth stage's error on the decision frame (`control::depth`), if measured.
+    pub depth_error: Option<f32>,
     /// Increments asked for by the policy (W..R, degrees), before the guards.
     pub requested_deg: [f32; 5],
     /// Increments released on the wire (re-parsed), degrees.
@@ -237,13 +239,15 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
     perception: &mut Perception,
     approach: A,
     plane: P,
+    goal: Option<servo_models::GoalFit>,
 ) -> Result<EpisodeResult, SimError> {
     let settings = ControlSettings {
         max_iterations: limits.max_iterations,
         ..*settings
     };
     let controller = Controller::with_policies(&settings, approach, plane)
-        .map_err(|e| SimError::Setup(format!("control.{e}")))?;
+        .map_err(|e| SimError::Setup(format!("control.{e}")))?
+        .with_goal(goal);
     let mut checker =
         InvariantChecker::new(&settings).map_err(|e| SimError::Setup(format!("control.{e}")))?;
     let mut violation: Option<Violation> = None;
@@ -304,6 +308,7 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
                 object_px: px(Marker::Object),
                 error_px: tel.error_px,
                 zone: tel.zone,
+                depth_error: tel.depth_error,
                 requested_deg: tel.requested_deg.unwrap_or([0.0; 5]),
                 sent_deg: sent,
                 guards: tel.guards,
@@ -378,9 +383,27 @@ mod tests {
         };
         let mut perception = default_perception().unwrap();
         let (a, p) = thesis_policies(&settings);
-        let r1 = run_episode(&setup, &settings, &limits, &mut perception, a, p).unwrap();
+        let r1 = run_episode(
+            &setup,
+            &settings,
+            &limits,
+            &mut perception,
+            a,
+            p,
+            servo_models::DEFAULT.goal,
+        )
+        .unwrap();
         let (a, p) = thesis_policies(&settings);
-        let r2 = run_episode(&setup, &settings, &limits, &mut perception, a, p).unwrap();
+        let r2 = run_episode(
+            &setup,
+            &settings,
+            &limits,
+            &mut perception,
+            a,
+            p,
+            servo_models::DEFAULT.goal,
+        )
+        .unwrap();
         assert_eq!(r1, r2);
         assert_eq!(r1.violation, None);
         // Start handshake, then one MJ + ER per iteration.

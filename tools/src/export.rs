@@ -69,6 +69,19 @@ pub struct Provenance {
     pub table1: Vec<Table1Row>,
     /// Image-space error of the predicted moves in the simulation camera, if computed.
     pub image_error_px: Option<ImageError>,
+    /// The depth goal's fit (`GOAL` in the source), if the data had the effector pass.
+    pub depth_goal: Option<GoalMetrics>,
+}
+
+/// How the depth goal's fit holds on its rows.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GoalMetrics {
+    pub rows: usize,
+    pub terms: &'static str,
+    pub input_range: [(f32, f32); 2],
+    pub rms_ln_effector_area: f64,
+    pub rms_offset_px: [f64; 2],
+    pub ln_effector_area_range: (f64, f64),
 }
 
 /// One row of the thesis's Table 1 comparison.
@@ -167,6 +180,46 @@ fn weights_literal(n: &ExportedNet) -> Result<String, ExportError> {
     Ok(s)
 }
 
+/// The goal fit's const block (`const GOAL: GoalFit = GoalFit { … };`).
+fn goal_literal(g: &servo_models::GoalFit, description: &str) -> Result<String, ExportError> {
+    let mut s = String::new();
+    let _ = writeln!(s, "/// {description}");
+    let _ = writeln!(s, "const GOAL: GoalFit = GoalFit {{");
+    let r: Result<Vec<String>, ExportError> = g
+        .input_range
+        .iter()
+        .enumerate()
+        .map(|(i, (lo, hi))| {
+            let what = format!("GOAL.input_range[{i}]");
+            Ok(format!(
+                "({}, {})",
+                lit(f64::from(*lo), &what)?,
+                lit(f64::from(*hi), &what)?
+            ))
+        })
+        .collect();
+    let _ = writeln!(s, "    input_range: {},", list(&r?));
+    let _ = writeln!(s, "    coef: [");
+    for (k, row) in g.coef.iter().enumerate() {
+        let c: Result<Vec<String>, ExportError> = row
+            .iter()
+            .enumerate()
+            .map(|(i, v)| lit(f64::from(*v), &format!("GOAL.coef[{k}][{i}]")))
+            .collect();
+        let _ = writeln!(s, "        {},", list(&c?));
+    }
+    let _ = writeln!(s, "    ],");
+    let _ = writeln!(s, "}};");
+    Ok(s)
+}
+
+/// The goal fit as exported: the fit and the line that describes it in the source.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportedGoal {
+    pub fit: servo_models::GoalFit,
+    pub description: String,
+}
+
 /// The generated `default_model.rs`.
 ///
 /// `nets` must hold, in order: `plane`, `plane_image`, then `approach[z][j]` for z in 0..3,
@@ -177,6 +230,7 @@ pub fn rust_source(
     plane_hidden: usize,
     approach_hidden: usize,
     nets: &[ExportedNet],
+    goal: Option<&ExportedGoal>,
 ) -> Result<String, ExportError> {
     if nets.len() != 11 {
         return Err(ExportError(format!("expected 11 nets, got {}", nets.len())));
@@ -207,7 +261,8 @@ pub fn rust_source(
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "use crate::{{ApproachNet, MlpWeights, PlaneImageNet, PlaneNet, ServoModel}};"
+        "use crate::{{ApproachNet, {}MlpWeights, PlaneImageNet, PlaneNet, ServoModel}};",
+        if goal.is_some() { "GoalFit, " } else { "" }
     );
     let _ = writeln!(s);
     let _ = writeln!(s, "/// Hidden units of the joint-1 nets.");
@@ -240,6 +295,10 @@ pub fn rust_source(
             weights_literal(n)?
         );
     }
+    if let Some(g) = goal {
+        let _ = writeln!(s);
+        s.push_str(&goal_literal(&g.fit, &g.description)?);
+    }
     let name = |i: usize| nets[i].const_name.as_str();
     let _ = writeln!(s);
     let _ = writeln!(s, "/// The default model.");
@@ -258,6 +317,11 @@ pub fn rust_source(
         );
     }
     let _ = writeln!(s, "    ],");
+    let _ = writeln!(
+        s,
+        "    goal: {},",
+        if goal.is_some() { "Some(GOAL)" } else { "None" }
+    );
     let _ = writeln!(s, "}};");
     Ok(s)
 }
@@ -358,7 +422,10 @@ fn weights<const I: usize, const H: usize>(
 
 /// The model the generated source would compile to, in memory (same nets, same order as
 /// [`rust_source`]): what `eval --camera`/`--cameras` run for a re-learned placement.
-pub fn servo_model(nets: &[ExportedNet]) -> Result<servo_models::ServoModel, ExportError> {
+pub fn servo_model(
+    nets: &[ExportedNet],
+    goal: Option<&ExportedGoal>,
+) -> Result<servo_models::ServoModel, ExportError> {
     use servo_models::{APPROACH_HIDDEN as AH, PLANE_HIDDEN as PH};
     if nets.len() != 11 {
         return Err(ExportError(format!("expected 11 nets, got {}", nets.len())));
@@ -371,6 +438,7 @@ pub fn servo_model(nets: &[ExportedNet]) -> Result<servo_models::ServoModel, Exp
             model.approach[z][j] = weights::<4, AH>(&nets[2 + 3 * z + j])?;
         }
     }
+    model.goal = goal.map(|g| g.fit);
     Ok(model)
 }
 
@@ -429,7 +497,15 @@ mod tests {
     #[test]
     fn source_has_header_consts_and_round_trip_literals() {
         let nets: Vec<_> = (0..11).map(|i| net(i, 0.1 + i as f64)).collect();
-        let s = rust_source("servo-tools train --data d.csv", "p.json", 2, 2, &nets).unwrap();
+        let s = rust_source(
+            "servo-tools train --data d.csv",
+            "p.json",
+            2,
+            2,
+            &nets,
+            None,
+        )
+        .unwrap();
         assert!(s.starts_with("//! GENERATED FILE: do not edit."));
         assert!(s.contains("//! servo-tools train --data d.csv\n"));
         assert!(s.contains("pub const PLANE_HIDDEN: usize = 2;"));
@@ -442,9 +518,9 @@ mod tests {
     fn non_finite_weights_are_refused() {
         let mut nets: Vec<_> = (0..11).map(|i| net(i, 0.5)).collect();
         nets[4].net.params[2] = f64::NAN;
-        let e = rust_source("c", "p", 2, 2, &nets).unwrap_err();
+        let e = rust_source("c", "p", 2, 2, &nets, None).unwrap_err();
         assert!(e.0.contains("N4.w_hidden[0][2]"), "{e}");
         nets[4].net.params[2] = 1e300; // finite in f64, infinite in f32
-        assert!(rust_source("c", "p", 2, 2, &nets).is_err());
+        assert!(rust_source("c", "p", 2, 2, &nets, None).is_err());
     }
 }

@@ -13,6 +13,7 @@ mod episode;
 mod eval;
 mod export;
 mod failure;
+mod goal_fit;
 mod learned_nets;
 mod lm;
 mod output;

@@ -148,13 +148,16 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         let eff = rec.effector_px.map_or("none".to_string(), |p| {
             format!("({:.1}, {:.1})", p[0], p[1])
         });
+        let depth = rec
+            .depth_error
+            .map_or(String::new(), |d| format!(" depth={d:+.3}"));
         let guard = if rec.guards.is_empty() {
             String::new()
         } else {
             format!(" guard=0x{:02x}", rec.guards.flags)
         };
         println!(
-            "iteration {}: {phase} effector={eff} {err} move={}{guard}",
+            "iteration {}: {phase} effector={eff} {err}{depth} move={}{guard}",
             rec.iteration,
             fmt_move(&rec.sent_deg)
         );

@@ -76,6 +76,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.keep.replans = self.keep.replans.saturating_add(1);
         // The object moved: where it was last seen clear of the effector is stale.
         self.reach.object_memory = ObjectMemory::default();
+        self.reach.depth.new_episode();
         self.keep.episode_start = self.iteration;
         self.keep.waiting_since_us = None;
         self.stalled_decisions = 0;

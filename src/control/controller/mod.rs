@@ -44,6 +44,16 @@
 //!    - The object is taken as last seen clear of the effector while the effector's box
 //!      overlaps it (the disc drawn over the cube bites its blob:
 //!      [`super::visibility::ObjectMemory`]).
+//!    - Depth ([`super::depth`], when the model has a goal fit and `depth_tolerance` > 0): the
+//!      image goal is the learned effector position at the object (its centroid + offset),
+//!      and within `fine_radius_px` an approach move also turns joint 1 by the part that
+//!      cancels the depth error d (ln effector area against the area learned for the
+//!      object's depth; −d / the response measured on the joint-1 moves, at most
+//!      `depth_step_bound_deg`, a `depth_probe_deg` probe before any measurement, shortened
+//!      like a plane step to keep the effector in view), with the image motion predicted
+//!      for that part taken off the approach's wanted displacement. Done then also needs
+//!      |d| ≤ `depth_tolerance`, until `depth_max_moves` such moves were made (or the
+//!      joint-1 part left is below 0.05°).
 //!    - Undo: on the first decision frame after a move, the effector missing (the only marker
 //!      that moves), last seen within 2·`border_margin_px` of the border and the other
 //!      needed markers seen, means that move took it out of the image (missing elsewhere, it
@@ -82,7 +92,7 @@
 use heapless::Vec;
 use servo_hal::command::{Command, CommandLine};
 use servo_hal::reply::ErReply;
-use servo_models::ServoModel;
+use servo_models::{GoalFit, ServoModel};
 
 use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
@@ -96,6 +106,7 @@ use crate::perception::{Blob, Features, Marker};
 use keep::Keep;
 use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
 
+mod aim;
 mod keep;
 mod reach;
 
@@ -142,6 +153,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     keep: Keep,
     /// Visibility and undo (issue 14): see [`Reach`].
     reach: Reach,
+    /// The model's depth goal (issue 14 item 2), if it has one.
+    goal: Option<GoalFit>,
 }
 
 impl Controller<LearnedApproach, LearnedPlane> {
@@ -152,7 +165,7 @@ impl Controller<LearnedApproach, LearnedPlane> {
         settings.validate()?;
         let approach = LearnedApproach::new(model)?;
         let plane = LearnedPlane::new(model, settings.plane_net)?;
-        Self::with_policies(settings, approach, plane)
+        Ok(Self::with_policies(settings, approach, plane)?.with_goal(model.goal))
     }
 }
 
@@ -229,6 +242,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             start_batch,
             keep: Keep::default(),
             reach: Reach::new(settings),
+            goal: None,
         })
     }
 
@@ -380,7 +394,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let object = object_blob.as_ref();
         let fixed = usable(f.get(Marker::Fixed));
         if let (Some(g), Some(o)) = (effector, object) {
-            tel.error_px = Some([o.cx - g.cx, o.cy - g.cy]);
+            tel.error_px = Some(self.image_error(g, o));
         }
         if self.undo_if_lost(effector, object, fixed, f.t_us, tel, batch) {
             return;
@@ -419,6 +433,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return self.enter_hold(State::Plane, f.t_us);
                     };
                     self.reach.plane_motion.observe([g.cx, g.cy]);
+                    let size = self.settings.reach.image_size_px;
+                    self.reach.depth.observe(g, size);
                     let theta = self.guards.theta_deg();
                     let ctx = PlaneContext {
                         ratio: o.area as f32 / m.area as f32,
@@ -453,7 +469,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         want,
                         &self.settings.reach,
                     );
-                    let e = [o.cx - g.cx, o.cy - g.cy];
+                    let e = self.image_error(g, o);
                     let far = libm::hypotf(e[0], e[1]) > self.settings.tolerance_px;
                     if d1.abs() < want.abs().min(MIN_PLANE_STEP_DEG)
                         && far
@@ -462,13 +478,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         // The border is near in the direction joint 1 would take the
                         // effector: pull it towards the object (inside the image) first.
                         self.reach.pulled_back = true;
-                        return self.approach_move(g, o, f, tel, batch);
+                        return self.approach_move(g, o, 0.0, f, tel, batch);
                     }
                     self.reach.pulled_back = false;
                     let requested = [d1, 0.0, 0.0, 0.0, 0.0];
                     self.release(requested, MoveKind::Plane, f.t_us, tel, batch);
                     if let Some(sent) = tel.sent_deg {
                         self.reach.plane_motion.sent([g.cx, g.cy], sent[0]);
+                        self.reach.depth.sent(g, sent[0], size);
                     }
                     return;
                 }
@@ -476,8 +493,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     let (Some(g), Some(o)) = (effector, object) else {
                         return self.enter_hold(State::Approach, f.t_us);
                     };
-                    let e = [o.cx - g.cx, o.cy - g.cy];
-                    if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px {
+                    self.reach
+                        .depth
+                        .observe(g, self.settings.reach.image_size_px);
+                    let e = self.image_error(g, o);
+                    let d1 = self.depth_step(g, e, tel);
+                    if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px && d1 == 0.0 {
                         self.done_count = self.done_count.saturating_add(1);
                         if self.done_count >= self.settings.done_frames {
                             let at = seen_object.unwrap_or(o);
@@ -486,7 +507,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return;
                     }
                     self.done_count = 0;
-                    return self.approach_move(g, o, f, tel, batch);
+                    return self.approach_move(g, o, d1, f, tel, batch);
                 }
                 State::Hold => {
                     let seen = match self.resume {
@@ -523,16 +544,24 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
     /// One approach move (joints 2..4) towards the object: the zone from the dead-reckoned
     /// θ1, (du, dv) = gain·e clamped to the policy's range (the finish stage's gain inside
-    /// `fine_radius_px`; halved once per approach move that had to be undone).
+    /// `fine_radius_px`; halved once per approach move that had to be undone). With a
+    /// depth part `d1` (degrees of joint 1, see [`Self::depth_step`]) the image motion
+    /// measured per degree of joint 1 times `d1` is taken off the wanted displacement.
     fn approach_move(
         &mut self,
         g: &Blob,
         o: &Blob,
+        d1: f32,
         f: &Features,
         tel: &mut Telemetry,
         batch: &mut Batch,
     ) {
-        let e = [o.cx - g.cx, o.cy - g.cy];
+        let e = self.image_error(g, o);
+        // The image motion predicted for the joint-1 part.
+        let p = match self.reach.plane_motion.rate() {
+            Some(r) if d1 != 0.0 => [r[0] * d1, r[1] * d1],
+            _ => [0.0, 0.0],
+        };
         let theta = self.guards.theta_deg();
         let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
         let zone = if theta[0] < z_lo {
@@ -552,7 +581,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         } else {
             self.settings.gain
         } * self.reach.approach_scale;
-        let mut d = [k * e[0], k * e[1]];
+        let mut d = [k * e[0] - p[0], k * e[1] - p[1]];
         if fine {
             // What the policy's measured moves say to ask for, to get k·e in the image.
             d = self.reach.finish.displacement(d);
@@ -576,10 +605,21 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         } else {
             [f32::NAN; 3]
         };
-        let requested = [0.0, inc[0], inc[1], inc[2], 0.0];
+        let requested = [d1, inc[0], inc[1], inc[2], 0.0];
         self.release(requested, MoveKind::Approach, f.t_us, tel, batch);
-        if fine && tel.sent_deg.is_some() {
+        let Some(sent) = tel.sent_deg else {
+            return;
+        };
+        if fine && sent[0] == 0.0 {
+            // The finish model learns what the policy's moves do: a move with a joint-1
+            // part would teach it that part's motion too (predicted only roughly).
             self.reach.finish.sent([g.cx, g.cy], d);
+        }
+        if sent[0] != 0.0 {
+            self.reach.depth.moves = self.reach.depth.moves.saturating_add(1);
+            self.reach
+                .depth
+                .sent(g, sent[0], self.settings.reach.image_size_px);
         }
     }
 
@@ -633,6 +673,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             self.reach.plane_motion.forget_pending();
         }
         self.reach.finish.forget_pending();
+        self.reach.depth.forget_pending();
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);

@@ -8,6 +8,7 @@
 //! move more than once.
 
 use super::{Batch, ControlSettings, Controller, State, Telemetry};
+use crate::control::depth::DepthMotion;
 use crate::control::finish::FinishModel;
 use crate::control::policy::{ApproachPolicy, PlanePolicy};
 use crate::control::visibility::{ObjectMemory, PlaneMotion};
@@ -42,6 +43,8 @@ pub(super) struct Reach {
     /// Where the effector was last seen (any frame, moving or not): a move took it out of the
     /// image only if that was near the border; elsewhere it is occluded (plain Hold).
     pub(super) last_effector_px: Option<[f32; 2]>,
+    /// The depth stage's measured response to joint 1 and its move count.
+    pub(super) depth: DepthMotion,
 }
 
 impl Reach {
@@ -56,6 +59,7 @@ impl Reach {
             finish: FinishModel::default(),
             object_memory: ObjectMemory::default(),
             last_effector_px: None,
+            depth: DepthMotion::default(),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The settings of reaching a cube anywhere in view (issue 14): keeping the effector in the
-//! image during the joint-1 plane step, the bounded undo of a move that lost a marker, and the
-//! finish stage.
+//! image during the joint-1 plane step, the bounded undo of a move that lost a marker, the
+//! finish stage, and the depth stage (the effector's area servoed to the object's depth).
 //!
 //! Owns: [`ReachSettings`] (a `Copy` sub-struct of `ControlSettings`, keys flat under
 //! `[control]` in the config file) and its validation, naming the field.
@@ -29,6 +29,20 @@ pub struct ReachSettings {
     /// floor of a few px otherwise). 0 = no finish stage.
     pub fine_radius_px: f32,
     pub fine_gain: f32,
+    /// The depth stage (`control::depth`, needs the model's goal fit and the finish stage):
+    /// within `depth_radius_px`, joint 1 also moves so that ln(effector area / the area
+    /// learned for the object's depth) comes within this; Done needs it too. The image goal
+    /// is then the learned effector position at the object. 0 = off (image only).
+    pub depth_tolerance: f32,
+    /// The depth stage runs while the image error is within this (px).
+    pub depth_radius_px: f32,
+    /// Largest joint-1 part of a depth move, degrees.
+    pub depth_step_bound_deg: f32,
+    /// The joint-1 part of a depth move before any joint-1 move was measured (the depth's
+    /// response to joint 1 unknown yet), degrees.
+    pub depth_probe_deg: f32,
+    /// Depth moves per episode; after that Done needs the image error only.
+    pub depth_max_moves: u8,
 }
 
 impl ReachSettings {
@@ -40,6 +54,11 @@ impl ReachSettings {
         undo_limit: 3,
         fine_radius_px: 30.0,
         fine_gain: 1.0,
+        depth_tolerance: 0.02,
+        depth_radius_px: 30.0,
+        depth_step_bound_deg: 3.0,
+        depth_probe_deg: 1.0,
+        depth_max_moves: 4,
     };
 
     pub fn validate(&self) -> Result<(), SettingsError> {
@@ -59,6 +78,22 @@ impl ReachSettings {
         positive("fine_gain", self.fine_gain)?;
         if self.fine_gain > 2.0 {
             return Err(err("fine_gain", Problem::OutOfRange));
+        }
+        finite("depth_tolerance", self.depth_tolerance)?;
+        if !(0.0..=1.0).contains(&self.depth_tolerance) {
+            return Err(err("depth_tolerance", Problem::OutOfRange));
+        }
+        finite("depth_radius_px", self.depth_radius_px)?;
+        if self.depth_radius_px < 0.0 {
+            return Err(err("depth_radius_px", Problem::OutOfRange));
+        }
+        positive("depth_step_bound_deg", self.depth_step_bound_deg)?;
+        if self.depth_step_bound_deg > 30.0 {
+            return Err(err("depth_step_bound_deg", Problem::OutOfRange));
+        }
+        positive("depth_probe_deg", self.depth_probe_deg)?;
+        if self.depth_probe_deg > self.depth_step_bound_deg {
+            return Err(err("depth_probe_deg", Problem::OutOfRange));
         }
         Ok(())
     }

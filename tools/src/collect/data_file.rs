@@ -31,8 +31,16 @@ pub fn data_file_text(source: &str, cfg: &CollectConfig, samples: &[Sample]) -> 
     ));
     if p.plane.enabled {
         s.push_str(&format!(
-            "# plane: object held at the tool point (GC); W from {} to {} step {} deg at S,E,P {:?}\n",
-            p.plane.w_min_deg, p.plane.w_max_deg, p.plane.w_step_deg, p.plane.poses
+            "# plane: object held at the tool point (GC); W from {} to {} step {} deg at S,E,P {:?}{}\n",
+            p.plane.w_min_deg,
+            p.plane.w_max_deg,
+            p.plane.w_step_deg,
+            p.plane.poses,
+            if p.plane.effector_pass {
+                "; effector pass first (gripper open, no object): u_g, v_g, area_g of plane rows"
+            } else {
+                ""
+            }
         ));
     }
     s.push_str(&dataset::header_line());

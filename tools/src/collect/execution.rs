@@ -9,7 +9,7 @@
 use super::arm::{on_grid, to_centideg, travel_to, Arm};
 use super::CollectError;
 use crate::babble::{self, Plan};
-use crate::dataset::{ApproachSample, PlaneSample, Sample};
+use crate::dataset::{ApproachSample, EffectorSighting, PlaneSample, Sample};
 
 /// Counts of what the run did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -66,18 +66,38 @@ pub fn execute(
         }
     }
     if !plan.sweeps.is_empty() {
+        // The effector pass: the gripper open, the effector alone at every sweep pose (in
+        // the order of the held pass, which pairs its rows with these by index).
+        let mut effector = Vec::new();
+        if plan.effector_pass {
+            for sweep in &plan.sweeps {
+                for &w in &sweep.w_deg {
+                    travel_to(arm, [w, sweep.arm[0], sweep.arm[1], sweep.arm[2]])?;
+                    let seen = arm.observe()?;
+                    tick();
+                    effector.push(seen.effector.map(|g| EffectorSighting {
+                        u_g: f64::from(g.cx),
+                        v_g: f64::from(g.cy),
+                        area_g: f64::from(g.area),
+                    }));
+                }
+            }
+        }
         let first = &plan.sweeps[0];
         travel_to(
             arm,
             [first.w_deg[0], first.arm[0], first.arm[1], first.arm[2]],
         )?;
         arm.grip(true)?;
+        let mut index = 0;
         for sweep in &plan.sweeps {
             for &w in &sweep.w_deg {
                 let pose = [w, sweep.arm[0], sweep.arm[1], sweep.arm[2]];
                 travel_to(arm, pose)?;
                 let seen = arm.observe_held()?;
                 tick();
+                let effector = effector.get(index).copied().flatten();
+                index += 1;
                 match (seen.object, seen.fixed) {
                     (Some(o), Some(f)) => {
                         samples.push(Sample::Plane(PlaneSample {
@@ -88,6 +108,7 @@ pub fn execute(
                             area_obj: f64::from(o.area),
                             area_mark: f64::from(f.area),
                             area_ratio: f64::from(o.area) / f64::from(f.area),
+                            effector,
                         }));
                         counts.plane += 1;
                     }
@@ -138,6 +159,7 @@ mod tests {
         assert_eq!(ticks, plan.steps());
         assert_eq!(counts.approach, 12);
         assert_eq!(counts.plane, 5);
+        assert!(plan.effector_pass);
         assert_eq!(counts.skipped_approach + counts.skipped_plane, 0);
         let Sample::Approach(a) = samples[0] else {
             panic!("first sample is not approach")
@@ -151,6 +173,17 @@ mod tests {
         };
         assert_eq!(p.pose[0], -2.0);
         assert_eq!(p.zone, 2);
+        // The effector pass's sighting at the same pose: the disc at the tool point, where
+        // the held cube's centre is (its silhouette's centroid is near, not on, it).
+        let g = p.effector.expect("effector pass");
+        assert!(
+            (g.u_g - p.u_obj).abs() < 3.0 && (g.v_g - p.v_obj).abs() < 3.0,
+            "{p:?}"
+        );
+        assert!(
+            g.area_g > 0.2 * p.area_obj && g.area_g < p.area_obj,
+            "{p:?}"
+        );
         assert!(!arm.closed, "gripper opened at the end");
         // The text parses back through the trainer's reader.
         let text = data_file_text("test", &cfg, &samples);

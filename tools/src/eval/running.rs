@@ -38,8 +38,16 @@ pub fn run_one(
     let approach = controllers::build(name, res, &settings)?;
     let plane = LearnedPlane::new(&res.model, settings.plane_net)
         .map_err(|e| format!("plane model: {e}"))?;
-    episode::run_episode(setup, &settings, limits, perception, approach, plane)
-        .map_err(|e| e.to_string())
+    episode::run_episode(
+        setup,
+        &settings,
+        limits,
+        perception,
+        approach,
+        plane,
+        res.model.goal,
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// The resources of the controllers in `names` on the thesis camera with the compiled-in

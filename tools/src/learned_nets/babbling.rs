@@ -103,6 +103,7 @@ pub fn plan(spec: &BabbleSpec, camera: &Camera) -> Result<Vec<Plan>, String> {
         plans.push(Plan {
             poses,
             sweeps: Vec::new(),
+            effector_pass: false,
         });
     }
     Ok(plans)

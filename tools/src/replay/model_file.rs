@@ -2,13 +2,13 @@
 //!
 //! Owns: reading that generated source back into a `ServoModel`: each `const NAME: … =
 //! MlpWeights { … };` block's numbers in field order, and `DEFAULT`'s names for the plane,
-//! image-plane and approach nets. The hidden sizes must be the compiled-in ones (the core's
+//! image-plane and approach nets; the `GoalFit` block (`goal: Some(NAME)`) or `goal: None`. The hidden sizes must be the compiled-in ones (the core's
 //! nets are sized at compile time); the error says so.
 //! Never: evaluates Rust: anything but that shape is refused with the line that broke it.
 use std::collections::HashMap;
 use std::path::Path;
 
-use servo_models::{MlpWeights, ServoModel, APPROACH_HIDDEN, PLANE_HIDDEN};
+use servo_models::{GoalFit, MlpWeights, ServoModel, APPROACH_HIDDEN, GOAL_TERMS, PLANE_HIDDEN};
 
 pub fn load(path: &Path) -> Result<ServoModel, String> {
     let text = std::fs::read_to_string(path)
@@ -29,7 +29,7 @@ fn blocks(text: &str) -> Result<HashMap<String, Vec<f32>>, String> {
             .strip_prefix("const ")
             .or_else(|| l.strip_prefix("pub const "))
         {
-            if rest.contains("MlpWeights {") {
+            if rest.contains("MlpWeights {") || rest.contains("GoalFit {") {
                 let name = rest.split(':').next().unwrap_or("").trim().to_string();
                 current = Some((name, Vec::new()));
                 continue;
@@ -92,6 +92,25 @@ fn net<const I: usize, const H: usize, const O: usize>(
     Ok(w)
 }
 
+fn goal_fit(name: &str, nums: Option<&Vec<f32>>) -> Result<GoalFit, String> {
+    let nums = nums.ok_or_else(|| format!("no `const {name}` goal fit in the file"))?;
+    let want = 4 + 3 * GOAL_TERMS;
+    if nums.len() != want {
+        return Err(format!(
+            "goal fit {name}: {} numbers, expected {want}",
+            nums.len()
+        ));
+    }
+    let mut g = GoalFit {
+        input_range: [(nums[0], nums[1]), (nums[2], nums[3])],
+        coef: [[0.0; GOAL_TERMS]; 3],
+    };
+    for (k, v) in g.coef.iter_mut().flatten().enumerate() {
+        *v = nums[4 + k];
+    }
+    Ok(g)
+}
+
 pub fn parse(text: &str) -> Result<ServoModel, String> {
     let b = blocks(text)?;
     let default = text
@@ -107,7 +126,7 @@ pub fn parse(text: &str) -> Result<ServoModel, String> {
     };
     let approach_names: Vec<String> = default
         .split_once("approach:")
-        .map(|(_, r)| r)
+        .map(|(_, r)| r.split("goal:").next().unwrap_or(""))
         .unwrap_or("")
         .split(|c: char| "[], \n".contains(c))
         .filter(|t| !t.is_empty())
@@ -121,10 +140,19 @@ pub fn parse(text: &str) -> Result<ServoModel, String> {
     }
     let plane = field("plane")?;
     let image = field("plane_image")?;
+    // A model written before the depth goal existed has no `goal:` line: none.
+    let goal = match field("goal").ok().as_deref() {
+        None | Some("None") => None,
+        Some(v) => match v.strip_prefix("Some(").and_then(|r| r.strip_suffix(')')) {
+            Some(name) => Some(goal_fit(name, b.get(name))?),
+            None => return Err(format!("DEFAULT.goal: `{v}`, expected None or Some(NAME)")),
+        },
+    };
     let mut model = ServoModel {
         plane: net(&plane, b.get(&plane))?,
         plane_image: net(&image, b.get(&image))?,
         approach: servo_models::DEFAULT.approach,
+        goal,
     };
     for (k, name) in approach_names.iter().enumerate() {
         model.approach[k / 3][k % 3] = net(name, b.get(name))?;
@@ -139,6 +167,11 @@ mod tests {
         let text = include_str!("../../../models/src/default_model.rs");
         let m = super::parse(text).unwrap();
         assert_eq!(m, servo_models::DEFAULT);
+        assert!(m.goal.is_some(), "the default model has the depth goal");
+        // A model written before the depth goal: none.
+        let (head, _) = text.split_once("    goal: Some(GOAL),\n").unwrap();
+        let older = format!("{head}}};\n");
+        assert_eq!(super::parse(&older).unwrap().goal, None);
         let broken = text.replacen("b_out: [", "b_out: [x, ", 1);
         assert!(super::parse(&broken)
             .unwrap_err()

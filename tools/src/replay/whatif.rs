@@ -63,7 +63,8 @@ fn what_if(
             let res = crate::eval::resources(&[name], &args.learned, threads)?;
             let approach = controllers::build(name, &res, &settings)?;
             let c = Controller::with_policies(&settings, approach, plane)
-                .map_err(|e| format!("control.{e}"))?;
+                .map_err(|e| format!("control.{e}"))?
+                .with_goal(model.goal);
             (
                 name.as_str().to_string(),
                 replay(rec, cfg, c, false, use_frames)?,
@@ -164,6 +165,7 @@ pub fn draw(
                 object_px: t.markers[1].map(|b| [b.cx, b.cy]),
                 error_px: t.error_px,
                 zone: t.zone,
+                depth_error: t.depth_error,
                 requested_deg: t.requested_deg.unwrap_or(sent),
                 sent_deg: sent,
                 guards: t.guards,

@@ -189,10 +189,18 @@ pub fn train_model(a: &Args, bytes: &[u8]) -> Result<servo_models::ServoModel, F
     let jobs = jobs(&data, a);
     let outcomes = train_all(a, &jobs, &mut |_| {})?;
     let nets: Vec<ExportedNet> = outcomes.into_iter().map(|o| o.exported).collect();
-    export::servo_model(&nets).map_err(|e| Failure::Failed(e.to_string()))
+    let goal = goal_of(&data);
+    export::servo_model(&nets, goal.as_ref().map(|g| &g.exported))
+        .map_err(|e| Failure::Failed(e.to_string()))
 }
 
 /// The whole command: read, check, train, measure, export; nothing is written on error.
+/// The depth goal fitted from the plane rows with the effector pass, if they are enough.
+fn goal_of(data: &dataset::Dataset) -> Option<crate::goal_fit::GoalOutcome> {
+    let plane: Vec<dataset::PlaneSample> = data.plane.iter().map(|(_, s)| *s).collect();
+    crate::goal_fit::fit(&plane)
+}
+
 pub fn train_and_export(a: &Args) -> Result<(), Failure> {
     check_args(a)?;
     let bytes = std::fs::read(&a.data)
@@ -228,6 +236,25 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
         ImageCheck::None => None,
     };
     print_report(&outcomes, &table, &image);
+    let goal = goal_of(&data);
+    println!();
+    match &goal {
+        Some(g) => println!(
+            "depth goal: {} plane rows with the effector pass; ln(effector area) {:.3}..{:.3}, \
+             RMS residual {:.4}; centroid offset RMS residual u {:.3} px, v {:.3} px",
+            g.rows,
+            g.ln_area_range.0,
+            g.ln_area_range.1,
+            g.rms_ln_area,
+            g.rms_offset_px[0],
+            g.rms_offset_px[1]
+        ),
+        None => println!(
+            "depth goal: none (fewer than {} plane rows with the effector pass): the firmware \
+             servoes the image only",
+            crate::goal_fit::MIN_ROWS
+        ),
+    }
     println!();
     println!(
         "trained {} nets in {:.2} s wall time ({} restarts each)",
@@ -258,6 +285,15 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
                     Nguyen-Widrow initialisation from ChaCha8 (seed, stream = net index)",
         table1: table,
         image_error_px: image,
+        depth_goal: goal.as_ref().map(|g| export::GoalMetrics {
+            rows: g.rows,
+            terms: "1, x, y, x^2, xy, y^2, x^3, x^2 y, x y^2, y^3 of the object's image \
+                    position normalised to [-1, 1] over input_range",
+            input_range: g.exported.fit.input_range,
+            rms_ln_effector_area: g.rms_ln_area,
+            rms_offset_px: g.rms_offset_px,
+            ln_effector_area_range: g.ln_area_range,
+        }),
     };
     let source = export::rust_source(
         &command,
@@ -265,6 +301,7 @@ pub fn train_and_export(a: &Args) -> Result<(), Failure> {
         a.plane_hidden,
         a.hidden,
         &exported,
+        goal.as_ref().map(|g| &g.exported),
     )
     .map_err(|e| Failure::Failed(e.to_string()))?;
     let json = export::provenance_json(&provenance, &exported)
