@@ -37,38 +37,43 @@ fn ideal_camera_for_reference() {
 }
 
 /// Auto exposure drifting ±30 % over a 20 s period (the run spans ≈ 4 s of it).
-/// Measured: 11 iterations, 123 frames, 0.4 px — the ideal camera's run, byte for byte in its
-/// decisions: scaling RGB keeps hue and saturation, so the default ranges segment the same
-/// pixels (perception's `exposure_and_white_balance_drift_keep_the_default_ranges_working`
-/// measures the extremes, 0.7 and 1.3).
+/// Measured: 11 iterations, 125 frames, 0.9 px. Scaling RGB keeps hue and saturation, so the
+/// default ranges segment nearly the same pixels (perception's
+/// `exposure_and_white_balance_drift_keep_the_default_ranges_working` measures the extremes,
+/// 0.7 and 1.3), but the depth stage reads the effector's area, whose edge pixels come and go
+/// with the exposure: other depth moves than the ideal camera's (before the depth stage: 11,
+/// 123, 0.4 px, the ideal camera's run byte for byte).
 #[test]
 fn exposure_drift() {
     let mut s = Scenario::thesis("exposure drift ±30 %");
     s.rig.render.exposure_drift = 0.3;
     s.rig.render.exposure_period_s = 20.0;
-    converges(&s, 11, 123, 0.4);
+    converges(&s, 11, 125, 0.9);
 }
 
 /// The light's colour temperature swinging over 3000–6500 K (20 s period), the camera
-/// balanced for 4105 K. Measured: 11 iterations, 122 frames, 0.5 px (the effector's edge
-/// pixels change class at the warm end: its centroid moves by up to 0.25 px).
+/// balanced for 4105 K. Measured: 15 iterations, 151 frames, 0.9 px (the effector's edge
+/// pixels change class at the warm end: its centroid moves by up to 0.25 px, its area grows
+/// by up to 16 %, which the depth stage reads as nearer: more depth moves; before the depth
+/// stage: 11, 122, 0.5 px).
 #[test]
 fn white_balance_drift() {
     let mut s = Scenario::thesis("white balance 3000–6500 K");
     s.rig.render.white_balance_drift_k = [3000.0, 6500.0];
     s.rig.render.white_balance_period_s = 20.0;
-    converges(&s, 11, 122, 0.5);
+    converges(&s, 15, 151, 0.9);
 }
 
 /// Barrel distortion k1 = −0.25 about the principal point: the image is not the pinhole's,
 /// the uncalibrated controller does not need it to be (the plane net's ratio and the learned
-/// approach see a different image and still converge). Measured: 12 iterations, 117 frames,
-/// 0.1 px.
+/// approach see a different image and still converge). Measured: 20 iterations, 157 frames,
+/// 0.4 px (the disc's area shrinks off-centre, which the depth goal, learned on the pinhole
+/// image, does not know: more depth moves; before the depth stage: 12, 117, 0.1 px).
 #[test]
 fn lens_distortion() {
     let mut s = Scenario::thesis("lens distortion k1 = -0.25");
     s.rig.render.distortion = [-0.25, 0.0];
-    converges(&s, 12, 117, 0.1);
+    converges(&s, 20, 157, 0.4);
 }
 
 /// Motion blur over a 30 ms exposure (a frame taken while the arm moves is the average of 5
@@ -83,14 +88,14 @@ fn motion_blur() {
     converges(&s, 11, 123, 0.4);
 }
 
-/// 5 % of the frames dropped (sequence gaps). Measured: 11 iterations, 121 frames processed,
-/// 0.4 px; 8 gaps, 8 frames dropped (the firmware's count equals the rig's, see the module
+/// 5 % of the frames dropped (sequence gaps). Measured: 13 iterations, 131 frames processed,
+/// 0.1 px (before the depth stage: 11, 121, 0.4 px); 8 gaps, 8 frames dropped (the firmware's count equals the rig's, see the module
 /// doc).
 #[test]
 fn dropped_frames() {
     let mut s = Scenario::thesis("5 % dropped frames");
     s.rig.faults.camera.drop_probability = 0.05;
-    let r = converges(&s, 11, 121, 0.4);
+    let r = converges(&s, 13, 131, 0.1);
     check(
         &r,
         r.loop_line.frames_dropped == 8 && r.loop_line.seq_gaps == 8,
@@ -113,7 +118,8 @@ fn flagged_buffers() {
 }
 
 /// The frame rate halved (two periods per frame) from frame 30 to 150: the moves take as
-/// long, in fewer frames. Measured: 11 iterations, 94 frames, 0.4 px.
+/// long, in fewer frames. Measured: 13 iterations, 103 frames, 0.2 px (before the depth stage:
+/// 11, 94, 0.4 px).
 #[test]
 fn frame_rate_halved() {
     let mut s = Scenario::thesis("frame rate halved, frames 30..=150");
@@ -121,7 +127,7 @@ fn frame_rate_halved() {
         from_frame: 30,
         to_frame: Some(150),
     });
-    let r = converges(&s, 11, 94, 0.4);
+    let r = converges(&s, 13, 103, 0.2);
     check(
         &r,
         r.loop_line.seq_gaps == 0,

@@ -5,7 +5,7 @@
 //!
 //! Numbers: the runs are deterministic (lockstep rig, same scene and seed: the same bytes on
 //! every run, see `hil_determinism`), so each scenario asserts exactly what was measured with
-//! the compiled-in model (`models/src/default_model.rs` of commit 1b39f1a) and the firmware's
+//! the compiled-in model (`models/src/default_model.rs` of commit 8c96c44, with the depth goal) and the firmware's
 //! default settings (MJ at 0.1°, `control.mj_decimals = 1`): the iteration count, the frame count, and the final error at the result
 //! line's resolution (0.1 px). A bound such as "error ≤ 1 px" could not fail: Done already
 //! means the last `done_frames` errors were within the 1 px tolerance (issue 14; was 5 px). Measured with
@@ -214,7 +214,8 @@ fn thesis_cube_at_390_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 11 iterations, 0.4 px, 123 frames (thesis: 11, 21 px).
+        // Measured (see the module doc): 11 iterations, 0.4 px, 123 frames, tool 4.9 mm from the
+        // cube centre (thesis: 11, 21 px). Before the depth stage: 11, 0.4 px, 123, 14.2 mm.
         // Before issue 14 (5 px tolerance, 5° plane steps): 10, 3.7 px, 115.
         &Expect {
             iterations: 11,
@@ -222,7 +223,7 @@ fn thesis_cube_at_390_converges() {
             error_px: 0.4,
             zone: None,
             cube: [390.0, 0.0, -126.0],
-            miss_mm: 0.0,
+            miss_mm: 4.9,
         },
     );
 }
@@ -233,15 +234,16 @@ fn thesis_cube_at_500_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 10 iterations, 0.6 px, 118 frames (thesis: 16, 14 px).
+        // Measured (see the module doc): 13 iterations, 0.9 px, 133 frames, tool 1.9 mm from
+        // the cube centre (thesis: 16, 14 px). Before the depth stage: 10, 0.6 px, 118, 18.1 mm.
         // Before issue 14: 10, 3.3 px, 117.
         &Expect {
-            iterations: 10,
-            frames: 118,
-            error_px: 0.6,
+            iterations: 13,
+            frames: 133,
+            error_px: 0.9,
             zone: None,
             cube: [500.0, 0.0, -126.0],
-            miss_mm: 0.0,
+            miss_mm: 1.9,
         },
     );
 }
@@ -249,8 +251,8 @@ fn thesis_cube_at_500_converges() {
 /// Both thesis cubes lie on the Y = 0 plane: the plane step must put joint 1 in zone 2
 /// (|θ1| ≤ 5°), else the approach servos the image error to zero in the wrong plane, with the
 /// tool off the cube in depth (the thesis's Fig. 5.19 failure). Measured (see the module doc):
-/// θ1 = −2.0° at 390 mm and 2.0° at 500 mm (the plane net's answers, −2.43° and 2.22°, within
-/// `plane_tolerance_deg` of the first 2° joint-1 step), both zone 2; the
+/// θ1 = −0.7° at 390 mm and −0.1° at 500 mm (after the first 2° joint-1 step, the depth stage's
+/// joint-1 parts; before the depth stage: −2.0° and 2.0°), both zone 2; the
 /// model before commit 1b39f1a put the 500 mm cube at 6.90°, zone 3, and failed here.
 #[test]
 fn thesis_cubes_are_approached_in_their_plane() {
@@ -282,15 +284,15 @@ fn zone_1_target_converges() {
     let r = run(&Scenario::thesis("zone 1").with_cube([420.0, -80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 14 iterations, 0.6 px, 145 frames. Before issue 14:
-        // 13, 2.0 px, 140.
+        // Measured (see the module doc): 17 iterations, 0.3 px, 159 frames, miss 2.2 mm. Before
+        // the depth stage: 14, 0.6 px, 145. Before issue 14: 13, 2.0 px, 140.
         &Expect {
-            iterations: 14,
-            frames: 145,
-            error_px: 0.6,
+            iterations: 17,
+            frames: 159,
+            error_px: 0.3,
             zone: Some(1),
             cube: [420.0, -80.0, -126.0],
-            miss_mm: 0.0,
+            miss_mm: 2.2,
         },
     );
 }
@@ -301,15 +303,15 @@ fn zone_3_target_converges() {
     let r = run(&Scenario::thesis("zone 3").with_cube([420.0, 80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 12 iterations, 0.4 px, 134 frames. Before issue 14:
-        // 11, 2.8 px, 120.
+        // Measured (see the module doc): 12 iterations, 0.4 px, 133 frames, miss 4.8 mm. Before
+        // the depth stage: 12, 0.4 px, 134. Before issue 14: 11, 2.8 px, 120.
         &Expect {
             iterations: 12,
-            frames: 134,
+            frames: 133,
             error_px: 0.4,
             zone: Some(3),
             cube: [420.0, 80.0, -126.0],
-            miss_mm: 0.0,
+            miss_mm: 4.8,
         },
     );
 }
@@ -320,19 +322,20 @@ fn zone_3_target_converges() {
 /// shortened from their measured image motion and approach moves pull the effector back
 /// towards the cube in between: every decision frame sees all three markers (no Hold, no
 /// undo), at least one approach move runs before the last plane move, and the approach ends
-/// in zone 3. Measured: 16 iterations, 0.6 px, 160 frames.
+/// in zone 3. Measured: 19 iterations, 1.0 px, 177 frames, miss 4.8S mm (before the depth
+/// stage: 16, 0.6 px, 160).
 #[test]
 fn zone_3_cube_on_the_camera_side_converges_from_the_thesis_start_pose() {
     let r = run(&Scenario::thesis("zone 3 camera side").with_cube([390.0, 150.0, -126.0]));
     assert_converged(
         &r,
         &Expect {
-            iterations: 16,
-            frames: 160,
-            error_px: 0.6,
+            iterations: 19,
+            frames: 177,
+            error_px: 1.0,
             zone: Some(3),
             cube: [390.0, 150.0, -126.0],
-            miss_mm: 0.0,
+            miss_mm: 5.3,
         },
     );
     check(

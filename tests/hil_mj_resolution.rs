@@ -132,14 +132,15 @@ fn a_firmware_finer_than_the_controller_is_caught_not_mis_moved() {
         refused + 1 == motions.len(),
         "nothing is sent to move after the refusal",
     );
-    // Measured: the third move (the second approach move, `MJ 0,6.05,10,0.22,0`) is refused;
-    // the two before it are whole tenths and were taken (the first joint-1 step is at most
-    // 2°, `plane_first_step_deg`: −2.00°; before issue 14 the plane step was −2.43° and the
-    // very first move was refused).
+    // Measured: the second move (the first approach move) is refused; the one before it is
+    // whole tenths and was taken (the first joint-1 step is at most 2°,
+    // `plane_first_step_deg`: −2.00°). With the model before the depth goal's (commit
+    // 8c96c44) the first approach move was whole tenths too and the third move was refused;
+    // before issue 14 the plane step was −2.43° and the very first move was refused.
     check(
         &r,
-        refused == 2,
-        "caught on the first move with hundredths, the third",
+        refused == 1,
+        "caught on the first move with hundredths, the second",
     );
     // The arm is exactly where the accepted moves put it: start + their increments.
     let mut expect = r.checked.theta_deg.map(centideg);
