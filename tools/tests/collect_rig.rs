@@ -182,6 +182,40 @@ fn collect_sim_is_reproducible() {
         .map(|r| r[16].parse().unwrap())
         .collect();
     assert!(areas[4] > areas[0], "{areas:?}");
+    // The effector pass: the disc's blob at the same poses, beside the held cube's (its
+    // centroid within a px or two of the cube's, its area growing the same way).
+    for r in rows.iter().filter(|r| r[0] == "plane") {
+        let n = |i: usize| r[i].parse::<f64>().unwrap();
+        assert!((n(6) - n(14)).abs() < 3.0 && (n(7) - n(15)).abs() < 3.0, "{r:?}");
+    }
+    let effector: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[0] == "plane")
+        .map(|r| r[13].parse().unwrap())
+        .collect();
+    assert!(effector[4] > effector[0], "{effector:?}");
+}
+
+/// The README's claim: `collect --sim --config models/data/collect.toml` writes the committed
+/// data file of the default model, byte for byte.
+#[test]
+fn the_committed_data_file_is_what_collect_writes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("thesis_sim.csv");
+    let o = collect(&root.join("models/data/collect.toml"), &out, true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let written = std::fs::read_to_string(&out).unwrap();
+    let committed = std::fs::read_to_string(root.join("models/data/thesis_sim.csv")).unwrap();
+    assert!(
+        written == committed,
+        "collect wrote another data file than models/data/thesis_sim.csv (first differing line {:?})",
+        written
+            .lines()
+            .zip(committed.lines())
+            .position(|(a, b)| a != b)
+            .map(|i| i + 1)
+    );
 }
 
 #[test]
