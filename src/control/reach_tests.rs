@@ -1,6 +1,6 @@
 //! Scripted tests of the visibility rules (issue 14): the bounded undo of a move that took a
 //! needed marker out of the image, and what follows it. The fakes and nets are the scripted
-//! tests' own (θ1* = 10°, zone-2 nets linear).
+//! tests' own (θ1* = 10°, zone-2 nets linear). Also the depth stage's joint-1 parts and its Done.
 
 use super::scripted_tests::{model, settings, Fake, Px, FIX, G0, NONE, OBJ};
 use super::*;
@@ -95,4 +95,80 @@ fn an_effector_missing_after_a_move_but_last_seen_inside_the_image_is_occluded_n
         assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
     }
     assert_eq!(k.tel().fault, Some(FaultReason::MarkerLost));
+}
+
+/// The depth stage (issue 14 item 2) with a goal fit that expects the effector's area to be
+/// 100 px where the scripted one is 80 px (too far): within `depth_radius_px` the approach
+/// move carries a joint-1 probe of `depth_probe_deg` towards the learned area; the scripted
+/// area never changes, so no response is measured and the stage probes again, up to
+/// `depth_max_moves`; Done waits for that, then needs the image error only.
+#[test]
+fn the_depth_stage_adds_joint_one_parts_near_the_goal_and_done_waits_for_it() {
+    let near: Px = Some((335.0, 182.0));
+    let at: Px = Some((341.0, 180.0));
+    let run = |depth_tolerance: f32| {
+        let s = ControlSettings {
+            reach: ReachSettings {
+                undo_limit: 0,
+                fine_radius_px: 30.0,
+                depth_radius_px: 30.0,
+                depth_tolerance,
+                depth_max_moves: 2,
+                ..settings().reach
+            },
+            ..settings()
+        };
+        let mut m = model();
+        let mut coef = [[0.0; servo_models::GOAL_TERMS]; 3];
+        coef[0][0] = libm::logf(100.0);
+        m.goal = Some(servo_models::GoalFit {
+            input_range: [(0.0, 640.0), (0.0, 480.0)],
+            coef,
+        });
+        let mut k = Fake::with(Controller::new(&s, &m).unwrap(), &s);
+        started(&mut k);
+        for _ in 0..2 {
+            assert_eq!(k.frame(G0, OBJ, FIX, None), "MJ 5,0,0,0,0\rER\r");
+            k.frame(G0, OBJ, FIX, Some(0));
+            k.frame(G0, OBJ, FIX, None);
+        }
+        let mut lines = std::vec::Vec::new();
+        // The effector jumps to `near`: the stop check waits until it is still there.
+        let mut first = std::string::String::new();
+        for _ in 0..5 {
+            first = k.frame(near, OBJ, FIX, None);
+            if !first.is_empty() {
+                break;
+            }
+        }
+        lines.push(first);
+        let depth = k.tel().depth_error;
+        k.frame(near, OBJ, FIX, Some(0));
+        k.frame(near, OBJ, FIX, None);
+        for _ in 0..12 {
+            let line = k.frame(at, OBJ, FIX, None);
+            if !line.is_empty() {
+                lines.push(line);
+                k.frame(at, OBJ, FIX, Some(0));
+                k.frame(at, OBJ, FIX, None);
+            }
+            if k.tel().state == State::Done {
+                break;
+            }
+        }
+        (lines, depth, k.tel().state)
+    };
+    // Image only: no depth error, no joint-1 part, Done within the 3 px tolerance at once.
+    let (lines, depth, state) = run(0.0);
+    assert_eq!(depth, None);
+    assert_eq!(lines.len(), 1);
+    assert!(lines[0].starts_with("MJ 0,"), "{lines:?}");
+    assert_eq!(state, State::Done);
+    // With the depth stage: ln 80 − ln 100 = −0.223 (too far), two probes of +1°, then Done.
+    let (lines, depth, state) = run(0.02);
+    let d = depth.unwrap();
+    assert!((d - libm::logf(0.8)).abs() < 1e-4, "{d}");
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(lines.iter().all(|l| l.starts_with("MJ 1,")), "{lines:?}");
+    assert_eq!(state, State::Done);
 }

@@ -51,7 +51,10 @@ pub fn fit(plane: &[PlaneSample]) -> Option<GoalOutcome> {
     let vr = range(rows.iter().map(|r| r.0.v_obj));
     // The ranges as the core will use them (f32), so the terms match exactly.
     let input_range = [(ur.0 as f32, ur.1 as f32), (vr.0 as f32, vr.1 as f32)];
-    if !input_range.iter().all(|(lo, hi)| (hi - lo).is_finite() && hi - lo > 1.0) {
+    if !input_range
+        .iter()
+        .all(|(lo, hi)| (hi - lo).is_finite() && hi - lo > 1.0)
+    {
         return None;
     }
     let mut probe = GoalFit {

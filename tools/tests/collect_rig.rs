@@ -186,7 +186,10 @@ fn collect_sim_is_reproducible() {
     // centroid within a px or two of the cube's, its area growing the same way).
     for r in rows.iter().filter(|r| r[0] == "plane") {
         let n = |i: usize| r[i].parse::<f64>().unwrap();
-        assert!((n(6) - n(14)).abs() < 3.0 && (n(7) - n(15)).abs() < 3.0, "{r:?}");
+        assert!(
+            (n(6) - n(14)).abs() < 3.0 && (n(7) - n(15)).abs() < 3.0,
+            "{r:?}"
+        );
     }
     let effector: Vec<f64> = rows
         .iter()
