@@ -5,7 +5,7 @@
 //!
 //! Numbers: the runs are deterministic (lockstep rig, same scene and seed: the same bytes on
 //! every run, see `hil_determinism`), so each scenario asserts exactly what was measured with
-//! the compiled-in model (`models/src/default_model.rs` of commit 8c96c44, with the depth goal) and the firmware's
+//! the compiled-in model (`models/src/default_model.rs` of commit 153f283, with the depth goal) and the firmware's
 //! default settings (MJ at 0.1°, `control.mj_decimals = 1`): the iteration count, the frame count, and the final error at the result
 //! line's resolution (0.1 px). A bound such as "error ≤ 1 px" could not fail: Done already
 //! means the last `done_frames` errors were within the 1 px tolerance (issue 14; was 5 px). Measured with

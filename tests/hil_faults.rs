@@ -472,7 +472,7 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
     );
     // At the limit (minus margin), never beyond: in the firmware's dead reckoning (the checker
     // also failed the run otherwise), in every telemetry record and in the rig. The nets of
-    // the model with the depth goal (commit 8c96c44) lift the elbow off the limit now and then
+    // the model with the depth goal (commit 153f283) lift the elbow off the limit now and then
     // between clamped moves (it ends at 5.8°; the model before pinned it at 5°): reached, and
     // where the rig's elbow is, the firmware's dead reckoning says.
     check(

@@ -135,7 +135,7 @@ fn a_firmware_finer_than_the_controller_is_caught_not_mis_moved() {
     // Measured: the second move (the first approach move) is refused; the one before it is
     // whole tenths and was taken (the first joint-1 step is at most 2°,
     // `plane_first_step_deg`: −2.00°). With the model before the depth goal's (commit
-    // 8c96c44) the first approach move was whole tenths too and the third move was refused;
+    // 153f283) the first approach move was whole tenths too and the third move was refused;
     // before issue 14 the plane step was −2.43° and the very first move was refused.
     check(
         &r,
