@@ -190,6 +190,29 @@ impl Perception {
         self.stats
     }
 
+    /// The colour class of every pixel of one YUYV row, decided exactly as [`process`] decides
+    /// it (table lookup and the chroma-edge refinement of `run_length`): `classes[x]` for
+    /// `x < row.len() / 2` (at most [`MAX_WIDTH`]), [`BACKGROUND`] elsewhere. For tools that
+    /// show the class mask the firmware sees. Returns the runs that did not fit the row's
+    /// buffer (their pixels are left background, as `process` drops them).
+    ///
+    /// [`process`]: Perception::process
+    pub fn classify_row(&self, row: &[u8], classes: &mut [u8]) -> u32 {
+        let mut runs = run_length::RunRow {
+            runs: [run_length::Run::default(); MAX_RUNS_PER_ROW],
+            len: 0,
+        };
+        let dropped = run_length::encode_row(&self.table, row, &mut runs);
+        classes.fill(BACKGROUND);
+        for run in runs.as_slice() {
+            let end = (usize::from(run.x1) + 1).min(classes.len());
+            if let Some(span) = classes.get_mut(usize::from(run.x0)..end) {
+                span.fill(run.class);
+            }
+        }
+        dropped
+    }
+
     /// Checks that `frame` is what the settings describe.
     pub fn check_frame(&self, frame: &Frame) -> Result<(), FrameError> {
         if frame.format != PixelFormat::Yuyv {

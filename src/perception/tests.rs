@@ -647,3 +647,41 @@ mod rendered {
         assert!(worst[SceneMarker::Effector as usize].0 <= 0.16);
     }
 }
+
+/// `classify_row` paints the pixels `process` counts: on a clean frame each class's pixel
+/// count is its marker's area exactly, and with noise never less than it.
+#[test]
+fn classify_row_is_the_mask_process_counts() {
+    let p = test_frames::perception(&PerceptionSettings::default());
+    let mut p2 = test_frames::perception(&PerceptionSettings::default());
+    for noise in [0u8, 6] {
+        let mut c = Canvas::new(W, H, GREY);
+        c.disc(200.3, 150.7, 8.6, RED_PAINT);
+        c.rect(331, 157, 354, 181, GREEN_PAINT);
+        c.disc(450.6, 300.2, 21.0, BLUE_PAINT);
+        let mut data = c.yuyv();
+        add_noise(&mut data, noise, 11);
+        let f = p2.process(&test_frames::frame(&data, W, H)).unwrap();
+        let mut counts = [0u32; CLASS_COUNT];
+        let mut classes = vec![0u8; W];
+        for row in data.chunks_exact(W * 2) {
+            assert_eq!(p.classify_row(row, &mut classes), 0);
+            for &c in &classes {
+                counts[usize::from(c)] += 1;
+            }
+        }
+        for m in MARKERS {
+            let class = usize::from(p.class_of_marker()[m as usize]);
+            let area = f.get(m).map(|b| b.area).unwrap_or(0);
+            if noise == 0 {
+                assert_eq!(counts[class], area, "{m:?}");
+            } else {
+                assert!(counts[class] >= area, "{m:?}: {} < {area}", counts[class]);
+            }
+        }
+    }
+    // A short row and a short output: nothing written past either.
+    let mut few = [9u8; 3];
+    p.classify_row(&[16, 128, 16, 128, 16], &mut few);
+    assert_eq!(few, [BACKGROUND; 3]);
+}
