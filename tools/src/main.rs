@@ -7,6 +7,7 @@ mod arm;
 mod babble;
 mod camera;
 mod collect;
+mod console;
 mod controllers;
 mod dataset;
 mod episode;
@@ -56,6 +57,10 @@ enum Command {
     /// Replay a recording of `servo --record DIR` through the core: identical bytes, or the
     /// first frame where they differ; `--model`/`--controller` for a what-if.
     Replay(replay::Args),
+    /// The operator's console: a local web page with what the firmware sees (masks, blobs),
+    /// the marker tuning (saved into `--config`), and the run view of a running `servo`.
+    /// Never reaches the arm.
+    Console(console::Args),
 }
 
 fn main() -> ExitCode {
@@ -69,5 +74,6 @@ fn main() -> ExitCode {
         Command::Arm(a) => arm::run(a),
         Command::Camera(a) => camera::run(a),
         Command::Replay(a) => replay::run(a),
+        Command::Console(a) => console::run(a),
     }
 }

@@ -1,0 +1,166 @@
+//! `servo-tools console`: a local web page that shows what the firmware sees, tunes the
+//! marker colours, and watches a run.
+//!
+//! Owns: the command line, the start-up order (config → listen rule → bind → frame source →
+//! first frame → `console: http://ADDR:PORT/` as the first line on stdout, the tests' sync
+//! point → serve), the exit codes (2 bad usage, config, address or source; 1 the source
+//! gave no first frame), and [`Console`], the state the HTTP workers share. One concept per
+//! module: `source` (frames), `analysis` (perception on a frame), `picture` (PNGs),
+//! `tuning` (the settings and HTTP input), `propose` (a click → a range), `live` (the live
+//! view), `save` (the one file written), `run_view` (the feed of a running `servo`),
+//! `listen` (the address rule), `http` (routes and checks), `page` (the embedded page).
+//! Never: opens the serial port, sends anything to the arm, or links any code that could:
+//! no module here names `serialport`, `servo_hal::serial`, a `ByteLink` or the rig's PTY
+//! (the test `tools/tests/console_http.rs` reads these sources and checks it). The feed is
+//! only read. The only file written is the `--config` file, by "save".
+
+mod analysis;
+mod http;
+mod listen;
+mod live;
+mod page;
+mod picture;
+mod propose;
+mod run_view;
+mod save;
+mod source;
+mod tuning;
+
+use crate::failure::Failure;
+use serde_json::{json, Value};
+use source::SourceChoice;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// HTTP worker threads: a page holds one in the run view's long poll (`/api/run?after=N`)
+/// and polls the live view on another; a few pages at once are served without waiting.
+const WORKERS: usize = 8;
+
+/// Arguments of `servo-tools console`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The firmware's config file: camera, markers, feed socket; "save" writes its
+    /// `[markers]` (and no other file). Without it: the firmware's defaults (the built-in
+    /// rig) and no saving.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Address to serve on; port 0 = any free port. Only loopback unless --allow-remote.
+    #[arg(long, value_name = "ADDR:PORT", default_value = listen::DEFAULT)]
+    pub listen: SocketAddr,
+    /// Allow a --listen address other than loopback (prints a warning).
+    #[arg(long)]
+    pub allow_remote: bool,
+    /// Show this raw YUYV frame (as `servo-tools camera grab --raw` writes it, the config's
+    /// camera size) instead of the config's camera.
+    #[arg(long, value_name = "FILE", conflicts_with = "recording")]
+    pub frame: Option<PathBuf>,
+    /// Show the frames of this recording (`servo --record DIR`) instead of the camera.
+    #[arg(long, value_name = "DIR")]
+    pub recording: Option<PathBuf>,
+    /// The feed socket of a running `servo` (`servo --console PATH`) for the run view;
+    /// default: the config's `[console] socket`.
+    #[arg(long, value_name = "PATH")]
+    pub feed: Option<PathBuf>,
+}
+
+/// What the HTTP workers share.
+pub struct Console {
+    pub live: live::Live,
+    pub run: Arc<run_view::RunView>,
+    /// The file "save" writes (`--config`).
+    pub config: Option<PathBuf>,
+    pub source: String,
+    pub listen: SocketAddr,
+    pub feed: Option<PathBuf>,
+}
+
+impl Console {
+    /// `/api/state`: what this console shows and where it saves.
+    pub fn state_json(&self) -> Value {
+        let (w, h) = self.live.size();
+        json!({
+            "config": self.config.as_ref().map(|p| p.display().to_string()),
+            "source": self.source,
+            "feed": self.feed.as_ref().map(|p| p.display().to_string()),
+            "listen": self.listen.to_string(),
+            "width": w,
+            "height": h,
+            "tuning": self.live.tuning_json(),
+        })
+    }
+}
+
+/// Runs `servo-tools console`.
+pub fn run(args: Args) -> ExitCode {
+    match start(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("servo-tools console: {}", f.line);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn start(args: Args) -> Result<(), Failure> {
+    let cfg = crate::camera::load(args.config.as_deref())?;
+    if let Some(w) = listen::check(args.listen, args.allow_remote).map_err(Failure::input)? {
+        eprintln!("{w}");
+    }
+    let (server, bound) = listen::bind(args.listen).map_err(Failure::input)?;
+    let choice = match (&args.frame, &args.recording) {
+        (Some(f), _) => SourceChoice::FrameFile(f.clone()),
+        (None, Some(d)) => SourceChoice::Recording(d.clone()),
+        (None, None) => SourceChoice::Camera,
+    };
+    let (slot, source) = source::start(&cfg, &choice).map_err(Failure::input)?;
+    let first = Duration::from_millis(u64::from(cfg.camera.first_frame_timeout_ms.max(5000)));
+    slot.wait_first(first)
+        .map_err(|e| Failure::runtime(format!("{source}: {e}")))?;
+    let live = live::Live::new(slot, cfg.perception_settings())
+        .map_err(|e| Failure::input(e.to_string()))?;
+    let feed = args
+        .feed
+        .clone()
+        .or_else(|| run_view::configured_socket(&cfg));
+    let run = run_view::RunView::start(feed.clone(), cfg.perception_settings().yuv_range);
+    let console = Arc::new(Console {
+        live,
+        run,
+        config: args.config.clone(),
+        source,
+        listen: bound,
+        feed,
+    });
+    let mut out = std::io::stdout().lock();
+    // The first line is the sync point of whoever started the console (tests, scripts).
+    let _ = writeln!(out, "console: http://{bound}/");
+    let _ = writeln!(out, "source: {}", console.source);
+    let _ = writeln!(
+        out,
+        "config: {}",
+        console
+            .config
+            .as_ref()
+            .map_or("none (defaults; save disabled)".into(), |p| p
+                .display()
+                .to_string())
+    );
+    let _ = writeln!(
+        out,
+        "feed: {}",
+        console
+            .feed
+            .as_ref()
+            .map_or("none (give --feed PATH or [console] socket)".into(), |p| p
+                .display()
+                .to_string())
+    );
+    let _ = out.flush();
+    drop(out);
+    http::serve(Arc::new(server), console, WORKERS);
+    Err(Failure::runtime("the HTTP server stopped"))
+}

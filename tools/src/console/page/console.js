@@ -1,0 +1,376 @@
+// The servo console's page: draws what the server's perception found, sends the tuning,
+// and shows the run. No framework: the DOM, a canvas and one SVG.
+'use strict';
+
+const MARKERS = ['effector', 'object', 'fixed'];
+const LIVE_POLL_MS = 250;
+const RUN_RETRY_MS = 1000;
+const $ = (id) => document.getElementById(id);
+
+// What the page shows now (read by the browser tests through window.consoleView).
+const view = {
+  live: null,        // the last /api/live answer drawn
+  masks: {},         // marker -> decoded mask image of `live`
+  frame: null,       // decoded frame image of `live`
+  tuning: null,      // marker -> settings, as the server holds them
+  selected: 'effector',
+  run: null,
+  runFrame: null,
+};
+window.consoleView = view;
+
+async function api(path, body) {
+  const init = body === undefined ? {} : {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify(body),
+  };
+  const r = await fetch(path, init);
+  let j = null;
+  try { j = await r.json(); } catch (e) { j = { error: `${r.status} ${r.statusText}` }; }
+  if (!r.ok) { const e = new Error(j.error || r.statusText); e.field = j.field; throw e; }
+  return j;
+}
+
+function loadImage(src) {
+  return new Promise((resolve, reject) => {
+    const img = new Image();
+    img.onload = () => resolve(img);
+    img.onerror = () => reject(new Error('image did not decode'));
+    img.src = src;
+  });
+}
+
+function fmt(x, digits) { return Number(x).toFixed(digits); }
+function rangeText(r, digits) { return `${fmt(r[0], digits)}–${fmt(r[1], digits)}`; }
+
+// ---- live view -------------------------------------------------------------------------
+
+let shownKey = [0, 0]; // [generation, frame] of the drawn analysis
+
+async function showLive(a) {
+  // Never go back to an older analysis than the one shown (a poll racing a tuning answer).
+  if (a.generation < shownKey[0] || (a.generation === shownKey[0] && a.frame < shownKey[1])) return;
+  const [frame, ...masks] = await Promise.all(
+    [loadImage(a.image)].concat(MARKERS.map((m) => loadImage(a.markers[m].mask))));
+  if (a.generation < shownKey[0] || (a.generation === shownKey[0] && a.frame < shownKey[1])) return;
+  shownKey = [a.generation, a.frame];
+  view.live = a;
+  view.frame = frame;
+  MARKERS.forEach((m, i) => { view.masks[m] = masks[i]; });
+  drawLive();
+  for (const m of MARKERS) {
+    const v = a.markers[m];
+    const b = v.blob;
+    $(`${m}-found`).textContent = v.found ? 'yes' : 'no';
+    $(`${m}-found`).className = v.found ? 'ok' : 'bad';
+    $(`${m}-centroid`).textContent = b ? `(${fmt(b.cx, 2)}, ${fmt(b.cy, 2)})` : '–';
+    $(`${m}-area`).textContent = b ? b.area : '–';
+    $(`${m}-box`).textContent = b ? `${b.box[0]},${b.box[1]}–${b.box[2]},${b.box[3]}` : '–';
+    $(`${m}-mask`).textContent = v.mask_pixels;
+    const roi = v.settings.roi;
+    $(`${m}-roi`).textContent = roi ? roi.join(', ') : 'none';
+    $(`${m}-min-area`).textContent = v.settings.min_area;
+    document.querySelector(`.swatch[data-marker="${m}"]`).style.background = v.colour;
+  }
+  $('blob-count').textContent = `${a.blobs.length} blobs of the marker colours (white boxes)` +
+    (a.overflow.runs || a.overflow.blobs ? `; overflow: ${a.overflow.runs} runs, ${a.overflow.blobs} blobs` : '');
+  $('live-status').textContent = `frame ${a.seq}` + (a.source_stopped ? ` — source stopped: ${a.source_stopped}` : '');
+  document.body.dataset.liveGeneration = a.generation;
+  document.body.dataset.liveFrame = a.frame;
+}
+
+function cross(ctx, x, y, r) {
+  ctx.beginPath();
+  ctx.moveTo(x - r, y); ctx.lineTo(x + r, y);
+  ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
+  ctx.stroke();
+}
+
+// Boxes are inclusive pixel ranges: the outline runs through the outer pixels' centres.
+function box(ctx, b) {
+  ctx.strokeRect(b[0] + 0.5, b[1] + 0.5, b[2] - b[0], b[3] - b[1]);
+}
+
+function drawLive() {
+  const a = view.live;
+  if (!a) return;
+  const c = $('live-canvas');
+  if (c.width !== a.width || c.height !== a.height) { c.width = a.width; c.height = a.height; }
+  const ctx = c.getContext('2d');
+  ctx.imageSmoothingEnabled = false;
+  ctx.drawImage(view.frame, 0, 0);
+  if ($('show-masks').checked) {
+    ctx.globalAlpha = 0.55;
+    for (const m of MARKERS) ctx.drawImage(view.masks[m], 0, 0);
+    ctx.globalAlpha = 1;
+  }
+  ctx.lineWidth = 1;
+  if ($('show-boxes').checked) {
+    ctx.strokeStyle = 'rgba(255, 255, 255, 0.8)';
+    for (const b of a.blobs) box(ctx, b.box);
+  }
+  for (const m of MARKERS) {
+    const v = a.markers[m];
+    ctx.strokeStyle = v.colour;
+    if ($('show-rois').checked && v.settings.roi) {
+      const r = v.settings.roi;
+      ctx.setLineDash([6, 4]);
+      ctx.strokeRect(r[0] + 0.5, r[1] + 0.5, r[2] - r[0] - 1, r[3] - r[1] - 1);
+      ctx.setLineDash([]);
+    }
+    if (v.blob) {
+      ctx.lineWidth = 2;
+      box(ctx, v.blob.box);
+      ctx.lineWidth = 1;
+      cross(ctx, v.blob.cx + 0.5, v.blob.cy + 0.5, 6);
+      ctx.fillStyle = v.colour;
+      ctx.font = '12px sans-serif';
+      ctx.fillText(`${m} ${v.blob.area}`, v.blob.box[2] + 4, v.blob.box[1] + 10);
+    }
+  }
+}
+
+async function pollLive() {
+  try {
+    await showLive(await api('/api/live'));
+  } catch (e) {
+    $('live-status').textContent = `no picture: ${e.message}`;
+  } finally {
+    setTimeout(pollLive, LIVE_POLL_MS);
+  }
+}
+
+// ---- tuning ----------------------------------------------------------------------------
+
+const SLIDERS = [['h-min', 'hue', 0, 0], ['h-max', 'hue', 1, 0],
+  ['s-min', 'saturation', 0, 2], ['s-max', 'saturation', 1, 2],
+  ['v-min', 'value', 0, 2], ['v-max', 'value', 1, 2]];
+
+function showControls() {
+  const t = view.tuning && view.tuning[view.selected];
+  if (!t) return;
+  for (const [id, key, i, digits] of SLIDERS) {
+    $(id).value = t[key][i];
+    $(`${id}-out`).textContent = fmt(t[key][i], digits);
+  }
+  $('min-area').value = t.min_area;
+  $('roi-on').checked = !!t.roi;
+  const roi = t.roi || [0, 0, view.live ? view.live.width : 640, view.live ? view.live.height : 480];
+  ['x0', 'y0', 'x1', 'y1'].forEach((k, i) => { $(`roi-${k}`).value = roi[i]; $(`roi-${k}`).disabled = !t.roi; });
+}
+
+function controlsTuning() {
+  const num = (id) => Number($(id).value);
+  return {
+    marker: view.selected,
+    hue: [num('h-min'), num('h-max')],
+    saturation: [num('s-min'), num('s-max')],
+    value: [num('v-min'), num('v-max')],
+    min_area: num('min-area'),
+    roi: $('roi-on').checked ? ['x0', 'y0', 'x1', 'y1'].map((k) => num(`roi-${k}`)) : null,
+  };
+}
+
+// One tuning request in flight at a time; the newest wish is sent when it returns.
+let tuneBusy = false;
+let tunePending = null;
+
+async function sendTuning(t) {
+  if (tuneBusy) { tunePending = t; return; }
+  tuneBusy = true;
+  try {
+    const a = await api('/api/tuning', t);
+    view.tuning[t.marker] = a.markers[t.marker].settings;
+    $('tune-msg').textContent = '';
+    $('tune-msg').className = 'msg';
+    await showLive(a);
+  } catch (e) {
+    $('tune-msg').textContent = e.message;
+    $('tune-msg').className = 'msg bad';
+  } finally {
+    tuneBusy = false;
+    if (tunePending) { const next = tunePending; tunePending = null; sendTuning(next); }
+  }
+}
+
+function onControl() {
+  for (const [id, , , digits] of SLIDERS) $(`${id}-out`).textContent = fmt($(id).value, digits);
+  ['x0', 'y0', 'x1', 'y1'].forEach((k) => { $(`roi-${k}`).disabled = !$('roi-on').checked; });
+  const t = controlsTuning();
+  view.tuning[view.selected] = { hue: t.hue, saturation: t.saturation, value: t.value, min_area: t.min_area, roi: t.roi };
+  sendTuning(t);
+}
+
+async function onCanvasClick(ev) {
+  // offsetX/Y are CSS pixels from the canvas's padding edge (inside its border).
+  const c = $('live-canvas');
+  const x = Math.min(c.width - 1, Math.max(0, Math.floor(ev.offsetX * c.width / c.clientWidth)));
+  const y = Math.min(c.height - 1, Math.max(0, Math.floor(ev.offsetY * c.height / c.clientHeight)));
+  const marker = view.selected;
+  try {
+    const p = await api('/api/propose', { marker, x, y });
+    const msg = $('propose-msg');
+    msg.textContent = `${p.message} (hue ${rangeText(p.proposal.hue, 0)}°, saturation ${rangeText(p.proposal.saturation, 2)}, value ${rangeText(p.proposal.value, 2)})`;
+    msg.className = p.finds.at_click ? 'msg ok' : 'msg bad';
+    view.tuning[marker] = p.proposal;
+    if (view.selected === marker) showControls();
+    await sendTuning(Object.assign({ marker }, p.proposal));
+  } catch (e) {
+    $('propose-msg').textContent = `no proposal: ${e.message}`;
+    $('propose-msg').className = 'msg bad';
+  } finally {
+    document.body.dataset.proposals = Number(document.body.dataset.proposals) + 1;
+  }
+}
+
+async function onSave() {
+  try {
+    const r = await api('/api/save', { path: view.state.config });
+    $('save-msg').textContent = r.message;
+    $('save-msg').className = 'msg ok';
+  } catch (e) {
+    $('save-msg').textContent = e.message;
+    $('save-msg').className = 'msg bad';
+  } finally {
+    document.body.dataset.saves = Number(document.body.dataset.saves) + 1;
+  }
+}
+
+// ---- run view --------------------------------------------------------------------------
+
+const SVG = 'http://www.w3.org/2000/svg';
+
+function svg(name, attrs, text) {
+  const e = document.createElementNS(SVG, name);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+// |e| against iteration, both axes from 0, a point per iteration.
+function drawPlot(history) {
+  const plot = $('run-plot');
+  plot.replaceChildren();
+  const [W, H, L, B, T, R] = [400, 220, 40, 24, 10, 10];
+  plot.appendChild(svg('rect', { x: L, y: T, width: W - L - R, height: H - T - B, class: 'frame' }));
+  if (!history.length) {
+    plot.appendChild(svg('text', { x: W / 2, y: H / 2, 'text-anchor': 'middle' }, 'no iterations yet'));
+    return;
+  }
+  const maxI = Math.max(1, ...history.map((p) => p[0]));
+  const maxE = Math.max(1, ...history.map((p) => p[1]));
+  const sx = (i) => L + (W - L - R) * i / maxI;
+  const sy = (e) => H - B - (H - T - B) * e / maxE;
+  const d = history.map((p, k) => `${k ? 'L' : 'M'}${sx(p[0]).toFixed(1)},${sy(p[1]).toFixed(1)}`).join(' ');
+  plot.appendChild(svg('path', { d, class: 'line' }));
+  for (const p of history) {
+    plot.appendChild(svg('circle', { cx: sx(p[0]).toFixed(1), cy: sy(p[1]).toFixed(1), r: 2.5, class: 'point' }));
+  }
+  plot.appendChild(svg('text', { x: L - 4, y: T + 10, 'text-anchor': 'end' }, fmt(maxE, 0)));
+  plot.appendChild(svg('text', { x: L - 4, y: H - B, 'text-anchor': 'end' }, '0'));
+  plot.appendChild(svg('text', { x: W - R, y: H - 6, 'text-anchor': 'end' }, `iteration ${maxI}`));
+  plot.appendChild(svg('text', { x: L, y: H - 6 }, '0'));
+}
+
+function drawRun() {
+  const r = view.run;
+  const c = $('run-canvas');
+  const ctx = c.getContext('2d');
+  if (!r || !r.snapshot || !view.runFrame) {
+    ctx.fillStyle = '#222';
+    ctx.fillRect(0, 0, c.width, c.height);
+    return;
+  }
+  const s = r.snapshot;
+  if (c.width !== s.width || c.height !== s.height) { c.width = s.width; c.height = s.height; }
+  ctx.drawImage(view.runFrame, 0, 0);
+  // The feed carries each marker's centroid and area: a circle of that area, and a cross.
+  for (const m of MARKERS) {
+    const v = s.markers[m];
+    if (!v || !v.point) continue;
+    const p = v.point;
+    ctx.strokeStyle = v.colour;
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.arc(p.cx + 0.5, p.cy + 0.5, Math.max(3, Math.sqrt(p.area / Math.PI)), 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.lineWidth = 1;
+    cross(ctx, p.cx + 0.5, p.cy + 0.5, 6);
+    ctx.fillStyle = v.colour;
+    ctx.font = '12px sans-serif';
+    ctx.fillText(`${m} ${p.area}`, p.cx + Math.sqrt(p.area / Math.PI) + 4, p.cy - 4);
+  }
+}
+
+let runShown = -1;
+let runFailed = false;
+
+async function pollRun() {
+  try {
+    // A long poll: the server answers when there is something newer than what is shown.
+    const r = await api(runShown < 0 ? '/api/run' : `/api/run?after=${runShown}`);
+    if (r.updates !== runShown) {
+      if (r.snapshot && r.snapshot.image) view.runFrame = await loadImage(r.snapshot.image);
+      view.run = r;
+      runShown = r.updates;
+      const s = r.snapshot;
+      $('run-servo').textContent = r.connected ? `running (${r.socket})` : 'not running';
+      $('run-status').textContent = r.status;
+      $('run-status').className = r.connected ? 'msg ok' : 'msg bad';
+      $('run-state').textContent = s ? s.state : '–';
+      $('run-iteration').textContent = s ? s.iteration : '–';
+      $('run-error').textContent = s && s.error_px !== null ? fmt(s.error_px, 2) : '–';
+      $('run-command').textContent = s && s.command ? s.command : '–';
+      $('run-frame').textContent = s ? s.frame_seq : '–';
+      $('run-result').textContent = r.result || '–';
+      drawRun();
+      drawPlot(r.history);
+      document.body.dataset.runUpdates = r.updates;
+    }
+    runFailed = false;
+  } catch (e) {
+    runFailed = true;
+    $('run-status').textContent = `console unreachable: ${e.message}`;
+  } finally {
+    setTimeout(pollRun, runFailed ? RUN_RETRY_MS : 0);
+  }
+}
+
+// ---- start -----------------------------------------------------------------------------
+
+function showTab(name) {
+  $('live-view').hidden = name !== 'live';
+  $('run-view').hidden = name !== 'run';
+  $('tab-live').classList.toggle('active', name === 'live');
+  $('tab-run').classList.toggle('active', name === 'run');
+  if (location.hash !== `#${name}`) history.replaceState(null, '', `#${name}`);
+}
+
+async function start() {
+  const st = await api('/api/state');
+  view.state = st;
+  view.tuning = st.tuning.markers;
+  $('about').textContent = `source: ${st.source} · config: ${st.config || 'none (save disabled)'} · feed: ${st.feed || 'none'}`;
+  $('save-target').textContent = st.config ? `into ${st.config}` : 'no --config: nothing to save to';
+  $('save').disabled = !st.config;
+  showControls();
+  document.querySelectorAll('input[name="marker"]').forEach((r) => r.addEventListener('change', () => {
+    view.selected = r.value;
+    showControls();
+  }));
+  for (const [id] of SLIDERS) $(id).addEventListener('input', onControl);
+  ['min-area', 'roi-on', 'roi-x0', 'roi-y0', 'roi-x1', 'roi-y1'].forEach((id) => $(id).addEventListener('change', onControl));
+  ['show-masks', 'show-boxes', 'show-rois'].forEach((id) => $(id).addEventListener('change', drawLive));
+  $('tuning').addEventListener('submit', (e) => e.preventDefault());
+  $('live-canvas').addEventListener('click', onCanvasClick);
+  $('save').addEventListener('click', onSave);
+  $('tab-live').addEventListener('click', () => showTab('live'));
+  $('tab-run').addEventListener('click', () => showTab('run'));
+  showTab(location.hash === '#run' ? 'run' : 'live');
+  drawPlot([]);
+  pollLive();
+  pollRun();
+}
+
+start().catch((e) => { $('about').textContent = `the console does not answer: ${e.message}`; });

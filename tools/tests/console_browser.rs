@@ -1,0 +1,371 @@
+//! The console's page in a real browser (headless Chromium, Debian's `chromium`): it loads
+//! and shows the three markers found on a rig frame, a hue control changes the mask, a click
+//! on the effector proposes a range that finds it, save writes a config `servo
+//! --print-config` accepts with the rest of the file byte-identical, and the run view
+//! follows a feed to its result. Screenshots of each view are kept under
+//! `target/tmp/console_browser/` (see `SHOTS`).
+//!
+//! Run: `cargo test -p servo-tools --features browser-tests --test console_browser` (needs
+//! /usr/bin/chromium, or CHROMIUM=PATH, and the `servo` binary built beside servo-tools:
+//! `cargo build --bin servo`). `.ci/run` installs Chromium and runs it.
+mod console_support;
+
+use console_support::feed::{error_at, FakeServo};
+use console_support::{grab_rig_frame, start, TOOLS};
+use headless_chrome::browser::tab::point::Point;
+use headless_chrome::protocol::cdp::Page::CaptureScreenshotFormatOption;
+use headless_chrome::{Browser, LaunchOptions, Tab};
+use serde_json::{json, Value};
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Duration;
+
+/// Where the screenshots go.
+const SHOTS: &str = concat!(env!("CARGO_TARGET_TMPDIR"), "/console_browser");
+/// How long the page may take to reach a state it was asked for (a failure, never a pace).
+const PAGE_TIMEOUT_MS: u64 = 20_000;
+
+/// One browser at a time on a 2-core machine.
+static ONE_BROWSER: Mutex<()> = Mutex::new(());
+
+fn chromium() -> PathBuf {
+    std::env::var_os("CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from)
+}
+
+fn browser() -> Browser {
+    let path = chromium();
+    assert!(
+        path.exists(),
+        "no Chromium at {} (apt-get install chromium, or set CHROMIUM)",
+        path.display()
+    );
+    // As root Chromium needs --no-sandbox; the network flags keep it from reaching out of
+    // this closed machine (the default arguments already switch background networking off).
+    let args: Vec<&OsStr> = ["--disable-quic", "--disable-component-update"]
+        .iter()
+        .map(OsStr::new)
+        .collect();
+    let options = LaunchOptions::default_builder()
+        .path(Some(path))
+        .sandbox(false)
+        .window_size(Some((1500, 1000)))
+        .idle_browser_timeout(Duration::from_secs(120))
+        .args(args)
+        .build()
+        .expect("launch options");
+    Browser::new(options).expect("start Chromium")
+}
+
+/// Evaluates `expr` (which may return a promise) and returns its JSON value.
+fn eval(tab: &Tab, expr: &str) -> Value {
+    let wrapped =
+        format!("Promise.resolve({expr}).then((v) => JSON.stringify(v === undefined ? null : v))");
+    let r = tab
+        .evaluate(&wrapped, true)
+        .unwrap_or_else(|e| panic!("{expr}: {e}"));
+    let text = r
+        .value
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| panic!("{expr}: no value"));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{expr}: {e}: {text}"))
+}
+
+/// Waits, inside the page, until `cond` (a JS expression) holds: the page's own state is the
+/// sync point.
+fn wait_for(tab: &Tab, cond: &str) {
+    let js = format!(
+        "new Promise((ok, fail) => {{ const t0 = performance.now(); (function check() {{ \
+           let v = false; try {{ v = ({cond}); }} catch (e) {{}} \
+           if (v) return ok(true); \
+           if (performance.now() - t0 > {PAGE_TIMEOUT_MS}) return fail(new Error('the page never reached: ' + {cond:?})); \
+           requestAnimationFrame(check); }})(); }})"
+    );
+    eval(tab, &js);
+}
+
+fn shot(tab: &Tab, name: &str) -> PathBuf {
+    std::fs::create_dir_all(SHOTS).expect("screenshot dir");
+    let png = tab
+        .capture_screenshot(CaptureScreenshotFormatOption::Png, None, None, true)
+        .expect("screenshot");
+    let path = Path::new(SHOTS).join(name);
+    std::fs::write(&path, png).expect("write screenshot");
+    path
+}
+
+/// Pixels of `marker`'s mask as the page drew it (counted from the decoded mask image).
+fn shown_mask_pixels(tab: &Tab, marker: &str) -> u64 {
+    let js = format!(
+        "(() => {{ const img = window.consoleView.masks['{marker}']; \
+           const c = document.createElement('canvas'); c.width = img.width; c.height = img.height; \
+           const g = c.getContext('2d'); g.drawImage(img, 0, 0); \
+           const d = g.getImageData(0, 0, c.width, c.height).data; let n = 0; \
+           for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; }})()"
+    );
+    eval(tab, &js).as_u64().expect("a count")
+}
+
+fn text(tab: &Tab, id: &str) -> String {
+    eval(tab, &format!("document.getElementById('{id}').textContent"))
+        .as_str()
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Sets a slider or number input and fires the event a person's hand would.
+fn set_control(tab: &Tab, id: &str, value: f64, event: &str) {
+    eval(
+        tab,
+        &format!(
+            "(() => {{ const e = document.getElementById('{id}'); e.value = {value}; \
+               e.dispatchEvent(new Event('{event}', {{ bubbles: true }})); return e.value; }})()"
+        ),
+    );
+}
+
+fn select_marker(tab: &Tab, marker: &str) {
+    tab.find_element(&format!("input[name=marker][value={marker}]"))
+        .expect("marker radio")
+        .click()
+        .expect("click the radio");
+    wait_for(tab, &format!("window.consoleView.selected === '{marker}'"));
+}
+
+/// The live analysis the page shows, once its `marker`'s hue is `hue`.
+fn wait_hue(tab: &Tab, marker: &str, hue: [f64; 2]) -> Value {
+    wait_for(
+        tab,
+        &format!(
+            "window.consoleView.live && window.consoleView.live.markers.{marker}.settings.hue[0] === {} && window.consoleView.live.markers.{marker}.settings.hue[1] === {}",
+            hue[0], hue[1]
+        ),
+    );
+    eval(tab, "window.consoleView.live")
+}
+
+const HEAD: &str = "\
+# Lab rig for the browser test: built-in simulation.
+[camera]
+backend = \"builtin\"   # no hardware
+
+[markers.effector]
+# the red disc
+hue = [330.0, 30.0]   # wraps through 0
+saturation = [0.46, 1.0]
+value = [0.12, 1.0]
+min_area = 20
+";
+const TAIL: &str = "
+# keep the thesis gain
+[control]
+gain = 0.5  # as in chapter 5
+";
+
+#[test]
+fn live_view_tuning_click_and_save_in_a_real_browser() {
+    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let (raw, grabbed) = grab_rig_frame(dir.path());
+    let config = dir.path().join("lab.toml");
+    std::fs::write(&config, format!("{HEAD}{TAIL}")).unwrap();
+    let console = start(&[
+        "--config",
+        config.to_str().unwrap(),
+        "--frame",
+        raw.to_str().unwrap(),
+    ]);
+    let browser = browser();
+    let tab = browser.new_tab().expect("tab");
+    tab.navigate_to(&format!("http://{}/", console.addr))
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
+
+    // It loads and shows the three markers where `camera grab` found them.
+    wait_for(
+        &tab,
+        "window.consoleView.live !== null && document.body.dataset.liveGeneration === '1'",
+    );
+    for (name, x, y) in &grabbed {
+        assert_eq!(text(&tab, &format!("{name}-found")), "yes", "{name}");
+        assert_eq!(
+            text(&tab, &format!("{name}-centroid")),
+            format!("({x:.2}, {y:.2})"),
+            "{name}"
+        );
+        let shown = shown_mask_pixels(&tab, name);
+        assert_eq!(
+            text(&tab, &format!("{name}-mask")),
+            shown.to_string(),
+            "{name}"
+        );
+        let area: u64 = text(&tab, &format!("{name}-area")).parse().unwrap();
+        assert!(shown >= area, "{name}: mask {shown} < area {area}");
+    }
+    assert!(text(&tab, "about").contains("lab.toml"));
+    shot(&tab, "console_live.png");
+
+    // A hue control moves the mask: the cube's pixels leave it, come back in part, then all.
+    select_marker(&tab, "object");
+    let object_px = shown_mask_pixels(&tab, "object");
+    assert!(object_px > 200, "{object_px}");
+    set_control(&tab, "h-max", 200.0, "input");
+    set_control(&tab, "h-min", 160.0, "input");
+    let live = wait_hue(&tab, "object", [160.0, 200.0]);
+    assert_eq!(live["markers"]["object"]["found"], json!(false));
+    assert_eq!(shown_mask_pixels(&tab, "object"), 0);
+    assert_eq!(text(&tab, "object-found"), "no");
+    shot(&tab, "console_tuned_away.png");
+    set_control(&tab, "h-min", 115.0, "input");
+    set_control(&tab, "h-max", 145.0, "input");
+    wait_hue(&tab, "object", [115.0, 145.0]);
+    let part = shown_mask_pixels(&tab, "object");
+    assert!(part > 0 && part <= object_px, "{part} of {object_px}");
+    set_control(&tab, "h-min", 80.0, "input");
+    set_control(&tab, "h-max", 160.0, "input");
+    wait_hue(&tab, "object", [80.0, 160.0]);
+    assert_eq!(shown_mask_pixels(&tab, "object"), object_px);
+
+    // A click on the effector proposes a range that finds it (after its range was lost).
+    let (_, ex, ey) = grabbed.iter().find(|g| g.0 == "effector").unwrap().clone();
+    select_marker(&tab, "effector");
+    set_control(&tab, "h-min", 60.0, "input");
+    set_control(&tab, "h-max", 70.0, "input");
+    wait_hue(&tab, "effector", [60.0, 70.0]);
+    assert_eq!(text(&tab, "effector-found"), "no");
+    let rect = eval(
+        &tab,
+        "(() => { const c = document.getElementById('live-canvas'); const r = c.getBoundingClientRect(); \
+           return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth / c.width, c.clientHeight / c.height]; })()",
+    );
+    let r: Vec<f64> = rect
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    tab.click_point(Point {
+        x: r[0] + (ex.round() + 0.5) * r[2],
+        y: r[1] + (ey.round() + 0.5) * r[3],
+    })
+    .expect("click on the effector");
+    wait_for(
+        &tab,
+        "document.body.dataset.proposals === '1' && window.consoleView.live.markers.effector.found && \
+         window.consoleView.live.markers.effector.settings.hue[0] !== 60",
+    );
+    let msg = text(&tab, "propose-msg");
+    assert!(msg.contains("it finds the effector"), "{msg}");
+    let live = eval(&tab, "window.consoleView.live");
+    let b = &live["markers"]["effector"]["blob"];
+    assert!(
+        (b["cx"].as_f64().unwrap() - ex).abs() < 1.0
+            && (b["cy"].as_f64().unwrap() - ey).abs() < 1.0,
+        "{b}"
+    );
+    let proposal = live["markers"]["effector"]["settings"].clone();
+    shot(&tab, "console_proposed.png");
+
+    // Save: the markers into lab.toml, the rest of it byte-identical, and servo accepts it.
+    tab.find_element("#save")
+        .expect("save button")
+        .click()
+        .expect("click save");
+    wait_for(&tab, "document.body.dataset.saves === '1'");
+    let saved_msg = text(&tab, "save-msg");
+    assert!(saved_msg.starts_with("saved"), "{saved_msg}");
+    let saved = std::fs::read_to_string(&config).unwrap();
+    let head = HEAD.split_once("[markers.effector]\n").unwrap().0;
+    assert!(
+        saved.starts_with(&format!(
+            "{head}[markers.effector]\n# the red disc\nhue = ["
+        )),
+        "{saved}"
+    );
+    assert!(saved.contains("]   # wraps through 0\n"), "{saved}");
+    assert!(
+        saved.ends_with(&format!("min_area = 20\n{TAIL}")),
+        "{saved}"
+    );
+    assert_ne!(saved, format!("{HEAD}{TAIL}"));
+    let servo = Path::new(TOOLS).with_file_name("servo");
+    assert!(
+        servo.exists(),
+        "{} missing: cargo build --bin servo first",
+        servo.display()
+    );
+    let printed = Command::new(&servo)
+        .args(["--config"])
+        .arg(&config)
+        .arg("--print-config")
+        .output()
+        .expect("servo --print-config");
+    let out = String::from_utf8_lossy(&printed.stdout);
+    assert_eq!(
+        printed.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&printed.stderr)
+    );
+    let printed: toml::Value = toml::from_str(&out).expect("print-config is TOML");
+    let hue = &printed["markers"]["effector"]["hue"];
+    let want = proposal["hue"].as_array().unwrap();
+    for i in 0..2 {
+        assert!(
+            (hue[i].as_float().unwrap() - want[i].as_f64().unwrap()).abs() < 1e-6,
+            "{hue:?} vs {want:?}"
+        );
+    }
+    assert_eq!(printed["control"]["gain"].as_float(), Some(0.5));
+    drop(tab);
+    drop(browser);
+    drop(console);
+}
+
+#[test]
+fn the_run_view_follows_a_feed_to_its_result_in_a_real_browser() {
+    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let (raw, _) = grab_rig_frame(dir.path());
+    let socket = dir.path().join("feed.sock");
+    let console = start(&["--feed", socket.to_str().unwrap()]);
+    let browser = browser();
+    let tab = browser.new_tab().expect("tab");
+    tab.navigate_to(&format!("http://{}/#run", console.addr))
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
+    wait_for(
+        &tab,
+        "document.getElementById('run-servo').textContent === 'not running'",
+    );
+    assert!(
+        text(&tab, "run-status").contains("no servo running"),
+        "{}",
+        text(&tab, "run-status")
+    );
+    let mut servo = FakeServo::listen(&socket, std::fs::read(&raw).unwrap(), 640, 480);
+    for i in 1..=5u32 {
+        servo.publish_iteration(i);
+        wait_for(
+            &tab,
+            &format!("document.getElementById('run-iteration').textContent === '{i}'"),
+        );
+        assert_eq!(text(&tab, "run-error"), format!("{:.2}", error_at(i)));
+        assert_eq!(
+            eval(&tab, "document.querySelectorAll('#run-plot circle').length"),
+            json!(i)
+        );
+        if i == 3 {
+            shot(&tab, "console_run.png");
+        }
+    }
+    servo.publish_result("result: converged iterations=5 error_px=1.9 frames=105");
+    wait_for(
+        &tab,
+        "document.getElementById('run-result').textContent.startsWith('result: converged')",
+    );
+    assert_eq!(text(&tab, "run-servo"), "not running");
+    assert!(text(&tab, "run-status").starts_with("servo ended"));
+    shot(&tab, "console_run_result.png");
+}

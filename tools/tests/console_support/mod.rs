@@ -1,0 +1,216 @@
+//! Shared by the console's tests: start `servo-tools console` and talk HTTP to it.
+#![allow(dead_code)]
+
+pub mod feed;
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Child, ChildStderr, Command, Stdio};
+
+pub const TOOLS: &str = env!("CARGO_BIN_EXE_servo-tools");
+
+/// A running console; killed when dropped.
+pub struct Console {
+    pub child: Child,
+    /// `127.0.0.1:PORT`
+    pub addr: String,
+    /// The lines printed after the first (source, config, feed).
+    pub banner: Vec<String>,
+    pub stderr: Option<ChildStderr>,
+}
+
+impl Drop for Console {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts the console with `args` (plus `--listen 127.0.0.1:0` unless a --listen is given)
+/// and waits for its first line, `console: http://ADDR/`.
+pub fn start(args: &[&str]) -> Console {
+    let mut cmd = Command::new(TOOLS);
+    cmd.arg("console").args(args);
+    if !args.contains(&"--listen") {
+        cmd.args(["--listen", "127.0.0.1:0"]);
+    }
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start servo-tools console");
+    let mut out = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut first = String::new();
+    out.read_line(&mut first).expect("read the first line");
+    let addr = match first
+        .trim()
+        .strip_prefix("console: http://")
+        .and_then(|r| r.strip_suffix('/'))
+    {
+        Some(a) => a.to_string(),
+        None => {
+            let _ = child.kill();
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                let _ = e.read_to_string(&mut err);
+            }
+            panic!("first line {first:?}, stderr: {err}");
+        }
+    };
+    let mut banner = Vec::new();
+    for _ in 0..3 {
+        let mut l = String::new();
+        out.read_line(&mut l).expect("banner line");
+        banner.push(l.trim_end().to_string());
+    }
+    let stderr = child.stderr.take();
+    Console {
+        child,
+        addr,
+        banner,
+        stderr,
+    }
+}
+
+/// Runs the console expecting it to exit; returns (code, stderr).
+pub fn refused(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(TOOLS)
+        .arg("console")
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run servo-tools console");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// An HTTP answer.
+pub struct Answer {
+    pub status: u16,
+    pub headers: Vec<(String, String)>,
+    pub body: Vec<u8>,
+}
+
+impl Answer {
+    pub fn json(&self) -> Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
+    }
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(k, _)| k.eq_ignore_ascii_case(name))
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// One HTTP/1.1 request (Connection: close) with the given extra headers.
+pub fn request(
+    addr: &str,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> Answer {
+    let mut s = TcpStream::connect(addr).expect("connect to the console");
+    let mut head = format!("{method} {path} HTTP/1.1\r\nConnection: close\r\n");
+    if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
+        head.push_str(&format!("Host: {addr}\r\n"));
+    }
+    for (k, v) in headers {
+        head.push_str(&format!("{k}: {v}\r\n"));
+    }
+    head.push_str(&format!("Content-Length: {}\r\n\r\n", body.len()));
+    s.write_all(head.as_bytes()).expect("send");
+    s.write_all(body).expect("send body");
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).expect("read the answer");
+    let split = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("an HTTP head");
+    let head = String::from_utf8_lossy(&raw[..split]).into_owned();
+    let mut lines = head.split("\r\n");
+    let status: u16 = lines
+        .next()
+        .and_then(|l| l.split(' ').nth(1))
+        .and_then(|c| c.parse().ok())
+        .expect("a status line");
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        .collect();
+    let mut body = raw[split + 4..].to_vec();
+    if headers
+        .iter()
+        .any(|(k, v)| k.eq_ignore_ascii_case("transfer-encoding") && v.contains("chunked"))
+    {
+        body = dechunk(&body);
+    }
+    Answer {
+        status,
+        headers,
+        body,
+    }
+}
+
+fn dechunk(mut b: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    loop {
+        let Some(eol) = b.windows(2).position(|w| w == b"\r\n") else {
+            return out;
+        };
+        let size =
+            usize::from_str_radix(String::from_utf8_lossy(&b[..eol]).trim(), 16).unwrap_or(0);
+        if size == 0 {
+            return out;
+        }
+        out.extend_from_slice(&b[eol + 2..eol + 2 + size]);
+        b = &b[eol + 2 + size + 2..];
+    }
+}
+
+pub fn get(addr: &str, path: &str) -> Answer {
+    request(addr, "GET", path, &[], b"")
+}
+
+pub fn post(addr: &str, path: &str, body: &Value) -> Answer {
+    request(
+        addr,
+        "POST",
+        path,
+        &[("Content-Type", "application/json")],
+        body.to_string().as_bytes(),
+    )
+}
+
+/// A raw frame of the built-in rig (as `servo-tools camera grab --raw` writes it) and grab's
+/// printed centroids: (name, x, y).
+pub fn grab_rig_frame(dir: &Path) -> (std::path::PathBuf, Vec<(String, f64, f64)>) {
+    let raw = dir.join("rig.yuyv");
+    let png = dir.join("rig.png");
+    let out = Command::new(TOOLS)
+        .args(["camera", "grab", "--out"])
+        .arg(&png)
+        .arg("--raw")
+        .arg(&raw)
+        .output()
+        .expect("servo-tools camera grab");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    let found = stdout
+        .lines()
+        .filter_map(|l| {
+            let (name, rest) = l.split_once(": centroid (")?;
+            let (xy, _) = rest.split_once(')')?;
+            let (x, y) = xy.split_once(", ")?;
+            Some((name.to_string(), x.parse().ok()?, y.parse().ok()?))
+        })
+        .collect();
+    (raw, found)
+}
