@@ -18,7 +18,7 @@ use headless_chrome::{Browser, LaunchOptions, Tab};
 use serde_json::{json, Value};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::time::Duration;
 
@@ -50,7 +50,7 @@ fn browser() -> Browser {
     let options = LaunchOptions::default_builder()
         .path(Some(path))
         .sandbox(false)
-        .window_size(Some((1500, 1000)))
+        .window_size(Some((1500, 760)))
         .idle_browser_timeout(Duration::from_secs(120))
         .args(args)
         .build()
@@ -65,10 +65,16 @@ fn eval(tab: &Tab, expr: &str) -> Value {
     let r = tab
         .evaluate(&wrapped, true)
         .unwrap_or_else(|e| panic!("{expr}: {e}"));
-    let text = r
+    let Some(text) = r
         .value
+        .as_ref()
         .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_else(|| panic!("{expr}: no value"));
+    else {
+        // A rejected promise (a wait that never got there): keep what the page showed.
+        let seen = shot(tab, "failure.png");
+        let why = r.description.unwrap_or_else(|| format!("{expr}: no value"));
+        panic!("{why}; the page as it was: {}", seen.display());
+    };
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{expr}: {e}: {text}"))
 }
 
@@ -234,22 +240,27 @@ fn live_view_tuning_click_and_save_in_a_real_browser() {
     set_control(&tab, "h-max", 70.0, "input");
     wait_hue(&tab, "effector", [60.0, 70.0]);
     assert_eq!(text(&tab, "effector-found"), "no");
-    let rect = eval(
+    // Where the effector's pixel is on the screen, scrolled into the middle of the view.
+    let at = eval(
         &tab,
-        "(() => { const c = document.getElementById('live-canvas'); const r = c.getBoundingClientRect(); \
-           return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth / c.width, c.clientHeight / c.height]; })()",
+        &format!(
+            "(() => {{ const c = document.getElementById('live-canvas'); \
+               const at = () => {{ const r = c.getBoundingClientRect(); \
+                 return [r.left + c.clientLeft + ({x} + 0.5) * c.clientWidth / c.width, \
+                         r.top + c.clientTop + ({y} + 0.5) * c.clientHeight / c.height]; }}; \
+               window.scrollBy(0, at()[1] - window.innerHeight / 2); return at(); }})()",
+            x = ex.round(),
+            y = ey.round()
+        ),
     );
-    let r: Vec<f64> = rect
+    let at: Vec<f64> = at
         .as_array()
         .unwrap()
         .iter()
         .map(|v| v.as_f64().unwrap())
         .collect();
-    tab.click_point(Point {
-        x: r[0] + (ex.round() + 0.5) * r[2],
-        y: r[1] + (ey.round() + 0.5) * r[3],
-    })
-    .expect("click on the effector");
+    tab.click_point(Point { x: at[0], y: at[1] })
+        .expect("click on the effector");
     wait_for(
         &tab,
         "document.body.dataset.proposals === '1' && window.consoleView.live.markers.effector.found && \
@@ -368,4 +379,92 @@ fn the_run_view_follows_a_feed_to_its_result_in_a_real_browser() {
     assert_eq!(text(&tab, "run-servo"), "not running");
     assert!(text(&tab, "run-status").starts_with("servo ended"));
     shot(&tab, "console_run_result.png");
+}
+
+/// The issue's own case: `servo --console SOCK` runs the built-in episode, and the run view
+/// shows its iteration advancing to the result line servo prints.
+#[test]
+fn the_run_view_of_a_live_built_in_episode_shows_the_iteration_advancing_to_the_result() {
+    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let socket = dir.path().join("servo.sock");
+    let console = start(&["--feed", socket.to_str().unwrap()]);
+    let browser = browser();
+    let tab = browser.new_tab().expect("tab");
+    tab.navigate_to(&format!("http://{}/#run", console.addr))
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
+    wait_for(
+        &tab,
+        "document.getElementById('run-servo').textContent === 'not running'",
+    );
+    let servo = Path::new(TOOLS).with_file_name("servo");
+    assert!(
+        servo.exists(),
+        "{} missing: cargo build --bin servo first",
+        servo.display()
+    );
+    let run = Command::new(&servo)
+        .arg("--console")
+        .arg(&socket)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start servo");
+    // Each wait ends when the page shows another iteration or the result: the page is the
+    // sync point, whatever the episode's pace.
+    let (mut seen, mut last) = (Vec::<u32>::new(), String::new());
+    loop {
+        wait_for(
+            &tab,
+            &format!(
+                "document.getElementById('run-result').textContent.startsWith('result:') || \
+                 (document.getElementById('run-iteration').textContent !== {last:?} && \
+                  /^[0-9]+$/.test(document.getElementById('run-iteration').textContent))"
+            ),
+        );
+        let it = text(&tab, "run-iteration");
+        if it != last {
+            if let Ok(n) = it.parse() {
+                seen.push(n);
+            }
+            if seen.len() == 3 {
+                shot(&tab, "console_run_live.png");
+            }
+            last = it;
+        }
+        if text(&tab, "run-result").starts_with("result:") {
+            break;
+        }
+    }
+    let out = run.wait_with_output().expect("servo ends");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result = stdout.lines().last().unwrap_or_default();
+    assert!(result.starts_with("result: converged"), "{stdout}");
+    assert_eq!(text(&tab, "run-result"), result);
+    assert!(seen.len() >= 3, "the page saw iterations {seen:?}");
+    assert!(
+        seen.windows(2).all(|w| w[0] < w[1]),
+        "not advancing: {seen:?}"
+    );
+    let iterations: u32 = result
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("iterations="))
+        .and_then(|n| n.parse().ok())
+        .expect("iterations= in the result line");
+    assert_eq!(text(&tab, "run-iteration"), iterations.to_string());
+    // One point per move the feed's history holds (a move with both markers seen).
+    let points = eval(&tab, "document.querySelectorAll('#run-plot circle').length");
+    let history = eval(&tab, "window.consoleView.run.history.length");
+    assert_eq!(points, history);
+    assert!(points.as_u64().unwrap() >= 3, "{points}");
+    wait_for(&tab, "document.getElementById('run-status').textContent.startsWith('servo ended (result: converged')");
+    shot(&tab, "console_run_live_result.png");
 }

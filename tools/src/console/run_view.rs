@@ -25,8 +25,8 @@ pub const RETRY: Duration = Duration::from_millis(300);
 pub const LONG_POLL: Duration = Duration::from_secs(10);
 
 /// The feed socket the config names (`[console] socket`).
-pub fn configured_socket(_cfg: &servo::config::Config) -> Option<PathBuf> {
-    None
+pub fn configured_socket(cfg: &servo::config::Config) -> Option<PathBuf> {
+    cfg.console.socket.clone()
 }
 
 /// How a connection to the feed ended.
@@ -44,8 +44,8 @@ struct RunState {
     connected: bool,
     status: String,
     snapshot: Option<Snapshot>,
-    /// The newest frame's PNG (frames are converted when they arrive: one per message).
-    frame_png: Option<(u16, u16, String)>,
+    /// The newest frame's seq, size and PNG (converted when it arrives: one per message).
+    frame_png: Option<(u32, u16, u16, String)>,
     result: Option<String>,
     /// Grows with every change the page should draw.
     updates: u64,
@@ -105,7 +105,12 @@ impl RunView {
         loop {
             match UnixStream::connect(&path) {
                 Err(e) => {
-                    let status = format!("no servo running: nothing publishes on {shown} ({e})");
+                    let nothing = format!("nothing publishes on {shown} ({e})");
+                    let status = match &self.lock().result {
+                        // The run's end stays on show until another run starts.
+                        Some(r) => format!("servo ended ({r}); no servo running now: {nothing}"),
+                        None => format!("no servo running: {nothing}"),
+                    };
                     let shown_already = {
                         let s = self.lock();
                         s.status == status && !s.connected
@@ -162,7 +167,7 @@ impl RunView {
                         .map(|f| {
                             let rgb = Rgb::from_yuyv(f.width, f.height, &frame, self.range);
                             let png = picture::png_rgb(f.width, f.height, &rgb.data);
-                            (f.width, f.height, picture::data_url(&png))
+                            (f.seq, f.width, f.height, picture::data_url(&png))
                         });
                     self.set(|s| {
                         if let Some(p) = png {
@@ -215,9 +220,9 @@ impl RunView {
                     )
                 })
                 .collect();
-            let (width, height, image) = match &s.frame_png {
-                Some((w, h, url)) => (*w, *h, Some(url.clone())),
-                None => (0, 0, None),
+            let (seq, width, height, image) = match &s.frame_png {
+                Some((seq, w, h, url)) => (Some(*seq), *w, *h, Some(url.clone())),
+                None => (None, 0, 0, None),
             };
             json!({
                 "state": snap.state,
@@ -227,7 +232,8 @@ impl RunView {
                 "command": snap.last_command,
                 "theta_deg": snap.theta_deg,
                 "fault": snap.fault,
-                "frame_seq": snap.frame.as_ref().map(|f| f.seq),
+                // The frame on show (a message without one keeps the last).
+                "frame_seq": seq,
                 "markers": markers,
                 "width": width,
                 "height": height,
