@@ -504,3 +504,34 @@ fn the_run_view_follows_a_feed_says_when_no_servo_runs_and_picks_up_a_restart() 
         (400, Some("after"))
     );
 }
+
+#[test]
+fn a_recording_s_frames_are_shown_at_its_size() {
+    let dir =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/recordings/frames_small");
+    let (rec, config) = (dir.to_str().unwrap(), dir.join("made_with.toml"));
+    let c = start(&["--recording", rec, "--config", config.to_str().unwrap()]);
+    let state = get(&c.addr, "/api/state").json();
+    assert!(
+        state["source"].as_str().unwrap().ends_with("(12 frames)"),
+        "{state}"
+    );
+    let live = get(&c.addr, "/api/live").json();
+    assert_eq!(
+        (live["width"].as_u64(), live["height"].as_u64()),
+        (Some(160), Some(120))
+    );
+    assert!(live["frame"].as_u64().unwrap() >= 1);
+    // The cube and the fixed mark stand still in every frame (the effector disc, ~14 px at
+    // this size, may fall under the default 20 px minimum area).
+    for m in ["object", "fixed"] {
+        assert_eq!(marker(&live, m)["found"], json!(true), "{m}");
+    }
+    // With the default 640x480 camera the recording's frames do not fit: said so, by key.
+    let (code, err) = refused(&["--recording", rec]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("160x120") && err.contains("camera.width"),
+        "{err}"
+    );
+}
