@@ -223,9 +223,11 @@ fn the_console_and_the_recorder_both_take_the_frames_of_one_run() {
         config.to_str().unwrap(),
         "--cube",
         "500,0,-126",
-        "--fast",
+        // Paced at the camera's 30 Hz, as on the arm: unpaced (`--fast`) the recorder's
+        // writer, niced, fell 37 steps behind on a loaded 2-core machine — the recorder
+        // counts that honestly, but it is not what this test is about.
         "--max-frames",
-        "300",
+        "150",
         "--record",
         rec.to_str().unwrap(),
         "--console",
