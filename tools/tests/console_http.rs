@@ -535,3 +535,32 @@ fn a_recording_s_frames_are_shown_at_its_size() {
         "{err}"
     );
 }
+
+#[test]
+fn run_only_opens_no_camera_and_still_follows_the_feed() {
+    // The lab case: servo streams from the V4L2 camera (one streamer at a time), the
+    // console watches its run without touching the camera.
+    let dir = tempfile::tempdir().unwrap();
+    let (raw, _) = grab_rig_frame(dir.path());
+    let frame = std::fs::read(&raw).unwrap();
+    let socket = dir.path().join("feed.sock");
+    let c = start(&["--run-only", "--feed", socket.to_str().unwrap()]);
+    let state = get(&c.addr, "/api/state").json();
+    assert_eq!(state["source"], json!("none (--run-only)"), "{state}");
+    let live = get(&c.addr, "/api/live");
+    assert_eq!(live.status, 503);
+    let why = live.json()["error"].as_str().unwrap().to_string();
+    assert!(why.contains("--run-only"), "{why}");
+
+    let mut servo = FakeServo::listen(&socket, frame, 640, 480);
+    servo.publish_iteration(1);
+    let r = wait_run(&c.addr, |r| r["snapshot"]["iteration"] == json!(1));
+    assert_eq!(r["connected"], json!(true), "{r}");
+
+    let (code, err) = refused(&["--run-only", "--frame", raw.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--run-only") && err.contains("--frame"),
+        "{err}"
+    );
+}

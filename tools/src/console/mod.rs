@@ -40,6 +40,9 @@ use std::time::Duration;
 /// and polls the live view on another; a few pages at once are served without waiting.
 const WORKERS: usize = 8;
 
+/// Why the live view has no picture with `--run-only`.
+const RUN_ONLY: &str = "the live view is off (--run-only): the camera is left to servo";
+
 /// Arguments of `servo-tools console`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -61,6 +64,11 @@ pub struct Args {
     /// Show the frames of this recording (`servo --record DIR`) instead of the camera.
     #[arg(long, value_name = "DIR")]
     pub recording: Option<PathBuf>,
+    /// Run view only: open no frame source, so the camera stays free for a `servo` that
+    /// streams from it (a V4L2 device streams to one process at a time: the other gets
+    /// EBUSY). Tuning then has no picture; saving still works.
+    #[arg(long, conflicts_with_all = ["frame", "recording"])]
+    pub run_only: bool,
     /// The feed socket of a running `servo` (`servo --console PATH`) for the run view;
     /// default: the config's `[console] socket`.
     #[arg(long, value_name = "PATH")]
@@ -116,10 +124,26 @@ fn start(args: Args) -> Result<(), Failure> {
         (None, Some(d)) => SourceChoice::Recording(d.clone()),
         (None, None) => SourceChoice::Camera,
     };
-    let (slot, source) = source::start(&cfg, &choice).map_err(Failure::input)?;
-    let first = Duration::from_millis(u64::from(cfg.camera.first_frame_timeout_ms.max(5000)));
-    slot.wait_first(first)
-        .map_err(|e| Failure::runtime(format!("{source}: {e}")))?;
+    // The config's own camera may be the one a running servo streams from.
+    let hint = match choice {
+        SourceChoice::Camera => {
+            " (if servo is running on this camera, watch its run with `servo-tools console --run-only`)"
+        }
+        _ => "",
+    };
+    let (slot, source) = if args.run_only {
+        (
+            source::FrameSlot::off(RUN_ONLY),
+            "none (--run-only)".to_string(),
+        )
+    } else {
+        let (slot, source) =
+            source::start(&cfg, &choice).map_err(|e| Failure::input(format!("{e}{hint}")))?;
+        let first = Duration::from_millis(u64::from(cfg.camera.first_frame_timeout_ms.max(5000)));
+        slot.wait_first(first)
+            .map_err(|e| Failure::runtime(format!("{source}: {e}{hint}")))?;
+        (slot, source)
+    };
     let live = live::Live::new(slot, cfg.perception_settings())
         .map_err(|e| Failure::input(e.to_string()))?;
     let feed = args

@@ -90,6 +90,13 @@ impl FrameSlot {
         self.changed.notify_all();
     }
 
+    /// A slot with no source: it never has a frame, and says `why`.
+    pub fn off(why: &str) -> Arc<FrameSlot> {
+        let slot = Arc::new(FrameSlot::default());
+        slot.stop(why.to_string());
+        slot
+    }
+
     /// Runs `f` on the newest frame (None before the first one).
     pub fn with_latest<R>(&self, f: impl FnOnce(Option<&Latest>) -> R) -> R {
         f(self.lock().frame.as_ref())
