@@ -151,19 +151,8 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
 #[cfg(feature = "v4l")]
 fn open_v4l(cfg: &Config) -> Result<Camera, StartError> {
     use servo_hal::camera_controls::ControlOutcome;
-    use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
-    let c = &cfg.camera;
-    // Checked by the config loader already; an error here would be a loader bug.
-    let controls = c.controls.requests().map_err(StartError::Config)?;
-    let camera = V4lCamera::open(&V4lSettings {
-        device: c.device.clone().into(),
-        width: c.width,
-        height: c.height,
-        frame_rate: Some(c.frame_rate),
-        controls,
-        ..V4lSettings::default()
-    })
-    .map_err(|e| StartError::Config(format!("camera.device {}: {e}", c.device)))?;
+    // The controls were checked by the config loader already: an error here names the device.
+    let camera = cfg.camera.open_v4l().map_err(StartError::Config)?;
     // Every control as the camera has it now: the log of what the run saw with.
     for outcome in camera.controls() {
         match outcome {

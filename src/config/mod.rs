@@ -127,6 +127,22 @@ pub struct CameraConfig {
 }
 
 impl CameraConfig {
+    /// Opens the V4L2 camera this section describes (device, size, rate, controls): the one
+    /// way `servo`, `camera grab` and `console` open it. The error names `camera.device`.
+    #[cfg(feature = "v4l")]
+    pub fn open_v4l(&self) -> Result<servo_hal::v4l_camera::V4lCamera, String> {
+        use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
+        V4lCamera::open(&V4lSettings {
+            device: self.device.clone().into(),
+            width: self.width,
+            height: self.height,
+            frame_rate: Some(self.frame_rate),
+            controls: self.controls.requests()?,
+            ..V4lSettings::default()
+        })
+        .map_err(|e| format!("camera.device {}: {e}", self.device))
+    }
+
     /// The runner's camera limits (bad frames, first-frame timeout) of this section.
     pub fn limits(&self) -> CameraLimits {
         CameraLimits {

@@ -83,25 +83,14 @@ pub fn run(args: Args) -> Result<(), Failure> {
 #[cfg(feature = "v4l")]
 fn v4l(cfg: &Config, perception: &mut Perception, args: &Args) -> Result<(), Failure> {
     use servo_hal::camera_controls::ControlOutcome;
-    use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
-    let c = &cfg.camera;
-    let controls = c.controls.requests().map_err(Failure::input)?;
-    let camera = V4lCamera::open(&V4lSettings {
-        device: c.device.clone().into(),
-        width: c.width,
-        height: c.height,
-        frame_rate: Some(c.frame_rate),
-        controls,
-        ..V4lSettings::default()
-    })
-    .map_err(|e| Failure::input(format!("camera.device {}: {e}", c.device)))?;
+    let camera = cfg.camera.open_v4l().map_err(Failure::input)?;
     for o in camera.controls() {
         match o {
             ControlOutcome::Set { .. } => println!("control: {o}"),
             _ => println!("control: warning: {o}"),
         }
     }
-    grab(camera, &format!("V4L2 {}", c.device), cfg, perception, args)
+    grab(camera, &format!("V4L2 {}", cfg.camera.device), cfg, perception, args)
 }
 
 #[cfg(not(feature = "v4l"))]

@@ -378,18 +378,8 @@ fn open_camera(cfg: &Config) -> Result<(Box<dyn Grabber>, String), String> {
 
 #[cfg(feature = "v4l")]
 fn open_v4l(cfg: &Config, timeout_us: u32) -> Result<(Box<dyn Grabber>, String), String> {
-    use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
     let c = &cfg.camera;
-    let controls = c.controls.requests()?;
-    let camera = V4lCamera::open(&V4lSettings {
-        device: c.device.clone().into(),
-        width: c.width,
-        height: c.height,
-        frame_rate: Some(c.frame_rate),
-        controls,
-        ..V4lSettings::default()
-    })
-    .map_err(|e| format!("camera.device {}: {e}", c.device))?;
+    let camera = c.open_v4l()?;
     let name = format!("V4L2 {}", c.device);
     // A camera paces itself; grabbing at its rate keeps the driver's queue fresh.
     Ok((
