@@ -10,8 +10,9 @@
 //! line's resolution (0.1 px). A bound such as "error ≤ 1 px" could not fail: Done already
 //! means the last `done_frames` errors were within the 1 px tolerance (issue 14; was 5 px). Measured with
 //! `cargo test -p servo --test hil_converge -- --nocapture` (the `measured:` lines), twice,
-//! with identical results. Each is at or below the thesis (DIGEST.md: 11 iterations / 21 px at
-//! B(390, 0, −126), 16 iterations / 14 px at B(500, 0, −126)). Re-measure when the model or a
+//! with identical results. The final error is below the thesis's (DIGEST.md: 11 iterations /
+//! 21 px at B(390, 0, −126), 16 iterations / 14 px at B(500, 0, −126)); the iterations at 500
+//! too, at 390 two more (13: the depth stage's moves). Re-measure when the model or a
 //! default setting changes.
 #![forbid(unsafe_code)]
 mod common;
@@ -214,16 +215,17 @@ fn thesis_cube_at_390_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 11 iterations, 0.4 px, 123 frames, tool 4.9 mm from the
-        // cube centre (thesis: 11, 21 px). Before the depth stage: 11, 0.4 px, 123, 14.2 mm.
+        // Measured (see the module doc): 13 iterations, 0.4 px, 134 frames, tool 1.7 mm from
+        // the cube centre (thesis: 11, 21 px). Before issue 14's iteration settings: 11, 0.4 px,
+        // 123, 4.9 mm. Before the depth stage: 11, 0.4 px, 123, 14.2 mm.
         // Before issue 14 (5 px tolerance, 5° plane steps): 10, 3.7 px, 115.
         &Expect {
-            iterations: 11,
-            frames: 123,
+            iterations: 13,
+            frames: 134,
             error_px: 0.4,
             zone: None,
             cube: [390.0, 0.0, -126.0],
-            miss_mm: 4.9,
+            miss_mm: 1.7,
         },
     );
 }
@@ -234,16 +236,17 @@ fn thesis_cube_at_500_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 13 iterations, 0.9 px, 133 frames, tool 1.9 mm from
-        // the cube centre (thesis: 16, 14 px). Before the depth stage: 10, 0.6 px, 118, 18.1 mm.
+        // Measured (see the module doc): 11 iterations, 0.8 px, 124 frames, tool 3.1 mm from
+        // the cube centre (thesis: 16, 14 px). Before issue 14's iteration settings: 13, 0.9 px,
+        // 133, 1.9 mm. Before the depth stage: 10, 0.6 px, 118, 18.1 mm.
         // Before issue 14: 10, 3.3 px, 117.
         &Expect {
-            iterations: 13,
-            frames: 133,
-            error_px: 0.9,
+            iterations: 11,
+            frames: 124,
+            error_px: 0.8,
             zone: None,
             cube: [500.0, 0.0, -126.0],
-            miss_mm: 1.9,
+            miss_mm: 3.1,
         },
     );
 }
@@ -251,8 +254,9 @@ fn thesis_cube_at_500_converges() {
 /// Both thesis cubes lie on the Y = 0 plane: the plane step must put joint 1 in zone 2
 /// (|θ1| ≤ 5°), else the approach servos the image error to zero in the wrong plane, with the
 /// tool off the cube in depth (the thesis's Fig. 5.19 failure). Measured (see the module doc):
-/// θ1 = −0.7° at 390 mm and −0.1° at 500 mm (after the first 2° joint-1 step, the depth stage's
-/// joint-1 parts; before the depth stage: −2.0° and 2.0°), both zone 2; the
+/// θ1 = 0.2° at 390 mm and −0.3° at 500 mm (after the joint-1 step, the depth stage's
+/// joint-1 parts; with a first joint-1 step of at most 2°: −0.7° and −0.1°; before the depth
+/// stage: −2.0° and 2.0°), both zone 2; the
 /// model before commit 1b39f1a put the 500 mm cube at 6.90°, zone 3, and failed here.
 #[test]
 fn thesis_cubes_are_approached_in_their_plane() {
@@ -284,15 +288,16 @@ fn zone_1_target_converges() {
     let r = run(&Scenario::thesis("zone 1").with_cube([420.0, -80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 17 iterations, 0.3 px, 159 frames, miss 2.2 mm. Before
-        // the depth stage: 14, 0.6 px, 145. Before issue 14: 13, 2.0 px, 140.
+        // Measured (see the module doc): 11 iterations, 0.8 px, 132 frames, miss 1.9 mm. Before
+        // issue 14's iteration settings: 17, 0.3 px, 159, 2.2 mm. Before the depth stage: 14,
+        // 0.6 px, 145. Before issue 14: 13, 2.0 px, 140.
         &Expect {
-            iterations: 17,
-            frames: 159,
-            error_px: 0.3,
+            iterations: 11,
+            frames: 132,
+            error_px: 0.8,
             zone: Some(1),
             cube: [420.0, -80.0, -126.0],
-            miss_mm: 2.2,
+            miss_mm: 1.9,
         },
     );
 }
@@ -303,12 +308,13 @@ fn zone_3_target_converges() {
     let r = run(&Scenario::thesis("zone 3").with_cube([420.0, 80.0, -126.0]));
     assert_converged(
         &r,
-        // Measured (see the module doc): 12 iterations, 0.4 px, 133 frames, miss 4.8 mm. Before
-        // the depth stage: 12, 0.4 px, 134. Before issue 14: 11, 2.8 px, 120.
+        // Measured (see the module doc): 13 iterations, 0.6 px, 131 frames, miss 4.8 mm. Before
+        // issue 14's iteration settings: 12, 0.4 px, 133, 4.8 mm. Before the depth stage: 12,
+        // 0.4 px, 134. Before issue 14: 11, 2.8 px, 120.
         &Expect {
-            iterations: 12,
-            frames: 133,
-            error_px: 0.4,
+            iterations: 13,
+            frames: 131,
+            error_px: 0.6,
             zone: Some(3),
             cube: [420.0, 80.0, -126.0],
             miss_mm: 4.8,
@@ -322,20 +328,20 @@ fn zone_3_target_converges() {
 /// shortened from their measured image motion and approach moves pull the effector back
 /// towards the cube in between: every decision frame sees all three markers (no Hold, no
 /// undo), at least one approach move runs before the last plane move, and the approach ends
-/// in zone 3. Measured: 19 iterations, 1.0 px, 177 frames, miss 4.8S mm (before the depth
-/// stage: 16, 0.6 px, 160).
+/// in zone 3. Measured: 15 iterations, 0.2 px, 157 frames, miss 2.1 mm (before issue 14's
+/// iteration settings: 19, 1.0 px, 177, 5.3 mm; before the depth stage: 16, 0.6 px, 160).
 #[test]
 fn zone_3_cube_on_the_camera_side_converges_from_the_thesis_start_pose() {
     let r = run(&Scenario::thesis("zone 3 camera side").with_cube([390.0, 150.0, -126.0]));
     assert_converged(
         &r,
         &Expect {
-            iterations: 19,
-            frames: 177,
-            error_px: 1.0,
+            iterations: 15,
+            frames: 157,
+            error_px: 0.2,
             zone: Some(3),
             cube: [390.0, 150.0, -126.0],
-            miss_mm: 5.3,
+            miss_mm: 2.1,
         },
     );
     check(

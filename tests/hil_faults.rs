@@ -11,8 +11,9 @@
 //! with the compiled-in model of commit 1b39f1a, by
 //! `cargo test -p servo --test hil_faults -- --nocapture`, twice, with identical results;
 //! re-measure when the model or a default setting changes. The thesis scenario without a
-//! fault: 11 iterations, 0.4 px, 123 frames (`hil_converge`; MJ at 0.1°, the default
-//! `control.mj_decimals = 1`; before issue 14's 1 px finish: 10, 3.7 px, 115).
+//! fault: 13 iterations, 0.4 px, 134 frames (`hil_converge`; MJ at 0.1°, the default
+//! `control.mj_decimals = 1`; before issue 14's iteration settings: 11, 0.4 px, 123; before
+//! its 1 px finish: 10, 3.7 px, 115).
 #![forbid(unsafe_code)]
 mod common;
 
@@ -312,18 +313,20 @@ fn marker_occluded_for_some_frames_holds_then_converges() {
         r.motions().iter().any(|m| m.frame > last),
         "moves again after the marker is back",
     );
-    // Measured: 11 iterations, 0.3 px, 137 frames: the iterations and frames of the run
-    // without the occlusion (11, 123 frames) plus its 14 frames of Hold (the final error
+    // Measured: 11 iterations, 0.2 px, 137 frames (before the iteration settings of issue 14:
+    // 0.3 px): 123 frames, the run without the occlusion before those settings (it now takes
+    // 13 iterations, 134 frames: the Hold changes which frames decide), plus its 14 frames of
+    // Hold (the final error
     // differs: the depth stage's moves see the cube's clear sighting from later frames; before
     // the depth stage 0.4 px; before issue 14: 10, 4.0 px, 115 + 14). The effector is not the
     // hidden marker, so no undo.
     check(
         &r,
         r.result.iterations() == 11
-            && (r.result.error_px() - 0.3).abs() < 0.05
+            && (r.result.error_px() - 0.2).abs() < 0.05
             && r.result.frames() == 123 + hold.len() as u32,
         &format!(
-            "converges as without the occlusion, {} frames of Hold later (measured: 11 iterations, 0.3 px, 123 + 14 frames)",
+            "converges as without the occlusion, {} frames of Hold later (measured: 11 iterations, 0.2 px, 123 + 14 frames)",
             hold.len()
         ),
     );
@@ -389,15 +392,16 @@ fn lighting(factor: f64, name: &str) -> Run {
 fn dim_lighting_still_converges() {
     let r = lighting(0.6, "lighting x0.6");
     expect_ending(&r, "converged", 0);
-    // Measured: 12 iterations, 0.2 px, 131 frames (normal light: 11, 0.4 px, 123: the effector's
+    // Measured: 11 iterations, 0.7 px, 123 frames (before the iteration settings of issue 14:
+    // 12, 0.2 px, 131; normal light then: 11, 0.4 px, 123: the effector's
     // area, which the depth stage reads, loses edge pixels in dim light; before the depth
     // stage: 11, 0.4 px, 123; before issue 14: 10, 3.6 px, 115).
     check(
         &r,
-        r.result.iterations() == 12
-            && (r.result.error_px() - 0.2).abs() < 0.05
-            && r.result.frames() == 131,
-        "converges as measured in dim light: 12 iterations, 0.2 px, 131 frames",
+        r.result.iterations() == 11
+            && (r.result.error_px() - 0.7).abs() < 0.05
+            && r.result.frames() == 123,
+        "converges as measured in dim light: 11 iterations, 0.7 px, 123 frames",
     );
     eprintln!(
         "lighting x0.6: converged iterations={} error_px={}",
@@ -410,14 +414,15 @@ fn dim_lighting_still_converges() {
 fn bright_lighting_still_converges() {
     let r = lighting(1.4, "lighting x1.4");
     expect_ending(&r, "converged", 0);
-    // Measured: 11 iterations, 0.3 px, 123 frames (normal light: 0.4 px; before the depth
+    // Measured: 11 iterations, 0.7 px, 123 frames (before the iteration settings of issue
+    // 14: 0.3 px; normal light then: 0.4 px; before the depth
     // stage: 11, 0.4 px, 123; before issue 14: 10, 3.7 px, 115).
     check(
         &r,
         r.result.iterations() == 11
-            && (r.result.error_px() - 0.3).abs() < 0.05
+            && (r.result.error_px() - 0.7).abs() < 0.05
             && r.result.frames() == 123,
-        "converges as measured in bright light: 11 iterations, 0.3 px, 123 frames",
+        "converges as measured in bright light: 11 iterations, 0.7 px, 123 frames",
     );
     eprintln!(
         "lighting x1.4: converged iterations={} error_px={}",

@@ -132,15 +132,14 @@ fn a_firmware_finer_than_the_controller_is_caught_not_mis_moved() {
         refused + 1 == motions.len(),
         "nothing is sent to move after the refusal",
     );
-    // Measured: the second move (the first approach move) is refused; the one before it is
-    // whole tenths and was taken (the first joint-1 step is at most 2°,
-    // `plane_first_step_deg`: −2.00°). With the model before the depth goal's (commit
-    // 153f283) the first approach move was whole tenths too and the third move was refused;
-    // before issue 14 the plane step was −2.43° and the very first move was refused.
+    // Measured: the very first move (the joint-1 plane step, −2.43°: within
+    // `plane_first_step_deg`, 8°) is refused, nothing moved. With the first step at most 2°
+    // (before the iteration settings of issue 14) it was −2.00° and the second move was
+    // refused; with the model before the depth goal's (commit 153f283) the third.
     check(
         &r,
-        refused == 1,
-        "caught on the first move with hundredths, the second",
+        refused == 0,
+        "caught on the first move with hundredths, the first",
     );
     // The arm is exactly where the accepted moves put it: start + their increments.
     let mut expect = r.checked.theta_deg.map(centideg);

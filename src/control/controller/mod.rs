@@ -46,7 +46,7 @@
 //!      [`super::visibility::ObjectMemory`]).
 //!    - Depth ([`super::depth`], when the model has a goal fit and `depth_tolerance` > 0): the
 //!      image goal is the learned effector position at the object (its centroid + offset),
-//!      and within `fine_radius_px` an approach move also turns joint 1 by the part that
+//!      and within `depth_radius_px` an approach move also turns joint 1 by the part that
 //!      cancels the depth error d (ln effector area against the area learned for the
 //!      object's depth; −d / the response measured on the joint-1 moves, at most
 //!      `depth_step_bound_deg`, a `depth_probe_deg` probe before any measurement, shortened

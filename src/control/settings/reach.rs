@@ -18,7 +18,12 @@ pub struct ReachSettings {
     /// stays at least this far (px) inside the border.
     pub border_margin_px: f32,
     /// The first joint-1 step of an episode (no image motion measured yet), degrees; later
-    /// steps at most double the previous one.
+    /// steps at most double the previous one. Why 8: a far plane step then takes 2 moves
+    /// instead of 4 (2, 4, 8, …); the measured image motion still shortens every later step,
+    /// and the undo catches a first step that leaves the image. `servo-tools eval --episodes
+    /// 500 --seed 1` (with `depth_radius_px` 45, `depth_max_moves` 5): iterations median
+    /// 15 → 13 (`learned-thesis`), 13 → 12 (`learned`), success and miss kept (issue 14; 2, 4
+    /// and 6 measured 14–15 / 12–13 on the first 100 episodes).
     pub plane_first_step_deg: f32,
     /// Moves undone after they took a needed marker out of the image, per episode (0 = never
     /// undo: a lost marker is Hold, then Fault).
@@ -34,14 +39,19 @@ pub struct ReachSettings {
     /// learned for the object's depth) comes within this; Done needs it too. The image goal
     /// is then the learned effector position at the object. 0 = off (image only).
     pub depth_tolerance: f32,
-    /// The depth stage runs while the image error is within this (px).
+    /// The depth stage runs while the image error is within this (px). Why 45: the depth
+    /// part then rides on the last far approach move as well (one separate depth move less);
+    /// farther out the effector's area is not yet the one at the object (100 px: miss p90
+    /// 12 mm, 200 px: 31 mm, first 100 episodes). Measured with `plane_first_step_deg`.
     pub depth_radius_px: f32,
     /// Largest joint-1 part of a depth move, degrees.
     pub depth_step_bound_deg: f32,
     /// The joint-1 part of a depth move before any joint-1 move was measured (the depth's
     /// response to joint 1 unknown yet), degrees.
     pub depth_probe_deg: f32,
-    /// Depth moves per episode; after that Done needs the image error only.
+    /// Depth moves per episode; after that Done needs the image error only. Why 5: with the
+    /// depth part starting farther out (`depth_radius_px` 45) 4 left the far targets' depth
+    /// short (`learned` miss p90 10.3 mm over the 500 episodes; 5: 9.5 mm, iterations the same).
     pub depth_max_moves: u8,
 }
 
@@ -50,15 +60,15 @@ impl ReachSettings {
     pub const PROGRAM: ReachSettings = ReachSettings {
         image_size_px: [640, 480],
         border_margin_px: 25.0,
-        plane_first_step_deg: 2.0,
+        plane_first_step_deg: 8.0,
         undo_limit: 3,
         fine_radius_px: 30.0,
         fine_gain: 1.0,
         depth_tolerance: 0.02,
-        depth_radius_px: 30.0,
+        depth_radius_px: 45.0,
         depth_step_bound_deg: 3.0,
         depth_probe_deg: 1.0,
-        depth_max_moves: 4,
+        depth_max_moves: 5,
     };
 
     pub fn validate(&self) -> Result<(), SettingsError> {
