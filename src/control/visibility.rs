@@ -224,7 +224,11 @@ mod tests {
 
     #[test]
     fn first_step_is_small_then_predicted_from_the_measured_motion() {
-        let r = ReachSettings::PROGRAM;
+        // A first step of 2° (the program's is 8°: the arithmetic below is in 2° units).
+        let r = ReachSettings {
+            plane_first_step_deg: 2.0,
+            ..ReachSettings::PROGRAM
+        };
         let mut m = PlaneMotion::default();
         assert_eq!(m.allowed_step([300.0, 300.0], 15.0, &r), 2.0);
         assert_eq!(m.allowed_step([300.0, 300.0], -15.0, &r), -2.0);
@@ -261,7 +265,10 @@ mod tests {
 
     #[test]
     fn only_pure_joint_one_moves_are_measured() {
-        let r = ReachSettings::PROGRAM;
+        let r = ReachSettings {
+            plane_first_step_deg: 2.0,
+            ..ReachSettings::PROGRAM
+        };
         let mut m = PlaneMotion::default();
         m.sent([300.0, 300.0], 2.0);
         m.forget_pending();
