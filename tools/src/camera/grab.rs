@@ -90,7 +90,13 @@ fn v4l(cfg: &Config, perception: &mut Perception, args: &Args) -> Result<(), Fai
             _ => println!("control: warning: {o}"),
         }
     }
-    grab(camera, &format!("V4L2 {}", cfg.camera.device), cfg, perception, args)
+    grab(
+        camera,
+        &format!("V4L2 {}", cfg.camera.device),
+        cfg,
+        perception,
+        args,
+    )
 }
 
 #[cfg(not(feature = "v4l"))]
