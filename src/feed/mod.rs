@@ -286,7 +286,9 @@ fn cut(what: &str) -> FeedError {
     ))
 }
 
-/// Reads until `buf` is full or the stream ends; returns the bytes read.
+/// Reads until `buf` is full or the stream ends; returns the bytes read. Not `read_exact`:
+/// the reader must tell a peer that closed between messages (0 bytes, a clean end) from one
+/// that closed inside a message, and `read_exact` reports both as `UnexpectedEof`.
 fn read_full(r: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
     let mut n = 0;
     while n < buf.len() {
