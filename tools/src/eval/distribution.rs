@@ -42,6 +42,19 @@ const REACH_MM: (f64, f64) = (300.0, 560.0);
 const CUBE_Z_MM: f64 = -126.0;
 const ZONE_THETA_DEG: [(f64, f64); 3] = [(-35.0, -5.0), (-5.0, 5.0), (5.0, 35.0)];
 
+/// The zone (1, 2, 3) of a cube by its waist angle, with the rules of [`DISTRIBUTION`] (the
+/// edges ±5° belong to zone 2).
+pub fn zone_of(cube: [f64; 3]) -> u8 {
+    let theta = libm::atan2(cube[1], cube[0]).to_degrees();
+    if theta < ZONE_THETA_DEG[1].0 {
+        1
+    } else if theta > ZONE_THETA_DEG[1].1 {
+        3
+    } else {
+        2
+    }
+}
+
 fn round_centi(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }
@@ -246,6 +259,7 @@ mod tests {
                 _ => assert!(theta > 5.0),
             }
             assert_eq!(e.setup.cube[2], CUBE_Z_MM);
+            assert_eq!(zone_of(e.setup.cube), e.zone);
         }
     }
 

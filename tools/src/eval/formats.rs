@@ -1,17 +1,21 @@
 //! The outputs of `servo-tools eval`: the markdown tables (the random episodes per
-//! controller, the thesis experiments beside the thesis's own numbers, the `learned` nets'
-//! report) and the per-episode CSV.
+//! controller, the thesis experiments beside the thesis's own numbers, the same experiments
+//! over the renderer's noise seeds, the `learned` nets' report) and the per-episode CSV (with
+//! the seed runs as rows `thesis-a-s7`).
 //!
 //! Owns: the columns, their wording and their number formats.
 //! Never: writes a timing or anything machine-dependent (same seed → the same bytes; wall
 //! times are printed by `running` to stdout only), or computes a statistic (that is
 //! `summary`).
 
-use super::distribution::{EpisodeSpec, DISTRIBUTION};
-use super::summary::{moves_until, Summary};
+use super::distribution::{zone_of, EpisodeSpec, DISTRIBUTION};
+use super::running::SeedRun;
+use super::summary::{
+    moves_until, SeedSummary, Summary, TARGET_ERROR_PX, TARGET_ITERATIONS, TARGET_MISS_MM,
+};
 use super::Args;
 use crate::controllers::{self, ControllerName, Resources};
-use crate::episode::{EpisodeResult, THESIS_CUBE_A, THESIS_CUBE_B};
+use crate::episode::{EpisodeResult, SimSetup, THESIS_CUBE_A, THESIS_CUBE_B};
 use servo::control::ControlSettings;
 use servo::runner::Ending;
 use std::fmt::Write as _;
@@ -66,6 +70,71 @@ pub(super) fn command_sentence(flags: &str, names: &[ControllerName], args: &Arg
     )
 }
 
+/// The cells of one row of the thesis-seeds table.
+pub(super) fn seed_cells(m: &SeedSummary) -> Vec<String> {
+    let cube = if m.experiment == 'a' {
+        THESIS_CUBE_A
+    } else {
+        THESIS_CUBE_B
+    };
+    vec![
+        format!(
+            "({}) cube ({}, {}, {})",
+            m.experiment, cube[0], cube[1], cube[2]
+        ),
+        m.name.as_str().to_string(),
+        format!("{}/{}", m.converged, m.runs),
+        opt(m.iterations_median, 0),
+        opt(m.iterations_p90, 0),
+        opt(m.iterations_max, 0),
+        opt(m.error_median, 2),
+        opt(m.error_max, 2),
+        opt(m.miss_median_mm, 1),
+        opt(m.miss_p90_mm, 1),
+        opt(m.miss_max_mm, 1),
+        format!("{}/{}", m.target_met, m.runs),
+    ]
+}
+
+/// The thesis-seeds table with its header and the sentence under it.
+fn seed_table(s: &mut String, args: &Args, seeds: &[SeedSummary]) {
+    let n = seeds.first().map_or(0, |m| m.runs);
+    let _ = writeln!(
+        s,
+        "\n#### The thesis experiments over the renderer's noise: seeds 1..={n}\n"
+    );
+    let _ = writeln!(
+        s,
+        "| experiment | controller | converged | iterations median | iterations p90 | iterations \
+         max | final \\|e\\| median (px) | final \\|e\\| max (px) | miss median (mm) | miss p90 \
+         (mm) | miss max (mm) | meet the target |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for m in seeds {
+        let _ = writeln!(s, "| {} |", seed_cells(m).join(" | "));
+    }
+    let noise = SimSetup::thesis(THESIS_CUBE_A).render.noise;
+    let habits = match args.camera_habits {
+        super::CameraCondition::Ideal => "",
+        _ => {
+            " (with the webcam's habits the seed also sets the exposure and white-balance \
+             drifts' phases and which frames are dropped)"
+        }
+    };
+    let _ = writeln!(
+        s,
+        "\nEach thesis experiment, every controller, run with the renderer's noise seeds 1..={n} \
+         (`--thesis-seeds {n}`; seed 1 is the run of the table above). What varies is the noise \
+         seed only: uniform integer noise of ±{noise} grey levels on every byte of every frame, \
+         so which boundary pixels each blob has, and with them its centroid and area{habits}. \
+         What does not vary: the cube, the start pose 0,30,90,0,0, the camera and everything \
+         learned. Iterations and miss over the converged runs, final |e| over all runs (∞: a \
+         run that ended without one). Meet the target (issue 14): converged in ≤ \
+         {TARGET_ITERATIONS} iterations with final |e| ≤ {TARGET_ERROR_PX} px and miss ≤ \
+         {TARGET_MISS_MM} mm."
+    );
+}
+
 fn uv(e: Option<[f32; 2]>) -> String {
     e.map_or("—".into(), |e| format!("({:.1}, {:.1})", e[0], e[1]))
 }
@@ -76,6 +145,7 @@ pub fn markdown(
     names: &[ControllerName],
     summaries: &[Summary],
     thesis: &[(char, ControllerName, EpisodeResult)],
+    seeds: &[SeedSummary],
     res: &Resources,
     settings: &ControlSettings,
 ) -> String {
@@ -180,6 +250,9 @@ pub fn markdown(
             te[1]
         );
     }
+    if !seeds.is_empty() {
+        seed_table(&mut s, args, seeds);
+    }
     if let Some(nets) = &res.learned {
         let spec = &nets.spec;
         let r = &nets.report;
@@ -255,21 +328,42 @@ pub fn markdown(
     s
 }
 
+/// The per-episode CSV: the random episodes (`episode` = the index), then the thesis seed
+/// runs (`episode` = `thesis-a-s7`: experiment (a), renderer noise seed 7).
 pub(super) fn csv(
     specs: &[EpisodeSpec],
     names: &[ControllerName],
     results: &[EpisodeResult],
+    seeds: &[SeedRun],
 ) -> String {
     let mut s = String::from(
         "episode,zone,cube_x,cube_y,cube_z,start_w,start_s,start_e,start_p,controller,outcome,\
          reason,iterations,frames,error_u,error_v,error_px,miss_mm,joint_limit_clamps,\
          step_bound_clamps\n",
     );
-    for (k, r) in results.iter().enumerate() {
+    let episodes = results.iter().enumerate().map(|(k, r)| {
         let spec = &specs[k / names.len()];
-        let name = names[k % names.len()];
-        let c = spec.setup.cube;
-        let j = spec.setup.start;
+        let setup = &spec.setup;
+        (
+            spec.index.to_string(),
+            spec.zone,
+            setup.cube,
+            setup.start,
+            names[k % names.len()],
+            r,
+        )
+    });
+    let seed_runs = seeds.iter().map(|r| {
+        (
+            format!("thesis-{}-s{}", r.experiment, r.seed),
+            zone_of(r.cube),
+            r.cube,
+            r.start,
+            r.name,
+            &r.result,
+        )
+    });
+    for (episode, zone, c, j, name, r) in episodes.chain(seed_runs) {
         let (outcome, reason) = match r.ending() {
             Ending::Converged => ("converged", ""),
             other => ("failed", other.word()),
@@ -282,8 +376,8 @@ pub(super) fn csv(
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{},{}",
-            spec.index,
-            spec.zone,
+            episode,
+            zone,
             c[0],
             c[1],
             c[2],
@@ -449,7 +543,7 @@ mod tests {
             model: servo_models::DEFAULT,
         };
         let names = [ControllerName::Ibvs, ControllerName::Broyden];
-        let md = markdown(&args, &names, &summaries, &[], &res, &settings);
+        let md = markdown(&args, &names, &summaries, &[], &[], &res, &settings);
         let cells = |l: &str| -> Vec<String> {
             l.trim_matches('|')
                 .split(" | ")

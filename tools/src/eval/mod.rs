@@ -57,6 +57,18 @@ pub struct Args {
     /// Controllers to run (default: all), comma separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub controllers: Vec<ControllerName>,
+    /// Renderer noise seeds per thesis experiment: each experiment also runs with the
+    /// renderer's noise seeds 1..=N for every controller, summarised in its own table (the
+    /// single-run table stays the seed-1 run); 0 = off, at most 1000. Not run with
+    /// `--camera`/`--cameras` (one placement's thesis runs stay single).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 20,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=MAX_THESIS_SEEDS),
+        conflicts_with_all = ["camera", "cameras"]
+    )]
+    pub thesis_seeds: usize,
     /// Look-and-move iterations before an episode is stopped.
     #[arg(long, default_value_t = EpisodeLimits::default().max_iterations)]
     pub max_iterations: u32,
@@ -76,6 +88,9 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub cameras: Option<usize>,
 }
+
+/// Most renderer noise seeds `--thesis-seeds` runs per thesis experiment.
+pub const MAX_THESIS_SEEDS: u64 = 1000;
 
 /// The rig camera an evaluation runs on.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -68,7 +68,8 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
         )
         .map_err(|e| failed(format!("placement {k}: {e}")))?;
         let learned_time = t_learned.elapsed();
-        let set = run_set(args, plan, &res, &format!("placement {k}"))?;
+        // The thesis seeds stay out of the placements (one run per experiment each).
+        let set = run_set(args, plan, &res, &format!("placement {k}"), 0)?;
         println!(
             "placement {k}: collect {:.1} s ({} approach + {} plane rows), train {:.1} s, \
              learned nets {:.1} s, {} episode runs {:.1} s on {} threads; placement {:.1} s",
@@ -108,7 +109,7 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
     if let Some(p) = &args.csv {
         let mut text = String::new();
         for (i, o) in outcomes.iter().enumerate() {
-            let body = csv(&o.set.specs, &plan.names, &o.set.all);
+            let body = csv(&o.set.specs, &plan.names, &o.set.all, &[]);
             for (l, line) in body.lines().enumerate() {
                 if l == 0 {
                     if i == 0 {

@@ -1,6 +1,7 @@
 //! The running of `servo-tools eval`: the argument checks, the controllers' resources (the
 //! `learned` nets trained if a controller needs them), every controller on every random
-//! episode and on the two thesis experiments, on `crate::workers`, then the outputs.
+//! episode, on the two thesis experiments and on those again with the renderer noise seeds
+//! of `--thesis-seeds`, on `crate::workers`, then the outputs.
 //!
 //! Owns: [`run_one`] (one controller on one setup, through `episode::run_episode` with the
 //! core's joint-1 plane step from the default model), [`resources`], and `evaluate`, the
@@ -10,7 +11,7 @@
 
 use super::distribution::{episodes, EpisodeSpec};
 use super::formats::{csv, markdown};
-use super::summary::{summarise, Summary};
+use super::summary::{summarise, summarise_seeds, SeedSummary, Summary};
 use super::Args;
 use crate::controllers::{self, ControllerName, Resources};
 use crate::episode::{
@@ -93,6 +94,17 @@ pub fn resources_for(
     })
 }
 
+/// One thesis experiment run with one renderer noise seed.
+pub(super) struct SeedRun {
+    /// `a` or `b`.
+    pub experiment: char,
+    pub seed: u64,
+    pub name: ControllerName,
+    pub cube: [f64; 3],
+    pub start: servo_hal::sim::kinematics::Joints,
+    pub result: EpisodeResult,
+}
+
 /// What `evaluate` checked and chose before running anything.
 pub(super) struct Plan {
     pub threads: usize,
@@ -108,7 +120,13 @@ pub(super) struct RunSet {
     pub all: Vec<EpisodeResult>,
     pub summaries: Vec<Summary>,
     pub thesis: Vec<(char, ControllerName, EpisodeResult)>,
-    /// Episode runs made (random episodes × controllers + thesis runs).
+    /// The thesis experiments over the renderer's noise seeds (`--thesis-seeds`):
+    /// experiment-major, then seed, then controller.
+    pub seeds: Vec<SeedRun>,
+    /// Per experiment × controller (experiment-major), one per `names` each; empty when no
+    /// seeds ran.
+    pub seed_summaries: Vec<SeedSummary>,
+    /// Episode runs made (random episodes × controllers + thesis runs + seed runs).
     pub runs: usize,
     pub run_time: std::time::Duration,
 }
@@ -189,16 +207,25 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
             threads
         );
     }
-    let set = run_set(args, &plan, &res, "eval")?;
-    let md = markdown(args, names, &set.summaries, &set.thesis, &res, &settings);
+    let set = run_set(args, &plan, &res, "eval", args.thesis_seeds)?;
+    let md = markdown(
+        args,
+        names,
+        &set.summaries,
+        &set.thesis,
+        &set.seed_summaries,
+        &res,
+        &settings,
+    );
     println!("{md}");
     println!(
-        "timing: {} episode runs ({} episodes x {} controllers + {} thesis runs) in {:.1} s on \
-         {} threads; learned nets {:.1} s; total {:.1} s",
+        "timing: {} episode runs ({} episodes x {} controllers + {} thesis runs + {} thesis \
+         seed runs) in {:.1} s on {} threads; learned nets {:.1} s; total {:.1} s",
         set.runs,
         set.specs.len(),
         names.len(),
         set.thesis.len(),
+        set.seeds.len(),
         set.run_time.as_secs_f64(),
         threads,
         train_time.as_secs_f64(),
@@ -209,19 +236,21 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
             .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
     }
     if let Some(p) = &args.csv {
-        std::fs::write(p, csv(&set.specs, names, &set.all).as_bytes())
+        std::fs::write(p, csv(&set.specs, names, &set.all, &set.seeds).as_bytes())
             .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
     }
     Ok(())
 }
 
 /// Every controller of `plan` on the random episodes and the thesis experiments, all on
-/// `res.camera` (with `args.camera_habits`); `label` prefixes the progress bar.
+/// `res.camera` (with `args.camera_habits`), and each thesis experiment with the renderer
+/// noise seeds 1..=`thesis_seeds`; `label` prefixes the progress bar.
 pub(super) fn run_set(
     args: &Args,
     plan: &Plan,
     res: &Resources,
     label: &str,
+    thesis_seeds: usize,
 ) -> Result<RunSet, (u8, String)> {
     let failed = |m: String| (1u8, m);
     let names = &plan.names;
@@ -233,6 +262,7 @@ pub(super) fn run_set(
         args.camera_habits.apply(&mut spec.setup);
     }
     let mut thesis_setups = Vec::new();
+    let mut experiments = Vec::new();
     for (exp, cube) in [('a', THESIS_CUBE_A), ('b', THESIS_CUBE_B)] {
         let mut setup = SimSetup {
             start: START_POSE,
@@ -240,8 +270,18 @@ pub(super) fn run_set(
             ..SimSetup::thesis(cube)
         };
         args.camera_habits.apply(&mut setup);
+        experiments.push((exp, setup));
         for &name in names {
             thesis_setups.push((exp, name, setup));
+        }
+    }
+    // The same setups with the renderer's noise seeds 1..=N (seed 1 is the run above).
+    let mut seed_setups = Vec::new();
+    for &(exp, setup) in &experiments {
+        for seed in 1..=thesis_seeds as u64 {
+            for &name in names {
+                seed_setups.push((exp, seed, name, SimSetup { seed, ..setup }));
+            }
         }
     }
     let mut items: Vec<(ControllerName, SimSetup)> = Vec::new();
@@ -251,6 +291,9 @@ pub(super) fn run_set(
         }
     }
     for (_, name, setup) in &thesis_setups {
+        items.push((*name, *setup));
+    }
+    for (_, _, name, setup) in &seed_setups {
         items.push((*name, *setup));
     }
     let bar = ProgressBar::new(items.len() as u64);
@@ -294,6 +337,7 @@ pub(super) fn run_set(
             ))
         })?);
     }
+    let seed_results = all.split_off(specs.len() * names.len() + thesis_setups.len());
     let thesis_results = all.split_off(specs.len() * names.len());
     let summaries: Vec<Summary> = names
         .iter()
@@ -308,11 +352,38 @@ pub(super) fn run_set(
         .zip(thesis_results)
         .map(|((exp, name, _), r)| (*exp, *name, r))
         .collect();
+    let seeds: Vec<SeedRun> = seed_setups
+        .iter()
+        .zip(seed_results)
+        .map(|((experiment, seed, name, setup), result)| SeedRun {
+            experiment: *experiment,
+            seed: *seed,
+            name: *name,
+            cube: setup.cube,
+            start: setup.start,
+            result,
+        })
+        .collect();
+    let mut seed_summaries = Vec::new();
+    if thesis_seeds > 0 {
+        for exp in ['a', 'b'] {
+            for &name in names {
+                let mine: Vec<&EpisodeResult> = seeds
+                    .iter()
+                    .filter(|r| r.experiment == exp && r.name == name)
+                    .map(|r| &r.result)
+                    .collect();
+                seed_summaries.push(summarise_seeds(exp, name, &mine));
+            }
+        }
+    }
     Ok(RunSet {
         specs,
         all,
         summaries,
         thesis,
+        seeds,
+        seed_summaries,
         runs: items.len(),
         run_time,
     })

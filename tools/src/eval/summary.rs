@@ -91,6 +91,81 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
     }
 }
 
+/// The thesis experiments' target (issue 14): at most this many iterations…
+pub const TARGET_ITERATIONS: u32 = 10;
+/// …to a final |e| of at most this (px)…
+pub const TARGET_ERROR_PX: f64 = 1.0;
+/// …with a 3D miss of at most this (mm).
+pub const TARGET_MISS_MM: f64 = 5.0;
+
+/// One thesis experiment with one controller over the renderer's noise seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedSummary {
+    /// `a` or `b`.
+    pub experiment: char,
+    pub name: ControllerName,
+    pub runs: usize,
+    pub converged: usize,
+    /// Over the converged runs.
+    pub iterations_median: Option<f64>,
+    pub iterations_p90: Option<f64>,
+    pub iterations_max: Option<f64>,
+    /// |e| at the end, over all runs (∞ for a run that ended without one).
+    pub error_median: Option<f64>,
+    pub error_max: Option<f64>,
+    /// Over the converged runs.
+    pub miss_median_mm: Option<f64>,
+    pub miss_p90_mm: Option<f64>,
+    pub miss_max_mm: Option<f64>,
+    /// Runs that converged in at most [`TARGET_ITERATIONS`] iterations with a final |e| of
+    /// at most [`TARGET_ERROR_PX`] and a miss of at most [`TARGET_MISS_MM`].
+    pub target_met: usize,
+}
+
+/// Whether one run meets the thesis experiments' target (see [`SeedSummary::target_met`]).
+pub fn meets_target(r: &EpisodeResult) -> bool {
+    r.converged()
+        && r.iterations() <= TARGET_ITERATIONS
+        && r.final_error_norm()
+            .is_some_and(|e| f64::from(e) <= TARGET_ERROR_PX)
+        && r.miss_mm <= TARGET_MISS_MM
+}
+
+/// The statistics of `results`, the runs of thesis experiment `experiment` with controller
+/// `name` over the noise seeds.
+pub fn summarise_seeds(
+    experiment: char,
+    name: ControllerName,
+    results: &[&EpisodeResult],
+) -> SeedSummary {
+    let converged: Vec<&EpisodeResult> =
+        results.iter().copied().filter(|r| r.converged()).collect();
+    let mut its: Vec<f64> = converged
+        .iter()
+        .map(|r| f64::from(r.iterations()))
+        .collect();
+    let mut errs: Vec<f64> = results
+        .iter()
+        .map(|r| r.final_error_norm().map_or(f64::INFINITY, f64::from))
+        .collect();
+    let mut miss: Vec<f64> = converged.iter().map(|r| r.miss_mm).collect();
+    SeedSummary {
+        experiment,
+        name,
+        runs: results.len(),
+        converged: converged.len(),
+        iterations_median: quantile(&mut its, 0.5),
+        iterations_p90: quantile(&mut its, 0.9),
+        iterations_max: quantile(&mut its, 1.0),
+        error_median: quantile(&mut errs, 0.5),
+        error_max: quantile(&mut errs, 1.0),
+        miss_median_mm: quantile(&mut miss, 0.5),
+        miss_p90_mm: quantile(&mut miss, 0.9),
+        miss_max_mm: quantile(&mut miss, 1.0),
+        target_met: results.iter().filter(|r| meets_target(r)).count(),
+    }
+}
+
 /// Moves made before the first decision frame with |e| ≤ `px` (or all moves, if only the
 /// final frame gets there).
 pub fn moves_until(r: &EpisodeResult, px: f32) -> Option<u32> {
