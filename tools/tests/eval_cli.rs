@@ -7,6 +7,8 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 const CONTROLLERS: [&str; 5] = ["learned-thesis", "learned", "ibvs", "broyden", "hybrid"];
+/// `--thesis-seeds` of the eval runs (small: the suite stays quick).
+const SEEDS: usize = 2;
 
 fn tools(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_servo-tools"))
@@ -15,9 +17,10 @@ fn tools(args: &[&str]) -> Output {
         .expect("servo-tools runs")
 }
 
-fn eval_markdown(dir: &Path, name: &str) -> String {
+fn eval_markdown(dir: &Path, name: &str, threads: &str) -> String {
     let md = dir.join(name);
     let csv = dir.join(format!("{name}.csv"));
+    let seeds = SEEDS.to_string();
     let out = tools(&[
         "eval",
         "--episodes",
@@ -26,6 +29,10 @@ fn eval_markdown(dir: &Path, name: &str) -> String {
         "1",
         "--learned-poses",
         "20",
+        "--thesis-seeds",
+        &seeds,
+        "--threads",
+        threads,
         "--markdown",
         md.to_str().expect("utf-8 path"),
         "--csv",
@@ -38,15 +45,31 @@ fn eval_markdown(dir: &Path, name: &str) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     let csv = std::fs::read_to_string(&csv).expect("csv written");
-    // Header + 6 episodes × 5 controllers.
-    assert_eq!(csv.lines().count(), 1 + 6 * CONTROLLERS.len(), "{csv}");
+    // Header + 6 episodes × 5 controllers + 2 experiments × SEEDS seeds × 5 controllers.
+    assert_eq!(
+        csv.lines().count(),
+        1 + 6 * CONTROLLERS.len() + 2 * SEEDS * CONTROLLERS.len(),
+        "{csv}"
+    );
+    for exp in ['a', 'b'] {
+        for seed in 1..=SEEDS {
+            for c in CONTROLLERS {
+                let row = format!("thesis-{exp}-s{seed},2,");
+                assert!(
+                    csv.lines()
+                        .any(|l| l.starts_with(&row) && l.contains(&format!(",{c},"))),
+                    "no CSV row {row}… for {c}"
+                );
+            }
+        }
+    }
     std::fs::read_to_string(&md).expect("markdown written")
 }
 
 #[test]
 fn eval_table_has_every_controller_and_is_reproducible() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let first = eval_markdown(dir.path(), "a.md");
+    let first = eval_markdown(dir.path(), "a.md", "2");
     for c in CONTROLLERS {
         let row = format!("| {c} | ");
         let line = first
@@ -65,8 +88,26 @@ fn eval_table_has_every_controller_and_is_reproducible() {
             );
         }
     }
+    // The thesis experiments over the noise seeds: one row per experiment and controller,
+    // each of SEEDS runs.
+    let seeds_table = first
+        .find("#### The thesis experiments over the renderer's noise: seeds 1..=2")
+        .unwrap_or_else(|| panic!("no thesis-seeds table in\n{first}"));
+    for exp in ["(a) cube (390, 0, -126)", "(b) cube (500, 0, -126)"] {
+        for c in CONTROLLERS {
+            let row = format!("| {exp} | {c} | ");
+            let line = first[seeds_table..]
+                .lines()
+                .find(|l| l.starts_with(&row))
+                .unwrap_or_else(|| panic!("no thesis-seeds row {exp} for {c}"));
+            // converged k/2 … meet the target k/2
+            assert!(line.contains(&format!("/{SEEDS} | ")), "{line}");
+            assert!(line.ends_with(&format!("/{SEEDS} |")), "{line}");
+        }
+    }
     assert!(first.contains("#### The `learned` nets"), "{first}");
-    let second = eval_markdown(dir.path(), "b.md");
+    // Another thread count: the same bytes.
+    let second = eval_markdown(dir.path(), "b.md", "1");
     assert_eq!(first, second, "same seed, different table");
 }
 
@@ -118,4 +159,13 @@ fn bad_usage_is_exit_code_2_naming_the_option() {
     let out = tools(&["eval", "--episodes", "1", "--learned-hidden", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--learned-hidden"));
+    for bad in ["1001", "-1", "many"] {
+        let out = tools(&["eval", "--episodes", "1", "--thesis-seeds", bad]);
+        assert_eq!(out.status.code(), Some(2), "--thesis-seeds {bad}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--thesis-seeds"),
+            "--thesis-seeds {bad}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }

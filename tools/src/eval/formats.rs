@@ -438,6 +438,160 @@ mod tests {
         }
     }
 
+    /// A hand-made seed run: `ending` after `iterations`, final error `e` (px), `miss_mm`.
+    fn seed_run(
+        ending: Ending,
+        iterations: u32,
+        e: Option<[f32; 2]>,
+        miss_mm: f64,
+    ) -> EpisodeResult {
+        let mut r = result(b"", None);
+        r.run.ending = ending;
+        r.run.iterations = iterations;
+        r.run.error_px = e;
+        r.miss_mm = miss_mm;
+        r
+    }
+
+    #[test]
+    fn the_thesis_seeds_row_has_the_distribution_and_the_target_count() {
+        use crate::eval::summary::summarise_seeds;
+        use servo::control::FaultReason;
+        let limit = Ending::Fault(FaultReason::IterationLimit);
+        let runs = [
+            // Meets the target: 10 iterations, |e| 0.5 px, 4.0 mm.
+            seed_run(Ending::Converged, 10, Some([0.3, 0.4]), 4.0),
+            // Meets it at the edges: |e| exactly 1 px, miss exactly 5 mm.
+            seed_run(Ending::Converged, 9, Some([0.6, 0.8]), 5.0),
+            // One iteration too many.
+            seed_run(Ending::Converged, 11, Some([0.0, 0.2]), 1.0),
+            // Misses by 5.1 mm.
+            seed_run(Ending::Converged, 8, Some([0.0, 0.1]), 5.1),
+            // Failed: counts nowhere but in |e| (over all runs) and the run count.
+            seed_run(limit, 80, Some([3.0, 4.0]), 30.0),
+        ];
+        let refs: Vec<&EpisodeResult> = runs.iter().collect();
+        let m = summarise_seeds('b', ControllerName::Learned, &refs);
+        // Nearest rank: converged iterations 8, 9, 10, 11 → median rank 2 = 9, p90 rank 4 =
+        // 11; |e| 0.1, 0.2, 0.5, 1.0, 5.0 → median 0.5, max 5.0; miss 1.0, 4.0, 5.0, 5.1.
+        assert_eq!(
+            seed_cells(&m),
+            [
+                "(b) cube (500, 0, -126)",
+                "learned",
+                "4/5",
+                "9",
+                "11",
+                "11",
+                "0.50",
+                "5.00",
+                "4.0",
+                "5.1",
+                "5.1",
+                "2/5"
+            ]
+        );
+
+        // No run converged (one never saw both markers at the end): "—", not NaN, and ∞
+        // for the run without a final error.
+        let lost = Ending::Fault(FaultReason::MarkerLost);
+        let failed = [
+            seed_run(limit, 80, Some([2.0, 0.0]), 12.0),
+            seed_run(lost, 3, None, 40.0),
+        ];
+        let refs: Vec<&EpisodeResult> = failed.iter().collect();
+        let m = summarise_seeds('a', ControllerName::Ibvs, &refs);
+        assert_eq!(
+            seed_cells(&m),
+            [
+                "(a) cube (390, 0, -126)",
+                "ibvs",
+                "0/2",
+                "—",
+                "—",
+                "—",
+                "2.00",
+                "∞",
+                "—",
+                "—",
+                "—",
+                "0/2"
+            ]
+        );
+        // No runs at all (a controller's share of an empty set): nothing panics.
+        let m = summarise_seeds('a', ControllerName::Ibvs, &[]);
+        assert_eq!(
+            seed_cells(&m)[2..],
+            ["0/0", "—", "—", "—", "—", "—", "—", "—", "—", "0/0"]
+        );
+    }
+
+    #[test]
+    fn the_thesis_seeds_table_follows_the_thesis_table_and_is_left_out_at_zero() {
+        use crate::eval::summary::summarise_seeds;
+        #[derive(clap::Parser, Debug)]
+        struct Cli {
+            #[command(flatten)]
+            args: Args,
+        }
+        let args = <Cli as clap::Parser>::parse_from(["eval", "--thesis-seeds", "2"]).args;
+        assert_eq!(args.thesis_seeds, 2);
+        let res = Resources {
+            learned: None,
+            camera: Camera::thesis(),
+            model: servo_models::DEFAULT,
+        };
+        let settings = episode::control_settings(&SimSetup::thesis(THESIS_CUBE_A), 10.0);
+        let runs = [
+            seed_run(Ending::Converged, 7, Some([0.3, 0.4]), 2.0),
+            seed_run(Ending::Converged, 12, Some([0.3, 0.4]), 2.0),
+        ];
+        let refs: Vec<&EpisodeResult> = runs.iter().collect();
+        let seeds = [
+            summarise_seeds('a', ControllerName::Ibvs, &refs),
+            summarise_seeds('b', ControllerName::Ibvs, &refs[..1]),
+        ];
+        let names = [ControllerName::Ibvs];
+        let md = markdown(&args, &names, &[], &[], &seeds, &res, &settings);
+        let thesis = md
+            .find("#### The thesis experiments (start")
+            .expect("thesis table");
+        let table = md
+            .find("#### The thesis experiments over the renderer's noise: seeds 1..=2")
+            .expect("seeds table");
+        assert!(thesis < table, "{md}");
+        assert!(
+            md.contains("| (a) cube (390, 0, -126) | ibvs | 2/2 | 7 | 12 | 12 | 0.50 | 0.50 | 2.0 | 2.0 | 2.0 | 1/2 |"),
+            "{md}"
+        );
+        assert!(md.contains("±3 grey levels"), "{md}");
+        let without = markdown(&args, &names, &[], &[], &[], &res, &settings);
+        assert!(!without.contains("renderer's noise: seeds"), "{without}");
+        // Bad values are refused by clap, naming the flag.
+        for bad in ["1001", "x", "-3"] {
+            let e = <Cli as clap::Parser>::try_parse_from(["eval", "--thesis-seeds", bad])
+                .expect_err(bad);
+            assert!(e.to_string().contains("--thesis-seeds"), "{bad}: {e}");
+        }
+        // Not with the camera placements (they keep one run per experiment).
+        let e = <Cli as clap::Parser>::try_parse_from([
+            "eval",
+            "--cameras",
+            "2",
+            "--thesis-seeds",
+            "3",
+        ])
+        .expect_err("seeds with placements");
+        assert!(e.to_string().contains("--thesis-seeds"), "{e}");
+        assert!(<Cli as clap::Parser>::try_parse_from(["eval", "--cameras", "2"]).is_ok());
+        assert_eq!(
+            <Cli as clap::Parser>::parse_from(["eval", "--thesis-seeds", "1000"])
+                .args
+                .thesis_seeds,
+            1000
+        );
+    }
+
     #[test]
     fn a_breach_of_each_invariant_is_counted_in_the_table() {
         use servo::control::invariants::CheckError;

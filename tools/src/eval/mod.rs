@@ -66,6 +66,7 @@ pub struct Args {
         value_name = "N",
         default_value_t = 20,
         value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=MAX_THESIS_SEEDS),
+        allow_negative_numbers = true,
         conflicts_with_all = ["camera", "cameras"]
     )]
     pub thesis_seeds: usize,

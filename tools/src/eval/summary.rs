@@ -1,5 +1,7 @@
 //! The statistics of `servo-tools eval`: the aggregates of one controller over the random
-//! episodes ([`Summary`]) and the moves an episode needed to reach an error ([`moves_until`]).
+//! episodes ([`Summary`]), of one thesis experiment and controller over the renderer's noise
+//! seeds with the issue-14 target ([`SeedSummary`]) and the moves an episode needed to reach
+//! an error ([`moves_until`]).
 //!
 //! Owns: what is counted (success, faults, joint-limit clamps, safety-invariant breaches,
 //! the reasons of the failures) and the quantiles (nearest rank).
