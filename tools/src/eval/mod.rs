@@ -2,9 +2,10 @@
 //!
 //! Owns: the command's arguments and exit codes; the parts are its modules: the episode
 //! distribution ([`distribution`]: seeded, documented in [`distribution::DISTRIBUTION`]),
-//! the running of the episodes and of the two thesis experiments as fixed rows
-//! ([`running`]), the per-controller statistics ([`summary`]) and the markdown and CSV
-//! outputs ([`formats`]); with `--camera FILE | --cameras N`, the camera placements
+//! the running of the episodes and of the two thesis experiments as fixed rows, and of those
+//! again over the renderer's noise seeds of `--thesis-seeds` ([`running`]), the statistics per
+//! controller and per experiment × controller over the seeds ([`summary`]) and the markdown
+//! and CSV outputs ([`formats`]); with `--camera FILE | --cameras N`, the camera placements
 //! ([`placements`]: the camera file and the seeded random placements), their re-learning
 //! ([`relearn`]: collect + train of the compiled model's nets) and the run per placement
 //! with its tables ([`per_placement`]).
