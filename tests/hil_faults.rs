@@ -456,15 +456,18 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
                     .is_some_and(|g| g.iter().any(|x| x == "joint_limit"))
         })
         .collect();
+    // The elbow first; then (gain 0.7, issue 14) the shoulder too reaches its upper limit
+    // (measured: first elbow clamp on iteration 17, shoulder from 145; 120 moves clamped on
+    // the elbow alone, 22 on the shoulder alone, 34 on both). Never another joint.
+    let joints = |t: &serde_json::Value| t["joint_limit_joints"].as_u64().unwrap_or(0);
     check(
         &r,
         !clamped.is_empty()
-            && clamped.iter().all(|t| {
-                t["joint_limit_joints"]
-                    .as_u64()
-                    .is_some_and(|b| b & 0b100 != 0)
-            }),
-        "the joint-limit clamp fired on sent moves, on the elbow",
+            && joints(clamped[0]) == 0b100
+            && clamped
+                .iter()
+                .all(|t| joints(t) != 0 && joints(t) & !0b110 == 0),
+        "the joint-limit clamp fired on sent moves, on the elbow first, then the shoulder",
     );
     check(
         &r,

@@ -45,9 +45,12 @@ fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
     let config = dir.path().join("never-converge.toml");
     fs::write(
         &config,
-        "# Never within tolerance: the loop keeps looking and moving for every frame.\n\
+        "# Never within tolerance: the loop keeps looking and moving for every frame. No\n\
+         # finish stage: its solved moves round to nothing (0.1 deg) near 0.2 px and the\n\
+         # loop would stop moving; the policy's moves keep dithering by 0.1 deg.\n\
          [control]\n\
          tolerance_px = 0.01\n\
+         fine_radius_px = 0.0\n\
          max_iterations = 100000\n",
     )
     .expect("write config");
@@ -153,6 +156,7 @@ fn recording_every_frame_makes_no_heap_allocation_on_the_loop() {
         &config,
         "[control]\n\
          tolerance_px = 0.01\n\
+         fine_radius_px = 0.0\n\
          max_iterations = 100000\n\
          [record]\n\
          frames = true\n\

@@ -47,7 +47,10 @@ pub struct ApproachContext {
     pub error_px: [f32; 2],
     /// (du, dv) = gain·e clamped to [`ApproachPolicy::displacement_range`], px.
     pub displacement_px: [f32; 2],
-    /// Increments of joints 2..4 released by the previous approach move (re-parsed), if any.
+    /// Increments of joints 2..4 released by the previous move (re-parsed), if that move was
+    /// this policy's approach move of joints 2–4 alone; `None` after any other move (a plane
+    /// step, an undo, a move with a joint-1 depth part, a finish move solved by the
+    /// controller), so that what the image did since is this policy's move alone.
     pub last_sent_deg: Option<[f32; 3]>,
     /// Look-and-move iterations so far.
     pub iteration: u32,

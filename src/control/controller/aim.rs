@@ -3,11 +3,13 @@
 //!
 //! Owns: the model's goal fit as the controller holds it, where the effector should be in
 //! the image ([`Controller::aim`]: the learned effector position at the object, or the
-//! object's centroid), and the joint-1 part of an approach move for the depth.
+//! object's centroid), and the plan of an approach move ([`Plan`]: the joint-1 part for
+//! the depth and, near the goal, joints 2–3, from the local Jacobian; else the policy's
+//! displacement).
 //! Never: sends anything (the approach move does, through the guards), or uses a goal fit
 //! with a non-finite number.
 
-use super::{Blob, Controller, Telemetry};
+use super::{clamp_range, Blob, Controller, Telemetry};
 use crate::control::depth::{self, MIN_DEPTH_STEP_DEG};
 use crate::control::policy::{ApproachPolicy, PlanePolicy};
 use servo_models::GoalFit;
@@ -48,33 +50,126 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         [a[0] - g.cx, a[1] - g.cy]
     }
 
-    /// The joint-1 part of this approach move for the depth (0: none is needed or possible).
-    pub(super) fn depth_step(&mut self, g: &Blob, e: [f32; 2], tel: &mut Telemetry) -> f32 {
+    /// The next approach move from the image error `e` (`None`: nothing to do, the image
+    /// within `tolerance_px` and the depth within `depth_tolerance` or its moves used up).
+    /// - Gain: `fine_gain` within `fine_radius_px`, else `gain`; halved per undone approach
+    ///   move.
+    /// - Depth: within `depth_radius_px` (depth stage on, moves left) the move also asks ℓ
+    ///   to change by −d (0 when |d| is within tolerance: then the joint-1 part only cancels
+    ///   the depth change the image motion brings). The joint-1 part is solved from the
+    ///   local Jacobian (a `depth_probe_deg` probe before joint 1 was measured), bounded by
+    ///   `depth_step_bound_deg`, shortened to keep the effector in view, dropped below 0.05°
+    ///   or the MJ resolution.
+    /// - Finish: within `fine_radius_px`, once the local Jacobian is measured, joints 2–3 are
+    ///   solved from it (the wrist held); else the policy is asked for gain·e less the image
+    ///   motion of the joint-1 part.
+    pub(super) fn plan(&self, g: &Blob, e: [f32; 2], tel: &mut Telemetry) -> Option<Plan> {
         let r = self.settings.reach;
-        let Some(fit) = self.depth_on().copied() else {
-            return 0.0;
-        };
-        let Some(o) = self.reach.object_memory.clear() else {
-            return 0.0;
-        };
-        let Some(d) = depth::depth_error(&fit, g, &o, r.image_size_px) else {
-            return 0.0;
-        };
-        tel.depth_error = Some(d);
-        if libm::hypotf(e[0], e[1]) > r.depth_radius_px
-            || d.abs() <= r.depth_tolerance
-            || self.reach.depth.moves >= r.depth_max_moves
-        {
-            return 0.0;
-        }
-        let want = self.reach.depth.step(d, &r);
-        let d1 = self.reach.plane_motion.keep_inside([g.cx, g.cy], want, &r);
-        // Below the MJ resolution the part would round away (a move of nothing, again).
-        let res_deg = self.settings.mj_resolution_centideg() as f32 / 100.0;
-        if d1.abs() < MIN_DEPTH_STEP_DEG.max(res_deg) {
-            0.0
+        let norm = libm::hypotf(e[0], e[1]);
+        let fine = norm <= r.fine_radius_px;
+        let k = if fine {
+            r.fine_gain
         } else {
-            d1
+            self.settings.gain
+        } * self.reach.approach_scale;
+        let want = [k * e[0], k * e[1]];
+        let depth = self.depth_on().copied().and_then(|fit| {
+            let o = self.reach.object_memory.clear()?;
+            depth::depth_error(&fit, g, &o, r.image_size_px)
+        });
+        tel.depth_error = depth;
+        let moves_left = self.reach.depth_moves < r.depth_max_moves;
+        let depth_done = depth.is_none_or(|d| libm::fabsf(d) <= r.depth_tolerance) || !moves_left;
+        if norm <= self.settings.tolerance_px && depth_done {
+            return None;
+        }
+        let jac = &self.reach.finish;
+        // The image motion the move will have: the policy's is at most its range.
+        let expected = if fine {
+            want
+        } else {
+            let range = self.approach.displacement_range(self.zone());
+            [
+                clamp_range(want[0], range[0]),
+                clamp_range(want[1], range[1]),
+            ]
+        };
+        let rate = jac
+            .joint1_image_rate()
+            .or(self.reach.plane_motion.rate())
+            .unwrap_or([0.0, 0.0]);
+        let phi = match depth {
+            Some(d) if moves_left && norm <= r.depth_radius_px => {
+                let off = libm::fabsf(d) > r.depth_tolerance;
+                let wanted_l = if off { -d } else { 0.0 };
+                let raw = match jac.joint1_for(expected, wanted_l, rate) {
+                    Some(phi) => phi,
+                    None if off => -libm::copysignf(r.depth_probe_deg, d),
+                    None => 0.0,
+                };
+                self.bounded_joint1(g, raw)
+            }
+            _ => 0.0,
+        };
+        if fine {
+            if let Some(t) = jac.joints23(want, phi) {
+                return Some(Plan {
+                    x: want,
+                    phi,
+                    joints23: Some(self.within_step_bound(t)),
+                });
+            }
+        }
+        let x = [want[0] - rate[0] * phi, want[1] - rate[1] * phi];
+        Some(Plan {
+            x,
+            phi,
+            joints23: None,
+        })
+    }
+
+    /// Joints 2–3's increments scaled together (the direction kept) to within their step
+    /// bounds: the guards would clamp each alone and turn the image motion.
+    fn within_step_bound(&self, t: [f32; 2]) -> [f32; 2] {
+        let b = self.settings.step_bound_deg;
+        let over = (libm::fabsf(t[0]) / b[1]).max(libm::fabsf(t[1]) / b[2]);
+        if over > 1.0 && over.is_finite() {
+            [t[0] / over, t[1] / over]
+        } else {
+            t
         }
     }
+
+    /// A depth move's joint-1 part: at most `depth_step_bound_deg`, shortened to keep the
+    /// effector in view, 0 below 0.05° or the MJ resolution (it would round away: a move of
+    /// nothing, again).
+    fn bounded_joint1(&self, g: &Blob, raw: f32) -> f32 {
+        let r = &self.settings.reach;
+        let b = r.depth_step_bound_deg;
+        let bounded = if !raw.is_finite() {
+            0.0
+        } else {
+            raw.max(-b).min(b)
+        };
+        let phi = self
+            .reach
+            .plane_motion
+            .keep_inside([g.cx, g.cy], bounded, r);
+        let res_deg = self.settings.mj_resolution_centideg() as f32 / 100.0;
+        if libm::fabsf(phi) < MIN_DEPTH_STEP_DEG.max(res_deg) {
+            0.0
+        } else {
+            phi
+        }
+    }
+}
+
+/// One approach move: the displacement to ask of the policy (px, before its range clamp),
+/// the joint-1 part (degrees), and joints 2–3's increments when the finish solved them
+/// (then the policy is not asked).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Plan {
+    pub(super) x: [f32; 2],
+    pub(super) phi: f32,
+    pub(super) joints23: Option<[f32; 2]>,
 }

@@ -76,7 +76,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.keep.replans = self.keep.replans.saturating_add(1);
         // The object moved: where it was last seen clear of the effector is stale.
         self.reach.object_memory = ObjectMemory::default();
-        self.reach.depth.new_episode();
+        self.reach.depth_moves = 0;
+        self.reach.finish.forget_pending();
         self.keep.episode_start = self.iteration;
         self.keep.waiting_since_us = None;
         self.stalled_decisions = 0;

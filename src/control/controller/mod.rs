@@ -97,12 +97,14 @@ use servo_models::{GoalFit, ServoModel};
 use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+use crate::control::depth;
 use crate::control::exchange::{Exchange, Phase, StopRule};
 use crate::control::guards::{Guards, Refusal, Released};
 use crate::control::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
 use crate::perception::{Blob, Features, Marker};
+use aim::Plan;
 use keep::Keep;
 use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
 
@@ -434,7 +436,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     };
                     self.reach.plane_motion.observe([g.cx, g.cy]);
                     let size = self.settings.reach.image_size_px;
-                    self.reach.depth.observe(g, size);
+                    self.reach.finish.observe([g.cx, g.cy], depth::ell(g, size));
                     let theta = self.guards.theta_deg();
                     let ctx = PlaneContext {
                         ratio: o.area as f32 / m.area as f32,
@@ -478,14 +480,21 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         // The border is near in the direction joint 1 would take the
                         // effector: pull it towards the object (inside the image) first.
                         self.reach.pulled_back = true;
-                        return self.approach_move(g, o, 0.0, f, tel, batch);
+                        let k = self.settings.gain * self.reach.approach_scale;
+                        let plan = Plan {
+                            x: [k * e[0], k * e[1]],
+                            phi: 0.0,
+                            joints23: None,
+                        };
+                        return self.approach_move(g, o, plan, f, tel, batch);
                     }
                     self.reach.pulled_back = false;
                     let requested = [d1, 0.0, 0.0, 0.0, 0.0];
                     self.release(requested, MoveKind::Plane, f.t_us, tel, batch);
                     if let Some(sent) = tel.sent_deg {
                         self.reach.plane_motion.sent([g.cx, g.cy], sent[0]);
-                        self.reach.depth.sent(g, sent[0], size);
+                        let l = depth::ell(g, size);
+                        self.reach.finish.sent([g.cx, g.cy], l, &sent);
                     }
                     return;
                 }
@@ -493,21 +502,19 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     let (Some(g), Some(o)) = (effector, object) else {
                         return self.enter_hold(State::Approach, f.t_us);
                     };
-                    self.reach
-                        .depth
-                        .observe(g, self.settings.reach.image_size_px);
+                    let size = self.settings.reach.image_size_px;
+                    self.reach.finish.observe([g.cx, g.cy], depth::ell(g, size));
                     let e = self.image_error(g, o);
-                    let d1 = self.depth_step(g, e, tel);
-                    if libm::hypotf(e[0], e[1]) <= self.settings.tolerance_px && d1 == 0.0 {
+                    let Some(plan) = self.plan(g, e, tel) else {
                         self.done_count = self.done_count.saturating_add(1);
                         if self.done_count >= self.settings.done_frames {
                             let at = seen_object.unwrap_or(o);
                             self.converged([at.cx, at.cy]);
                         }
                         return;
-                    }
+                    };
                     self.done_count = 0;
-                    return self.approach_move(g, o, d1, f, tel, batch);
+                    return self.approach_move(g, o, plan, f, tel, batch);
                 }
                 State::Hold => {
                     let seen = match self.resume {
@@ -542,84 +549,75 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.done_count = 0;
     }
 
-    /// One approach move (joints 2..4) towards the object: the zone from the dead-reckoned
-    /// θ1, (du, dv) = gain·e clamped to the policy's range (the finish stage's gain inside
-    /// `fine_radius_px`; halved once per approach move that had to be undone). With a
-    /// depth part `d1` (degrees of joint 1, see [`Self::depth_step`]) the image motion
-    /// measured per degree of joint 1 times `d1` is taken off the wanted displacement.
+    /// One approach move (joints 2..4, and joint 1 for the depth) towards the object, as
+    /// planned ([`Self::plan`]): joints 2–3 as the finish solved them, or the policy's
+    /// increments for the displacement clamped to its range (the zone from the dead-reckoned
+    /// θ1). The local Jacobian measures every move.
     fn approach_move(
         &mut self,
         g: &Blob,
         o: &Blob,
-        d1: f32,
+        plan: Plan,
         f: &Features,
         tel: &mut Telemetry,
         batch: &mut Batch,
     ) {
         let e = self.image_error(g, o);
-        // The image motion predicted for the joint-1 part.
-        let p = match self.reach.plane_motion.rate() {
-            Some(r) if d1 != 0.0 => [r[0] * d1, r[1] * d1],
-            _ => [0.0, 0.0],
-        };
         let theta = self.guards.theta_deg();
-        let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
-        let zone = if theta[0] < z_lo {
-            0
-        } else if theta[0] > z_hi {
-            2
-        } else {
-            1
-        };
+        let zone = self.zone();
         tel.zone = Some(zone as u8);
-        let range = self.approach.displacement_range(zone);
-        self.reach.finish.observe([g.cx, g.cy]);
-        let r = &self.settings.reach;
-        let fine = libm::hypotf(e[0], e[1]) <= r.fine_radius_px;
-        let k = if fine {
-            r.fine_gain
+        let inc = if let Some([t2, t3]) = plan.joints23 {
+            [t2, t3, 0.0]
         } else {
-            self.settings.gain
-        } * self.reach.approach_scale;
-        let mut d = [k * e[0] - p[0], k * e[1] - p[1]];
-        if fine {
-            // What the policy's measured moves say to ask for, to get k·e in the image.
-            d = self.reach.finish.displacement(d);
-        }
-        let d = [clamp_range(d[0], range[0]), clamp_range(d[1], range[1])];
-        tel.displacement_px = Some(d);
-        let ctx = ApproachContext {
-            zone,
-            theta_deg: theta,
-            effector_px: [g.cx, g.cy],
-            object_px: [o.cx, o.cy],
-            error_px: e,
-            displacement_px: d,
-            last_sent_deg: self.last_sent_approach,
-            iteration: self.iteration,
-            seq: f.seq,
-            t_us: f.t_us,
+            let range = self.approach.displacement_range(zone);
+            let d = [
+                clamp_range(plan.x[0], range[0]),
+                clamp_range(plan.x[1], range[1]),
+            ];
+            tel.displacement_px = Some(d);
+            let ctx = ApproachContext {
+                zone,
+                theta_deg: theta,
+                effector_px: [g.cx, g.cy],
+                object_px: [o.cx, o.cy],
+                error_px: e,
+                displacement_px: d,
+                last_sent_deg: self.last_sent_approach,
+                iteration: self.iteration,
+                seq: f.seq,
+                t_us: f.t_us,
+            };
+            if d.iter().all(|v| v.is_finite()) {
+                self.approach.increments(&ctx)
+            } else {
+                [f32::NAN; 3]
+            }
         };
-        let inc = if d.iter().all(|v| v.is_finite()) {
-            self.approach.increments(&ctx)
-        } else {
-            [f32::NAN; 3]
-        };
-        let requested = [d1, inc[0], inc[1], inc[2], 0.0];
+        let requested = [plan.phi, inc[0], inc[1], inc[2], 0.0];
         self.release(requested, MoveKind::Approach, f.t_us, tel, batch);
         let Some(sent) = tel.sent_deg else {
             return;
         };
-        if fine && sent[0] == 0.0 {
-            // The finish model learns what the policy's moves do: a move with a joint-1
-            // part would teach it that part's motion too (predicted only roughly).
-            self.reach.finish.sent([g.cx, g.cy], d);
-        }
         if sent[0] != 0.0 {
-            self.reach.depth.moves = self.reach.depth.moves.saturating_add(1);
-            self.reach
-                .depth
-                .sent(g, sent[0], self.settings.reach.image_size_px);
+            self.reach.depth_moves = self.reach.depth_moves.saturating_add(1);
+        } else if plan.joints23.is_none() {
+            // The policy's own move of joints 2–4 alone: what it may learn from.
+            self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
+        }
+        let l = depth::ell(g, self.settings.reach.image_size_px);
+        self.reach.finish.sent([g.cx, g.cy], l, &sent);
+    }
+
+    /// The approach zone of the dead-reckoned θ1 (0, 1, 2).
+    fn zone(&self) -> usize {
+        let theta1 = self.guards.theta_deg()[0];
+        let (z_lo, z_hi) = self.settings.zone_thresholds_deg;
+        if theta1 < z_lo {
+            0
+        } else if theta1 > z_hi {
+            2
+        } else {
+            1
         }
     }
 
@@ -665,15 +663,13 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.stalled_decisions = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
-        if kind == MoveKind::Approach {
-            self.last_sent_approach = Some([sent[1], sent[2], sent[3]]);
-        }
+        // Set again by `approach_move` when the policy made this move alone.
+        self.last_sent_approach = None;
         self.reach.last_move = Some((sent, kind));
         if kind != MoveKind::Plane {
             self.reach.plane_motion.forget_pending();
         }
         self.reach.finish.forget_pending();
-        self.reach.depth.forget_pending();
         self.iteration = self.iteration.saturating_add(1);
         let span = self.settings.reply_timeout.span_us(released.max_centideg);
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);

@@ -8,8 +8,7 @@
 //! move more than once.
 
 use super::{Batch, ControlSettings, Controller, State, Telemetry};
-use crate::control::depth::DepthMotion;
-use crate::control::finish::FinishModel;
+use crate::control::finish::LocalJacobian;
 use crate::control::policy::{ApproachPolicy, PlanePolicy};
 use crate::control::visibility::{ObjectMemory, PlaneMotion};
 use crate::perception::Blob;
@@ -37,14 +36,14 @@ pub(super) struct Reach {
     pub(super) pulled_back: bool,
     /// Hold was entered because a move took a needed marker out of the image.
     pub(super) lost_by_move: bool,
-    /// The finish stage's measured image-space correction of the policy.
-    pub(super) finish: FinishModel,
+    /// The local Jacobian of the effector's image position and ℓ over joints 1–4.
+    pub(super) finish: LocalJacobian,
     pub(super) object_memory: ObjectMemory,
     /// Where the effector was last seen (any frame, moving or not): a move took it out of the
     /// image only if that was near the border; elsewhere it is occluded (plain Hold).
     pub(super) last_effector_px: Option<[f32; 2]>,
-    /// The depth stage's measured response to joint 1 and its move count.
-    pub(super) depth: DepthMotion,
+    /// Moves with a joint-1 part for the depth this episode (at most `depth_max_moves`).
+    pub(super) depth_moves: u8,
 }
 
 impl Reach {
@@ -56,10 +55,10 @@ impl Reach {
             approach_scale: 1.0,
             pulled_back: false,
             lost_by_move: false,
-            finish: FinishModel::default(),
+            finish: LocalJacobian::default(),
             object_memory: ObjectMemory::default(),
             last_effector_px: None,
-            depth: DepthMotion::default(),
+            depth_moves: 0,
         }
     }
 }

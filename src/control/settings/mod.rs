@@ -48,7 +48,11 @@ impl ReplyTimeout {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlSettings {
     /// K of the control law: the wanted image displacement is `gain · e` (before clamping to
-    /// the nets' trained range).
+    /// the nets' trained range). Why 0.7 (was 0.5): with the finish stage's measured Jacobian
+    /// and the depth moves from 100 px, `servo-tools eval --episodes 500 --seed 1`: iterations
+    /// median / p90 13 / 18 → 12 / 15 (`learned-thesis`), 12 / 16 → 11 / 14 (`learned`),
+    /// success and miss kept (0.5 with the same stages: 12 / 15 and 12 / 14, the thesis
+    /// experiments of `learned` 13 and 11 iterations; issue 14).
     pub gain: f32,
     /// Done when `|e|` (Euclidean, px) is at most this ...
     pub tolerance_px: f32,
@@ -121,7 +125,7 @@ impl ControlSettings {
     /// ~57° of shoulder travel, which at 5° per step alone takes 12 iterations (the thesis
     /// took 11 in all); the lab config states its own (tools/deploy/lab.toml).
     pub const PROGRAM: ControlSettings = ControlSettings {
-        gain: 0.5,
+        gain: 0.7,
         tolerance_px: 1.0,
         done_frames: 3,
         settle_frames: 2,

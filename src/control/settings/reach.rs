@@ -28,10 +28,11 @@ pub struct ReachSettings {
     /// Moves undone after they took a needed marker out of the image, per episode (0 = never
     /// undo: a lost marker is Hold, then Fault).
     pub undo_limit: u8,
-    /// Below this image error (px) the approach uses `fine_gain` instead of `gain`, and asks
-    /// the policy for the displacement that its measured finish-stage moves say gives
-    /// `fine_gain·e` in the image (`control::finish`: the thesis nets' bias near d = 0 sets a
-    /// floor of a few px otherwise). 0 = no finish stage.
+    /// Below this image error (px) the approach uses `fine_gain` instead of `gain`, and
+    /// solves joints 2–3 from the Jacobian measured on the episode's moves
+    /// (`control::finish`) instead of asking the policy, once that Jacobian predicts the move
+    /// well enough (else the policy is asked: the nets' error on a move of a few px is itself
+    /// a few px). 0 = no finish stage.
     pub fine_radius_px: f32,
     pub fine_gain: f32,
     /// The depth stage (`control::depth`, needs the model's goal fit and the finish stage):
@@ -39,19 +40,26 @@ pub struct ReachSettings {
     /// learned for the object's depth) comes within this; Done needs it too. The image goal
     /// is then the learned effector position at the object. 0 = off (image only).
     pub depth_tolerance: f32,
-    /// The depth stage runs while the image error is within this (px). Why 45: the depth
-    /// part then rides on the last far approach move as well (one separate depth move less);
-    /// farther out the effector's area is not yet the one at the object (100 px: miss p90
-    /// 12 mm, 200 px: 31 mm, first 100 episodes). Measured with `plane_first_step_deg`.
+    /// The depth stage runs while the image error is within this (px). Why 100 (was 45): the
+    /// depth parts then ride on the approach's last far moves, and the finish does not wait
+    /// for them; the depth's response to the image motion is measured (`control::finish`),
+    /// so far depth moves no longer miss. `servo-tools eval --episodes 500 --seed 1` (gain
+    /// 0.7, `depth_step_bound_deg` 6, `depth_max_moves` 8): 45 px → 100 px iterations mean
+    /// 12.7 → 12.3 (`learned-thesis`), 11.9 → 11.5 (`learned`), miss p90 8.8 → 7.8 / 8.5 → 8.3
+    /// mm. 200 px: 12.0 / 11.4 but miss p90 10.2 mm (`learned-thesis`), and `hybrid` 96.6 %:
+    /// its Broyden updates skip every move with a joint-1 part.
     pub depth_radius_px: f32,
-    /// Largest joint-1 part of a depth move, degrees.
+    /// Largest joint-1 part of a depth move, degrees. Why 6 (was 3): a depth error of 0.2
+    /// (70 mm along the ray, left by the plane net's 2.9° error) took three 3° moves; the
+    /// image motion of the joint-1 part is measured and cancelled in the same move.
     pub depth_step_bound_deg: f32,
     /// The joint-1 part of a depth move before any joint-1 move was measured (the depth's
     /// response to joint 1 unknown yet), degrees.
     pub depth_probe_deg: f32,
-    /// Depth moves per episode; after that Done needs the image error only. Why 5: with the
-    /// depth part starting farther out (`depth_radius_px` 45) 4 left the far targets' depth
-    /// short (`learned` miss p90 10.3 mm over the 500 episodes; 5: 9.5 mm, iterations the same).
+    /// Depth moves per episode; after that Done needs the image error only. Why 8 (was 5):
+    /// the depth parts start at `depth_radius_px` 100 now, on the far moves too; 5 left the far
+    /// targets' depth short (`learned-thesis` miss p90 10.2 → 7.8 mm with 8, first measured
+    /// with 200 px).
     pub depth_max_moves: u8,
 }
 
@@ -65,10 +73,10 @@ impl ReachSettings {
         fine_radius_px: 30.0,
         fine_gain: 1.0,
         depth_tolerance: 0.02,
-        depth_radius_px: 45.0,
-        depth_step_bound_deg: 3.0,
+        depth_radius_px: 100.0,
+        depth_step_bound_deg: 6.0,
         depth_probe_deg: 1.0,
-        depth_max_moves: 5,
+        depth_max_moves: 8,
     };
 
     pub fn validate(&self) -> Result<(), SettingsError> {
