@@ -5,8 +5,8 @@
 //! ln(effector area) with the tool point at the centre of an object seen at (u_obj, v_obj)
 //! on the table ([`servo_models::GoalFit`], from the joint-1 sweep's effector pass), and the image
 //! goal (the object's centroid plus the learned offset of the effector there);
-//! ℓ = ln(area) as the finish model measures it ([`ell`]). The response of `d` to the moves
-//! is the finish stage's model's (`control::finish`).
+//! ℓ = ln(area) as the local Jacobian measures it ([`ell`]). The response of `d` to the moves
+//! is the local Jacobian's depth row (`control::finish`).
 //! Never: uses kinematics or the camera model, or trusts an area clipped by the image border.
 //!
 //! Why ln: the disc faces the camera, so its area is ∝ 1/Z²: `d ≈ 2·ΔZ/Z` whatever the

@@ -2,7 +2,9 @@
 //!
 //! Owns: the network inference ([`mlp`]), the settings ([`settings`]), the decision seams and
 //! their learned implementations ([`policy`]), the safety guards and dead reckoning
-//! ([`guards`]), the motion handshake's rules ([`exchange`]), the depth stage ([`depth`]), the state machine with its handshake and watchdogs ([`controller`]), the
+//! ([`guards`]), the motion handshake's rules ([`exchange`]), the depth stage ([`depth`]), the
+//! finish stage's measured Jacobian ([`finish`]), the state machine with its handshake and
+//! watchdogs ([`controller`]), the
 //! per-frame record ([`telemetry`]), track mode's move detection ([`track`]), what a state
 //! waits for ([`waiting`]) and the transcript checker of the safety invariants
 //! ([`invariants`], shared with the HIL suite).

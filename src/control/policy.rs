@@ -87,7 +87,7 @@ const APPROACH_FIELDS: [[&str; 3]; ZONES] = [
 
 type ApproachMlp = Mlp<4, { servo_models::APPROACH_HIDDEN }, 1>;
 
-/// The thesis's per-zone, per-joint networks: dθ_j = net[zone][j](u_g, v_g, du, dv).
+/// The thesis's per-zone, per-joint networks: dθ_j = `net[zone][j](u_g, v_g, du, dv)`.
 #[derive(Clone, Copy, Debug)]
 pub struct LearnedApproach {
     nets: [[ApproachMlp; 3]; ZONES],

@@ -40,7 +40,9 @@
 //!      `done_frames` consecutive decision frames → Done (no motion while counting). Else the
 //!      zone from the dead-reckoned θ1, (du, dv) = gain·e clamped to the policy's range, and
 //!      `MJ 0,dθ2,dθ3,dθ4,0` from the approach policy. Within `fine_radius_px`: fine_gain·e,
-//!      corrected by the policy's measured image motion ([`super::finish::FinishModel`]).
+//!      and joints 2–3 (the wrist held) solved from the image Jacobian measured on the
+//!      episode's moves ([`super::finish::LocalJacobian`]) once it predicts the move well
+//!      enough; the policy is not asked then.
 //!    - The object is taken as last seen clear of the effector while the effector's box
 //!      overlaps it (the disc drawn over the cube bites its blob:
 //!      [`super::visibility::ObjectMemory`]).
@@ -48,12 +50,13 @@
 //!      image goal is the learned effector position at the object (its centroid + offset),
 //!      and within `depth_radius_px` an approach move also turns joint 1 by the part that
 //!      cancels the depth error d (ln effector area against the area learned for the
-//!      object's depth; −d / the response measured on the joint-1 moves, at most
-//!      `depth_step_bound_deg`, a `depth_probe_deg` probe before any measurement, shortened
-//!      like a plane step to keep the effector in view), with the image motion predicted
-//!      for that part taken off the approach's wanted displacement. Done then also needs
-//!      |d| ≤ `depth_tolerance`, until `depth_max_moves` such moves were made (or the
-//!      joint-1 part left is below 0.05°).
+//!      object's depth) and the depth change the move's image motion brings, from the depth
+//!      response measured on the episode's moves (the local Jacobian's depth row; at most
+//!      `depth_step_bound_deg`, a `depth_probe_deg` probe before joint 1 was measured,
+//!      shortened like a plane step to keep the effector in view), with the image motion of
+//!      that part taken off the approach's displacement (or the solved joints). Done then
+//!      also needs |d| ≤ `depth_tolerance`, until `depth_max_moves` such moves were made
+//!      (or the joint-1 part left is below 0.05°).
 //!    - Undo: on the first decision frame after a move, the effector missing (the only marker
 //!      that moves), last seen within 2·`border_margin_px` of the border and the other
 //!      needed markers seen, means that move took it out of the image (missing elsewhere, it

@@ -1,7 +1,7 @@
 //! The controller's visibility state and its bounded undo (issue 14; the rules are in the
 //! parent module's doc, "Plane" and "Undo").
 //!
-//! Owns: [`Reach`] (the joint-1 image-motion estimate, the finish model, the object as last
+//! Owns: [`Reach`] (the joint-1 image-motion estimate, the local Jacobian, the object as last
 //! seen clear of the effector, the last move for the undo, the undos left) and the undo
 //! decision on the first decision frame after a move.
 //! Never: sends anything but through the controller's `release` (the guards), or undoes a
