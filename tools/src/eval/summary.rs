@@ -46,21 +46,32 @@ fn quantile(v: &mut [f64], q: f64) -> Option<f64> {
     Some(v[rank - 1])
 }
 
+/// The samples both summaries take quantiles of: iterations and miss of the converged runs,
+/// the final |e| of all (∞ for a run that ended without one).
+struct Samples {
+    iterations: Vec<f64>,
+    errors: Vec<f64>,
+    misses: Vec<f64>,
+}
+
+fn samples(results: &[&EpisodeResult]) -> Samples {
+    let converged = || results.iter().filter(|r| r.converged());
+    Samples {
+        iterations: converged().map(|r| f64::from(r.iterations())).collect(),
+        errors: results
+            .iter()
+            .map(|r| r.final_error_norm().map_or(f64::INFINITY, f64::from))
+            .collect(),
+        misses: converged().map(|r| r.miss_mm).collect(),
+    }
+}
+
 pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
-    let mut its: Vec<f64> = results
-        .iter()
-        .filter(|r| r.converged())
-        .map(|r| f64::from(r.iterations()))
-        .collect();
-    let mut errs: Vec<f64> = results
-        .iter()
-        .map(|r| r.final_error_norm().map_or(f64::INFINITY, f64::from))
-        .collect();
-    let mut miss: Vec<f64> = results
-        .iter()
-        .filter(|r| r.converged())
-        .map(|r| r.miss_mm)
-        .collect();
+    let Samples {
+        iterations: mut its,
+        errors: mut errs,
+        misses: mut miss,
+    } = samples(results);
     let mut failures: Vec<(&'static str, usize)> = Vec::new();
     for r in results {
         if !r.converged() {
@@ -140,22 +151,16 @@ pub fn summarise_seeds(
     name: ControllerName,
     results: &[&EpisodeResult],
 ) -> SeedSummary {
-    let converged: Vec<&EpisodeResult> =
-        results.iter().copied().filter(|r| r.converged()).collect();
-    let mut its: Vec<f64> = converged
-        .iter()
-        .map(|r| f64::from(r.iterations()))
-        .collect();
-    let mut errs: Vec<f64> = results
-        .iter()
-        .map(|r| r.final_error_norm().map_or(f64::INFINITY, f64::from))
-        .collect();
-    let mut miss: Vec<f64> = converged.iter().map(|r| r.miss_mm).collect();
+    let Samples {
+        iterations: mut its,
+        errors: mut errs,
+        misses: mut miss,
+    } = samples(results);
     SeedSummary {
         experiment,
         name,
         runs: results.len(),
-        converged: converged.len(),
+        converged: its.len(),
         iterations_median: quantile(&mut its, 0.5),
         iterations_p90: quantile(&mut its, 0.9),
         iterations_max: quantile(&mut its, 1.0),
