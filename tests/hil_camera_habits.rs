@@ -9,8 +9,9 @@
 //! each scenario asserts exactly what was measured: iterations, frames (those the firmware
 //! processed: neither dropped nor flagged), and the final error at the result line's
 //! resolution. Measured with `cargo test -p servo --test hil_camera_habits -- --nocapture`
-//! (the `measured:` lines), twice, identical. The ideal camera converges in 13 iterations,
-//! 134 frames, 0.4 px (`ideal_camera_for_reference`; before issue 14's iteration settings:
+//! (the `measured:` lines), twice, identical. The ideal camera converges in 11 iterations,
+//! 123 frames, 0.4 px (`ideal_camera_for_reference`; before the finish Jacobian, issue 14,
+//! commit 7740ea6: 13, 134, 0.4 px; before issue 14's iteration settings:
 //! 11, 123, 0.4 px; before its 1 px finish and
 //! visibility rules: 10, 115, 3.7 px). Re-measure when the model, a default
 //! setting or a habit's model changes.
@@ -29,7 +30,7 @@ fn converges(s: &Scenario, iterations: u32, frames: u32, error_px: f32) -> Run {
 /// The ideal camera, for reference (the same numbers as `hil_converge`'s thesis cube).
 #[test]
 fn ideal_camera_for_reference() {
-    let r = converges(&Scenario::thesis("ideal camera"), 13, 134, 0.4);
+    let r = converges(&Scenario::thesis("ideal camera"), 11, 123, 0.4);
     check(
         &r,
         r.loop_line.bad_frames == 0 && r.loop_line.seq_gaps == 0,
@@ -38,47 +39,50 @@ fn ideal_camera_for_reference() {
 }
 
 /// Auto exposure drifting ±30 % over a 20 s period (the run spans ≈ 4 s of it).
-/// Measured: 11 iterations, 125 frames, 0.7 px (before issue 14's iteration settings: 0.9 px). Scaling RGB keeps hue and saturation, so the
+/// Measured: 11 iterations, 123 frames, 0.4 px, the ideal camera's numbers (before the finish
+/// Jacobian, issue 14, commit 7740ea6: 11, 125, 0.7 px; before issue 14's iteration settings: 0.9 px). Scaling RGB keeps hue and saturation, so the
 /// default ranges segment nearly the same pixels (perception's
 /// `exposure_and_white_balance_drift_keep_the_default_ranges_working` measures the extremes,
 /// 0.7 and 1.3), but the depth stage reads the effector's area, whose edge pixels come and go
-/// with the exposure: other depth moves than the ideal camera's (before the depth stage: 11,
+/// with the exposure: before the finish Jacobian, other depth moves than the ideal camera's (before the depth stage: 11,
 /// 123, 0.4 px, the ideal camera's run byte for byte).
 #[test]
 fn exposure_drift() {
     let mut s = Scenario::thesis("exposure drift ±30 %");
     s.rig.render.exposure_drift = 0.3;
     s.rig.render.exposure_period_s = 20.0;
-    converges(&s, 11, 125, 0.7);
+    converges(&s, 11, 123, 0.4);
 }
 
 /// The light's colour temperature swinging over 3000–6500 K (20 s period), the camera
-/// balanced for 4105 K. Measured: 15 iterations, 151 frames, 0.9 px (the effector's edge
+/// balanced for 4105 K. Measured: 11 iterations, 129 frames, 0.8 px (the effector's edge
 /// pixels change class at the warm end: its centroid moves by up to 0.25 px, its area grows
-/// by up to 16 %, which the depth stage reads as nearer: more depth moves; before the depth
+/// by up to 16 %, which the depth stage reads as nearer; before the finish Jacobian, issue
+/// 14, commit 7740ea6: 15, 151, 0.9 px, more depth moves; before the depth
 /// stage: 11, 122, 0.5 px).
 #[test]
 fn white_balance_drift() {
     let mut s = Scenario::thesis("white balance 3000–6500 K");
     s.rig.render.white_balance_drift_k = [3000.0, 6500.0];
     s.rig.render.white_balance_period_s = 20.0;
-    converges(&s, 15, 151, 0.9);
+    converges(&s, 11, 129, 0.8);
 }
 
 /// Barrel distortion k1 = −0.25 about the principal point: the image is not the pinhole's,
 /// the uncalibrated controller does not need it to be (the plane net's ratio and the learned
-/// approach see a different image and still converge). Measured: 13 iterations, 132 frames,
-/// 0.5 px (before issue 14's iteration settings: 20, 157, 0.4 px; the disc's area shrinks off-centre, which the depth goal, learned on the pinhole
+/// approach see a different image and still converge). Measured: 14 iterations, 160 frames,
+/// 0.9 px (before the finish Jacobian, issue 14, commit 7740ea6: 13, 132, 0.5 px; before issue 14's iteration settings: 20, 157, 0.4 px; the disc's area shrinks off-centre, which the depth goal, learned on the pinhole
 /// image, does not know: more depth moves; before the depth stage: 12, 117, 0.1 px).
 #[test]
 fn lens_distortion() {
     let mut s = Scenario::thesis("lens distortion k1 = -0.25");
     s.rig.render.distortion = [-0.25, 0.0];
-    converges(&s, 13, 132, 0.5);
+    converges(&s, 14, 160, 0.9);
 }
 
 /// Motion blur over a 30 ms exposure (a frame taken while the arm moves is the average of 5
-/// poses). Measured: 13 iterations, 134 frames, 0.4 px — the ideal camera's numbers: the
+/// poses). Measured: 11 iterations, 123 frames, 0.4 px (before the finish Jacobian, issue 14,
+/// commit 7740ea6: 13, 134, 0.4 px) — the ideal camera's numbers: the
 /// blurred frames are the ones taken during a motion, and no decision is taken on those (the
 /// controller waits for the reply and its settle frames; invariant 9 checks it), so they only
 /// ever feed the stop check.
@@ -86,18 +90,18 @@ fn lens_distortion() {
 fn motion_blur() {
     let mut s = Scenario::thesis("motion blur 30 ms");
     s.rig.render.motion_blur_ms = 30.0;
-    converges(&s, 13, 134, 0.4);
+    converges(&s, 11, 123, 0.4);
 }
 
 /// 5 % of the frames dropped (sequence gaps). Measured: 11 iterations, 121 frames processed,
-/// 0.6 px (before issue 14's iteration settings: 13, 131, 0.1 px; before the depth stage: 11,
+/// 0.4 px (before the finish Jacobian, issue 14, commit 7740ea6: 0.6 px; before issue 14's iteration settings: 13, 131, 0.1 px; before the depth stage: 11,
 /// 121, 0.4 px); 8 gaps, 8 frames dropped (the firmware's count equals the rig's, see the module
 /// doc).
 #[test]
 fn dropped_frames() {
     let mut s = Scenario::thesis("5 % dropped frames");
     s.rig.faults.camera.drop_probability = 0.05;
-    let r = converges(&s, 11, 121, 0.6);
+    let r = converges(&s, 11, 121, 0.4);
     check(
         &r,
         r.loop_line.frames_dropped == 8 && r.loop_line.seq_gaps == 8,
@@ -106,13 +110,14 @@ fn dropped_frames() {
 }
 
 /// A few flagged buffers (2 % of the frames), within the default limit (5 in 100).
-/// Measured: 13 iterations, 130 frames processed, 0.4 px (before issue 14's iteration
+/// Measured: 11 iterations, 121 frames processed, 0.4 px (before the finish Jacobian, issue
+/// 14, commit 7740ea6: 13, 130; before issue 14's iteration
 /// settings: 11, 119); 4 bad frames skipped.
 #[test]
 fn flagged_buffers() {
     let mut s = Scenario::thesis("2 % flagged buffers");
     s.rig.faults.camera.flag_probability = 0.02;
-    let r = converges(&s, 13, 130, 0.4);
+    let r = converges(&s, 11, 121, 0.4);
     check(
         &r,
         r.loop_line.bad_frames == 4 && r.loop_line.seq_gaps == 0,
@@ -121,7 +126,8 @@ fn flagged_buffers() {
 }
 
 /// The frame rate halved (two periods per frame) from frame 30 to 150: the moves take as
-/// long, in fewer frames. Measured: 11 iterations, 94 frames, 0.7 px (before issue 14's
+/// long, in fewer frames. Measured: 11 iterations, 93 frames, 0.5 px (before the finish
+/// Jacobian, issue 14, commit 7740ea6: 11, 94, 0.7 px; before issue 14's
 /// iteration settings: 13, 103, 0.2 px; before the depth stage: 11, 94, 0.4 px).
 #[test]
 fn frame_rate_halved() {
@@ -130,7 +136,7 @@ fn frame_rate_halved() {
         from_frame: 30,
         to_frame: Some(150),
     });
-    let r = converges(&s, 11, 94, 0.7);
+    let r = converges(&s, 11, 93, 0.5);
     check(
         &r,
         r.loop_line.seq_gaps == 0,
