@@ -11,8 +11,9 @@
 //! with the compiled-in model of commit 1b39f1a, by
 //! `cargo test -p servo --test hil_faults -- --nocapture`, twice, with identical results;
 //! re-measure when the model or a default setting changes. The thesis scenario without a
-//! fault: 13 iterations, 0.4 px, 134 frames (`hil_converge`; MJ at 0.1°, the default
-//! `control.mj_decimals = 1`; before issue 14's iteration settings: 11, 0.4 px, 123; before
+//! fault: 11 iterations, 0.4 px, 123 frames (`hil_converge`; MJ at 0.1°, the default
+//! `control.mj_decimals = 1`; before the finish Jacobian, issue 14, commit 7740ea6: 13,
+//! 0.4 px, 134; before issue 14's iteration settings: 11, 0.4 px, 123; before
 //! its 1 px finish: 10, 3.7 px, 115).
 #![forbid(unsafe_code)]
 mod common;
@@ -313,20 +314,22 @@ fn marker_occluded_for_some_frames_holds_then_converges() {
         r.motions().iter().any(|m| m.frame > last),
         "moves again after the marker is back",
     );
-    // Measured: 11 iterations, 0.2 px, 137 frames (before the iteration settings of issue 14:
-    // 0.3 px): 123 frames, the run without the occlusion before those settings (it now takes
-    // 13 iterations, 134 frames: the Hold changes which frames decide), plus its 14 frames of
-    // Hold (the final error
+    // Measured: 11 iterations, 0.4 px, 138 frames: 123 frames, the run without the occlusion,
+    // plus its 15 frames of Hold. Before the finish Jacobian (issue 14, commit 7740ea6): 11,
+    // 0.2 px, 137 = 123 + 14 frames of Hold, while the run without the occlusion took 13
+    // iterations, 134 frames (the Hold changed which frames decide). Before the iteration
+    // settings of issue 14: 0.3 px, 123 + 14 (the final error
     // differs: the depth stage's moves see the cube's clear sighting from later frames; before
     // the depth stage 0.4 px; before issue 14: 10, 4.0 px, 115 + 14). The effector is not the
     // hidden marker, so no undo.
     check(
         &r,
         r.result.iterations() == 11
-            && (r.result.error_px() - 0.2).abs() < 0.05
+            && (r.result.error_px() - 0.4).abs() < 0.05
+            && hold.len() == 15
             && r.result.frames() == 123 + hold.len() as u32,
         &format!(
-            "converges as without the occlusion, {} frames of Hold later (measured: 11 iterations, 0.2 px, 123 + 14 frames)",
+            "converges as without the occlusion, {} frames of Hold later (measured: 11 iterations, 0.4 px, 123 + 15 frames)",
             hold.len()
         ),
     );
@@ -392,16 +395,17 @@ fn lighting(factor: f64, name: &str) -> Run {
 fn dim_lighting_still_converges() {
     let r = lighting(0.6, "lighting x0.6");
     expect_ending(&r, "converged", 0);
-    // Measured: 11 iterations, 0.7 px, 123 frames (before the iteration settings of issue 14:
+    // Measured: 11 iterations, 0.4 px, 123 frames, as in normal light (before the finish
+    // Jacobian, issue 14, commit 7740ea6: 11, 0.7 px, 123; before the iteration settings of issue 14:
     // 12, 0.2 px, 131; normal light then: 11, 0.4 px, 123: the effector's
     // area, which the depth stage reads, loses edge pixels in dim light; before the depth
     // stage: 11, 0.4 px, 123; before issue 14: 10, 3.6 px, 115).
     check(
         &r,
         r.result.iterations() == 11
-            && (r.result.error_px() - 0.7).abs() < 0.05
+            && (r.result.error_px() - 0.4).abs() < 0.05
             && r.result.frames() == 123,
-        "converges as measured in dim light: 11 iterations, 0.7 px, 123 frames",
+        "converges as measured in dim light: 11 iterations, 0.4 px, 123 frames",
     );
     eprintln!(
         "lighting x0.6: converged iterations={} error_px={}",
@@ -414,15 +418,16 @@ fn dim_lighting_still_converges() {
 fn bright_lighting_still_converges() {
     let r = lighting(1.4, "lighting x1.4");
     expect_ending(&r, "converged", 0);
-    // Measured: 11 iterations, 0.7 px, 123 frames (before the iteration settings of issue
+    // Measured: 11 iterations, 0.4 px, 123 frames, as in normal light (before the finish
+    // Jacobian, issue 14, commit 7740ea6: 0.7 px; before the iteration settings of issue
     // 14: 0.3 px; normal light then: 0.4 px; before the depth
     // stage: 11, 0.4 px, 123; before issue 14: 10, 3.7 px, 115).
     check(
         &r,
         r.result.iterations() == 11
-            && (r.result.error_px() - 0.7).abs() < 0.05
+            && (r.result.error_px() - 0.4).abs() < 0.05
             && r.result.frames() == 123,
-        "converges as measured in bright light: 11 iterations, 0.7 px, 123 frames",
+        "converges as measured in bright light: 11 iterations, 0.4 px, 123 frames",
     );
     eprintln!(
         "lighting x1.4: converged iterations={} error_px={}",
