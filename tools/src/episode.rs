@@ -382,28 +382,13 @@ mod tests {
             max_frames: 400,
         };
         let mut perception = default_perception().unwrap();
-        let (a, p) = thesis_policies(&settings);
-        let r1 = run_episode(
-            &setup,
-            &settings,
-            &limits,
-            &mut perception,
-            a,
-            p,
-            servo_models::DEFAULT.goal,
-        )
-        .unwrap();
-        let (a, p) = thesis_policies(&settings);
-        let r2 = run_episode(
-            &setup,
-            &settings,
-            &limits,
-            &mut perception,
-            a,
-            p,
-            servo_models::DEFAULT.goal,
-        )
-        .unwrap();
+        let mut run = || {
+            let (a, p) = thesis_policies(&settings);
+            let goal = servo_models::DEFAULT.goal;
+            run_episode(&setup, &settings, &limits, &mut perception, a, p, goal).unwrap()
+        };
+        let r1 = run();
+        let r2 = run();
         assert_eq!(r1, r2);
         assert_eq!(r1.violation, None);
         // Start handshake, then one MJ + ER per iteration.

@@ -51,14 +51,33 @@ fn eval_markdown(dir: &Path, name: &str, threads: &str) -> String {
         1 + 6 * CONTROLLERS.len() + 2 * SEEDS * CONTROLLERS.len(),
         "{csv}"
     );
+    let mut lines = csv.lines();
+    assert!(
+        lines
+            .next()
+            .is_some_and(|h| h.ends_with(",step_bound_clamps,thesis_experiment,thesis_seed")),
+        "{csv}"
+    );
+    // One kind of value per column: the random episodes have an integer index and no
+    // thesis columns, the thesis rows no index.
+    for l in lines {
+        let episode = l.split(',').next().unwrap_or("");
+        assert!(
+            (episode.parse::<usize>().is_ok() && l.ends_with(",,"))
+                || (episode.is_empty() && !l.ends_with(",,")),
+            "{l}"
+        );
+    }
     for exp in ['a', 'b'] {
         for seed in 1..=SEEDS {
             for c in CONTROLLERS {
-                let row = format!("thesis-{exp}-s{seed},2,");
+                // `episode` empty, zone 2, …, the experiment and the seed last.
+                let end = format!(",{exp},{seed}");
                 assert!(
-                    csv.lines()
-                        .any(|l| l.starts_with(&row) && l.contains(&format!(",{c},"))),
-                    "no CSV row {row}… for {c}"
+                    csv.lines().any(|l| l.starts_with(",2,")
+                        && l.ends_with(&end)
+                        && l.contains(&format!(",{c},"))),
+                    "no CSV row ,2,…{end} for {c}"
                 );
             }
         }

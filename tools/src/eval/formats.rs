@@ -1,7 +1,8 @@
 //! The outputs of `servo-tools eval`: the markdown tables (the random episodes per
 //! controller, the thesis experiments beside the thesis's own numbers, the same experiments
 //! over the renderer's noise seeds, the `learned` nets' report) and the per-episode CSV (with
-//! the seed runs as rows `thesis-a-s7`).
+//! the seed runs as rows of their own, named by the columns `thesis_experiment` and
+//! `thesis_seed`).
 //!
 //! Owns: the columns, their wording and their number formats.
 //! Never: writes a timing or anything machine-dependent (same seed → the same bytes; wall
@@ -328,8 +329,9 @@ pub fn markdown(
     s
 }
 
-/// The per-episode CSV: the random episodes (`episode` = the index), then the thesis seed
-/// runs (`episode` = `thesis-a-s7`: experiment (a), renderer noise seed 7).
+/// The per-episode CSV: the random episodes (`episode` = the index, the last two columns
+/// empty), then the thesis seed runs (`episode` empty, `thesis_experiment` = `a` or `b`,
+/// `thesis_seed` = the renderer's noise seed): every column holds one kind of value.
 pub(super) fn csv(
     specs: &[EpisodeSpec],
     names: &[ControllerName],
@@ -339,13 +341,14 @@ pub(super) fn csv(
     let mut s = String::from(
         "episode,zone,cube_x,cube_y,cube_z,start_w,start_s,start_e,start_p,controller,outcome,\
          reason,iterations,frames,error_u,error_v,error_px,miss_mm,joint_limit_clamps,\
-         step_bound_clamps\n",
+         step_bound_clamps,thesis_experiment,thesis_seed\n",
     );
     let episodes = results.iter().enumerate().map(|(k, r)| {
         let spec = &specs[k / names.len()];
         let setup = &spec.setup;
         (
             spec.index.to_string(),
+            String::from(","),
             spec.zone,
             setup.cube,
             setup.start,
@@ -355,7 +358,8 @@ pub(super) fn csv(
     });
     let seed_runs = seeds.iter().map(|r| {
         (
-            format!("thesis-{}-s{}", r.experiment, r.seed),
+            String::new(),
+            format!("{},{}", r.experiment, r.seed),
             zone_of(r.cube),
             r.cube,
             r.start,
@@ -363,7 +367,7 @@ pub(super) fn csv(
             &r.result,
         )
     });
-    for (episode, zone, c, j, name, r) in episodes.chain(seed_runs) {
+    for (episode, thesis, zone, c, j, name, r) in episodes.chain(seed_runs) {
         let (outcome, reason) = match r.ending() {
             Ending::Converged => ("converged", ""),
             other => ("failed", other.word()),
@@ -375,7 +379,7 @@ pub(super) fn csv(
             });
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{},{},{}",
             episode,
             zone,
             c[0],
@@ -396,7 +400,8 @@ pub(super) fn csv(
                 .map_or(String::new(), |e| format!("{e:.2}")),
             r.miss_mm,
             r.joint_limit_clamps,
-            r.step_bound_clamps
+            r.step_bound_clamps,
+            thesis
         );
     }
     s
