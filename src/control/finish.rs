@@ -186,7 +186,8 @@ impl LocalJacobian {
             .then_some(Pending { g, ell, dtheta });
     }
 
-    /// A move went out that this must not learn from (none now).
+    /// Nothing to measure: cleared on every released move before its `sent` (so an undo,
+    /// whose start the effector was missing on, teaches nothing) and on a replan.
     pub fn forget_pending(&mut self) {
         self.pending = None;
     }
