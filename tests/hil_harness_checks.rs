@@ -167,3 +167,90 @@ fn harness_checks_speed_before_motion_and_finds_the_start_moves() {
     assert!(speed_acknowledged_before_motion(&refused, 4).is_err());
     assert_eq!(start_moves_end(&refused), 0, "no start moves");
 }
+
+/// Invariant 10's checker (the motion-evidence rule, re-derived from the telemetry) passes a
+/// run that stops after two disagreeing moves and catches one that moves again, a verdict the
+/// rule would not give, and a measured motion that is not the centroids' difference.
+#[test]
+fn evidence_checker_catches_motion_after_two_disagreeing_moves() {
+    use common::{check_evidence, EvidenceBreach};
+    use serde_json::{json, Value};
+    use servo::control::EvidenceSettings;
+
+    let s = EvidenceSettings::PROGRAM;
+    // A frame: the effector at (u, v); a move released (sent) or not; a verdict on the last
+    // move with the prediction (30, 0) px.
+    let frame =
+        |seq: u64, u: f64, v: f64, sent: bool, verdict: Option<(&str, [f64; 2])>| -> Value {
+            json!({
+                "seq": seq,
+                "markers": [{"cx": u, "cy": v, "area": 230}, null, null],
+                "sent_deg": if sent { json!([0.0, 5.0, -5.0, 0.0, 0.0]) } else { Value::Null },
+                "evidence": match verdict {
+                    Some((w, m)) => json!({"predicted_px": [30.0, 0.0], "share": 1.0,
+                        "measured_px": m, "verdict": w, "in_a_row": 0}),
+                    None => Value::Null,
+                },
+            })
+        };
+    // A decoy that does not move: two moves, each judged `still`, then the fault.
+    let stopped = vec![
+        frame(1, 100.0, 100.0, true, None),
+        frame(5, 100.0, 100.0, true, Some(("still", [0.0, 0.0]))),
+        frame(9, 100.0, 100.0, false, Some(("still", [0.0, 0.0]))),
+    ];
+    assert_eq!(check_evidence(&stopped, &s), Ok(2));
+    // ... and one that moves a third time.
+    let mut moved_on = stopped.clone();
+    moved_on[2]["sent_deg"] = json!([0.0, 5.0, -5.0, 0.0, 0.0]);
+    assert_eq!(
+        check_evidence(&moved_on, &s),
+        Err(EvidenceBreach::MotionAfterDisagreement { seq: 9 })
+    );
+    // An agreeing move in between resets the count.
+    let reset = vec![
+        frame(1, 100.0, 100.0, true, None),
+        frame(5, 100.0, 100.0, true, Some(("still", [0.0, 0.0]))),
+        frame(9, 128.0, 101.0, true, Some(("agrees", [28.0, 1.0]))),
+        frame(13, 128.0, 101.0, true, Some(("still", [0.0, 0.0]))),
+    ];
+    assert_eq!(check_evidence(&reset, &s), Ok(3));
+    // A move after which every candidate lay outside the gate counts as a disagreement.
+    let out_of_gate = json!({
+        "seq": 5, "markers": [null, null, null], "sent_deg": null, "effector_refused": 1,
+        "evidence": {"predicted_px": [30.0, 0.0], "share": 1.0, "measured_px": [null, null],
+            "verdict": "out_of_gate", "in_a_row": 1},
+    });
+    let gated = vec![
+        frame(1, 100.0, 100.0, true, None),
+        out_of_gate.clone(),
+        frame(9, 300.0, 100.0, true, None),
+        frame(13, 300.0, 100.0, true, Some(("still", [0.0, 0.0]))),
+    ];
+    assert_eq!(
+        check_evidence(&gated, &s),
+        Err(EvidenceBreach::MotionAfterDisagreement { seq: 13 })
+    );
+    // ... but only where the frame shows no effector and a refused candidate.
+    let mut seen = out_of_gate;
+    seen["markers"][0] = json!({"cx": 100.0, "cy": 100.0, "area": 230});
+    assert!(matches!(
+        check_evidence(&[frame(1, 100.0, 100.0, true, None), seen], &s),
+        Err(EvidenceBreach::Malformed { seq: 5, .. })
+    ));
+    // A firmware that calls a motionless marker `agrees` is caught.
+    let mut lying = stopped.clone();
+    lying[1]["evidence"]["verdict"] = json!("agrees");
+    lying[2]["sent_deg"] = json!([0.0, 5.0, -5.0, 0.0, 0.0]);
+    assert!(matches!(
+        check_evidence(&lying, &s),
+        Err(EvidenceBreach::VerdictMismatch { seq: 5, .. })
+    ));
+    // ... and so is a measured motion that is not what its own centroids say.
+    let mut misread = reset.clone();
+    misread[2]["evidence"]["measured_px"] = json!([40.0, 1.0]);
+    assert!(matches!(
+        check_evidence(&misread, &s),
+        Err(EvidenceBreach::MeasuredMismatch { seq: 9, .. })
+    ));
+}

@@ -97,6 +97,23 @@ pub struct ControlConfig {
     #[serde(serialize_with = "as_written")]
     pub depth_probe_deg: f32,
     pub depth_max_moves: u8,
+    // The motion-evidence rule and the effector's gate (issue 24): `EvidenceSettings` key
+    // for key.
+    /// A move predicted to move the effector less than this (px) is not judged.
+    #[serde(serialize_with = "as_written")]
+    pub evidence_min_px: f32,
+    /// The measured motion must be at least this share of the predicted one (not still).
+    #[serde(serialize_with = "as_written")]
+    pub evidence_still_share: f32,
+    /// ... and differ from it by at most this × its length + `evidence_min_px`.
+    #[serde(serialize_with = "as_written")]
+    pub evidence_jump_share: f32,
+    /// The effector is looked for within this (px) of where it can be.
+    #[serde(serialize_with = "as_written")]
+    pub effector_gate_px: f32,
+    /// ... with an area at most this factor of its last one.
+    #[serde(serialize_with = "as_written")]
+    pub effector_area_band: f32,
 }
 
 /// `control.mode`.
@@ -151,6 +168,11 @@ impl Default for ControlConfig {
             depth_step_bound_deg: d.reach.depth_step_bound_deg,
             depth_probe_deg: d.reach.depth_probe_deg,
             depth_max_moves: d.reach.depth_max_moves,
+            evidence_min_px: d.evidence.evidence_min_px,
+            evidence_still_share: d.evidence.evidence_still_share,
+            evidence_jump_share: d.evidence.evidence_jump_share,
+            effector_gate_px: d.evidence.effector_gate_px,
+            effector_area_band: d.evidence.effector_area_band,
         }
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! Owns: the network inference ([`mlp`]), the settings ([`settings`]), the decision seams and
 //! their learned implementations ([`policy`]), the safety guards and dead reckoning
-//! ([`guards`]), the motion handshake's rules ([`exchange`]), the depth stage ([`depth`]), the
+//! ([`guards`]), the motion handshake's rules ([`exchange`]), the motion-evidence rule and the
+//! effector's gate ([`evidence`]), the depth stage ([`depth`]), the
 //! finish stage's measured Jacobian ([`finish`]), the state machine with its handshake and
 //! watchdogs ([`controller`]), the
 //! per-frame record ([`telemetry`]), track mode's move detection ([`track`]), what a state
@@ -13,6 +14,7 @@
 
 pub mod controller;
 pub mod depth;
+pub mod evidence;
 pub mod exchange;
 pub mod finish;
 pub mod guards;
@@ -36,7 +38,8 @@ pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
 pub use settings::{
-    ControlSettings, PlaneNetVariant, Problem, ReachSettings, ReplyTimeout, SettingsError,
+    ControlSettings, EvidenceSettings, PlaneNetVariant, Problem, ReachSettings, ReplyTimeout,
+    SettingsError,
 };
 pub use settings::{RunMode, RunSettings};
 pub use telemetry::TrackTelemetry;

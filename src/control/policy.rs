@@ -65,6 +65,14 @@ pub trait ApproachPolicy {
     fn displacement_range(&self, zone: usize) -> [(f32, f32); 2];
     /// dθ2, dθ3, dθ4 in degrees. Non-finite values are refused by the guards.
     fn increments(&mut self, ctx: &ApproachContext) -> [f32; 3];
+    /// The effector's image motion (px) this policy expects of `increments`, which it just
+    /// returned for `ctx`; the motion-evidence rule judges the move against it (`None`: no
+    /// prediction, e.g. an exploratory move). The default: the displacement it was asked for
+    /// (what an inverse model of the image × arm map is for).
+    fn expected_motion(&self, ctx: &ApproachContext, increments: &[f32; 3]) -> Option<[f32; 2]> {
+        let _ = increments;
+        Some(ctx.displacement_px)
+    }
 }
 
 const APPROACH_FIELDS: [[&str; 3]; ZONES] = [

@@ -6,6 +6,8 @@
 //! Never: formats on the hot path (the controller only fills fields; writing JSON is the
 //! logging thread's job), allocates, or holds references.
 
+use crate::control::evidence::Judged;
+use crate::perception::EffectorCandidates;
 use core::fmt::{self, Write};
 
 use super::waiting::{marker_name, MarkerSet, Waiting};
@@ -81,6 +83,12 @@ pub enum FaultReason {
     /// A commanded move took a needed marker out of the image, and the bounded undo of that
     /// move (`undo_limit`) did not bring it back within `marker_loss_timeout_us` (issue 14).
     MarkerLeftImage,
+    /// The effector's marker is not evidence of the arm (DESIGN.md §4 invariant 10, issue
+    /// 24): two moves in a row did not move it as the model predicted (it stayed still, went
+    /// the wrong way or jumped: a decoy of its colour, a flood, a stale picture), or, for
+    /// longer than `marker_loss_timeout_us`, only blobs of its colour were seen where it cannot
+    /// be (outside its gate, or more than one at the start).
+    MarkerImplausible,
 }
 
 impl FaultReason {
@@ -101,6 +109,7 @@ impl FaultReason {
             FaultReason::NoStop => "no_stop",
             FaultReason::AcquireTimeout { .. } => "acquire_timeout",
             FaultReason::MarkerLeftImage => "marker_left_image",
+            FaultReason::MarkerImplausible => "marker_implausible",
         }
     }
 }
@@ -185,6 +194,10 @@ pub struct Telemetry {
     pub batch_len: u8,
     /// Keep servoing and waiting (issue 14): see [`TrackTelemetry`].
     pub track: TrackTelemetry,
+    /// The effector's candidates on this frame and how many its gate refused (issue 24).
+    pub effector_candidates: EffectorCandidates,
+    /// The verdict on the last move, on the frame that judged it (issue 24).
+    pub evidence: Option<Judged>,
 }
 
 /// The record's fields of track mode and of waiting for markers.
@@ -234,6 +247,11 @@ impl Telemetry {
                 moved_px: None,
                 waiting: None,
             },
+            effector_candidates: EffectorCandidates {
+                seen: 0,
+                refused: 0,
+            },
+            evidence: None,
         }
     }
 
@@ -330,6 +348,29 @@ impl Telemetry {
             self.stop_requested, self.batch_len
         )?;
         self.track.write_json(w)?;
+        write!(
+            w,
+            ",\"effector_candidates\":{},\"effector_refused\":{},\"evidence\":",
+            self.effector_candidates.seen, self.effector_candidates.refused
+        )?;
+        match &self.evidence {
+            Some(j) => {
+                w.write_str("{\"predicted_px\":[")?;
+                num(w, j.predicted.motion_px[0])?;
+                w.write_char(',')?;
+                num(w, j.predicted.motion_px[1])?;
+                w.write_str("],\"share\":")?;
+                num(w, j.predicted.share)?;
+                opt_arr(w, "measured_px", Some(&j.measured_px[..]))?;
+                write!(
+                    w,
+                    ",\"verdict\":\"{}\",\"in_a_row\":{}}}",
+                    j.verdict.as_str(),
+                    j.in_a_row
+                )?;
+            }
+            None => w.write_str("null")?,
+        }
         w.write_char('}')
     }
 }

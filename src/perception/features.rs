@@ -3,7 +3,7 @@
 /// The three markers of the scene (DESIGN.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Marker {
-    /// Red disc at the tool point.
+    /// Red disc on the effector.
     Effector = 0,
     /// Green cube to reach.
     Object = 1,
@@ -37,6 +37,16 @@ pub struct OverflowCounts {
     pub blobs: u32,
 }
 
+/// What the choice saw of the effector's colour on one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EffectorCandidates {
+    /// Components that were candidates for the effector (its class, `min_area`, outside the
+    /// other markers' ROIs), gate or not (saturating).
+    pub seen: u8,
+    /// Of those, refused by the gate (saturating).
+    pub refused: u8,
+}
+
 /// Features of one frame: the chosen blob per marker (None = not seen), with frame identity.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Features {
@@ -45,6 +55,8 @@ pub struct Features {
     /// Indexed by `Marker as usize`.
     pub markers: [Option<Blob>; 3],
     pub overflow: OverflowCounts,
+    /// The effector's candidates, and how many of them its gate refused.
+    pub effector: EffectorCandidates,
 }
 
 impl Features {

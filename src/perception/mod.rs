@@ -32,7 +32,8 @@ use servo_hal::link::{Frame, PixelFormat};
 
 pub use class_table::{rgb_to_hsv, yuv_to_hsv, ClassTable, BACKGROUND, CLASS_COUNT};
 pub use components::MAX_LABELS;
-pub use features::{Blob, Features, Marker, OverflowCounts, MARKERS};
+pub use features::{Blob, EffectorCandidates, Features, Marker, OverflowCounts, MARKERS};
+pub use marker_choice::Gate;
 pub use run_length::MAX_RUNS_PER_ROW;
 pub use settings::{
     marker_name, Connectivity, HsvRange, MarkerSpec, PerceptionSettings, Roi, SettingsError,
@@ -185,6 +186,12 @@ impl Perception {
         &self.blobs.items[..self.blobs.len.min(MAX_BLOBS)]
     }
 
+    /// Holds the effector's candidates to `gate` from the next frame on (`None`: the largest
+    /// candidate anywhere, as without a controller's word on where it can be).
+    pub fn set_effector_gate(&mut self, gate: Option<Gate>) {
+        self.choice.set_effector_gate(gate);
+    }
+
     /// Counters of the last frame.
     pub fn stats(&self) -> FrameStats {
         self.stats
@@ -297,6 +304,7 @@ impl Perception {
             t_us: frame.t_us,
             markers: choice.chosen(),
             overflow,
+            effector: choice.effector_candidates(),
         })
     }
 }

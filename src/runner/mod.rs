@@ -30,18 +30,26 @@ use crate::control::{
     ApproachPolicy, Batch, Controller, FaultReason, LearnedApproach, LearnedPlane, PlanePolicy,
     State, Telemetry,
 };
-use crate::perception::{Features, FrameError, Perception};
+use crate::perception::{Features, FrameError, Gate, Perception};
 
 /// Frame → features: the firmware's [`Perception`], or a replay's recorded features (a
 /// recording made without frames: `servo-tools replay`). Everything else in the sequence is
 /// the same code whichever is used.
 pub trait Perceive {
     fn perceive(&mut self, frame: &Frame<'_>) -> Result<Features, FrameError>;
+    /// Where the controller says the effector's marker can be on the next frames (issue 24;
+    /// recorded features were chosen under it already: nothing to do for them).
+    fn set_effector_gate(&mut self, gate: Option<Gate>) {
+        let _ = gate;
+    }
 }
 
 impl Perceive for Perception {
     fn perceive(&mut self, frame: &Frame<'_>) -> Result<Features, FrameError> {
         self.process(frame)
+    }
+    fn set_effector_gate(&mut self, gate: Option<Gate>) {
+        Perception::set_effector_gate(self, gate);
     }
 }
 
@@ -263,7 +271,10 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
             return self.end(Ending::MaxFrames);
         }
 
-        // 1. The next frame (bad frames skipped and counted by the seams), 2. perception.
+        // 1. The next frame (bad frames skipped and counted by the seams), 2. perception,
+        // the effector's candidates held to where the controller says it can be.
+        self.perception
+            .set_effector_gate(self.controller.effector_gate());
         let features = loop {
             let frame = match self.seams.next_frame(self.options.camera_timeout_us) {
                 Ok(Some(f)) => f,

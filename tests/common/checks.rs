@@ -1,6 +1,7 @@
 //! The checks every scenario gets, and the assertions the scenarios make with a run's output.
 //!
-//! Owns: judging what one run collected ([`judge`]): DESIGN.md §4 invariants 1–5 over the
+//! Owns: judging what one run collected ([`judge`]): DESIGN.md §4 invariants 1–5 (and 10, by
+//! `evidence`) over the
 //! controller-side transcript through the one shared checker
 //! (`servo::control::invariants::check_transcript`, wired by [`check_received`]: a Reply event
 //! where the rig delivered each ER's reply, Fault where the firmware entered it), invariant 6
@@ -25,6 +26,7 @@ use servo_hal::sim::config::{CameraFaults, RigConfig};
 use servo_hal::sim::controller::{Outcome, TranscriptEntry};
 use servo_hal::sim::webcam::FrameFate;
 
+use super::evidence::check_evidence;
 use super::output::{LoopLine, ResultLine};
 use super::run::{is_motion, Outputs, Run};
 use super::scenario::Scenario;
@@ -254,6 +256,12 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
                 "invariant 9: frame {seq} (t = {t} µs) decided a move while the arm moved ({start}..{end} µs)"
             ));
         }
+    }
+
+    // Invariant 10: no further motion after two moves in a row whose effector image motion
+    // disagreed with the model's prediction (re-derived from the telemetry on its own).
+    if let Err(b) = check_evidence(telemetry, &scenario.control.evidence) {
+        ctx.fail(&format!("invariant 10: {b:?}"));
     }
 
     // The rig's own view: the arm inside its limits and inside the firmware's window, where

@@ -9,8 +9,10 @@
 //! - `output`: the result and `loop:` lines the binary prints, parsed;
 //! - `account`: the firmware's own transcript and telemetry as the shared checker's events
 //!   (for runs without a rig transcript: the built-in rig);
-//! - `checks`: the checks every scenario gets (DESIGN.md §4 invariants 1–6 and the agreement
-//!   of both sides), and the assertions the scenarios make with a run's output.
+//! - `checks`: the checks every scenario gets (DESIGN.md §4 invariants 1–6, 9, 10 and the
+//!   agreement of both sides), and the assertions the scenarios make with a run's output;
+//! - `evidence`: invariant 10 (no motion after two moves that disagreed with the model)
+//!   re-derived from the firmware's telemetry.
 //!
 //! Never: sleeps to synchronise (the sync points are the world's condvar and the child's exit,
 //! read through a channel), or loosens a check for a scenario (faults change what is
@@ -21,6 +23,7 @@
 mod account;
 mod checks;
 mod child;
+mod evidence;
 mod output;
 mod run;
 mod scenario;
@@ -32,6 +35,7 @@ pub use checks::{
     speed_acknowledged_before_motion, start_moves_end, Delivery, FaultAt, Stream,
 };
 pub use child::{spawn_bounded, spawn_watching, Exited, StdoutLines, CHILD_BOUND};
+pub use evidence::{check_evidence, EvidenceBreach};
 pub use output::{Latency, LoopLine, ResultLine};
 pub use run::{is_motion, run, run_watching, run_with, Run};
 pub use scenario::{scenario_control, Scenario};

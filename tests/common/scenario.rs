@@ -148,6 +148,12 @@ fn firmware_defaults() -> ControlSettings {
             "depth_step_bound_deg" => c.reach.depth_step_bound_deg = num(v) as f32,
             "depth_probe_deg" => c.reach.depth_probe_deg = num(v) as f32,
             "depth_max_moves" => c.reach.depth_max_moves = int(v) as u8,
+            // Issue 24 (the motion-evidence rule, the effector's gate): `EvidenceSettings`.
+            "evidence_min_px" => c.evidence.evidence_min_px = num(v) as f32,
+            "evidence_still_share" => c.evidence.evidence_still_share = num(v) as f32,
+            "evidence_jump_share" => c.evidence.evidence_jump_share = num(v) as f32,
+            "effector_gate_px" => c.evidence.effector_gate_px = num(v) as f32,
+            "effector_area_band" => c.evidence.effector_area_band = num(v) as f32,
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
     }
@@ -298,6 +304,13 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     );
     control.insert("depth_probe_deg".into(), f(c.reach.depth_probe_deg));
     control.insert("depth_max_moves".into(), i(c.reach.depth_max_moves));
+    // Issue 24 (the motion-evidence rule, the effector's gate).
+    let e = &c.evidence;
+    control.insert("evidence_min_px".into(), f(e.evidence_min_px));
+    control.insert("evidence_still_share".into(), f(e.evidence_still_share));
+    control.insert("evidence_jump_share".into(), f(e.evidence_jump_share));
+    control.insert("effector_gate_px".into(), f(e.effector_gate_px));
+    control.insert("effector_area_band".into(), f(e.effector_area_band));
     control.insert(
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),

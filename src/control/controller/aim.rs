@@ -200,8 +200,25 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             _ => self.zone(),
         };
         tel.zone = Some(zone as u8);
-        let inc = if let Some([t2, t3]) = plan.joints23 {
-            [t2, t3, 0.0]
+        // The joint-1 part's image motion, where joint 1's image rate was measured.
+        let rate = match kind {
+            MoveKind::PlaneApproach => self.reach.plane_motion.rate(),
+            _ => self
+                .reach
+                .finish
+                .joint1_image_rate()
+                .or(self.reach.plane_motion.rate()),
+        };
+        let joint1_motion = match rate {
+            _ if plan.phi == 0.0 => Some([0.0, 0.0]),
+            Some(r) => Some([r[0] * plan.phi, r[1] * plan.phi]),
+            None => None,
+        };
+        // What the model expects the move to do in the image: joints 2–3 solved for the
+        // whole of `x` (the joint-1 part included), or what the policy expects of its
+        // increments (the displacement it was asked for) plus the joint-1 part's motion.
+        let (inc, predicted) = if let Some([t2, t3]) = plan.joints23 {
+            ([t2, t3, 0.0], Some(plan.x))
         } else {
             let range = self.approach.displacement_range(zone);
             let d = [
@@ -221,14 +238,20 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                 seq: f.seq,
                 t_us: f.t_us,
             };
-            if d.iter().all(|v| v.is_finite()) {
+            let inc = if d.iter().all(|v| v.is_finite()) {
                 self.approach.increments(&ctx)
             } else {
                 [f32::NAN; 3]
-            }
+            };
+            let expected = self.approach.expected_motion(&ctx, &inc);
+            let predicted = match (expected, joint1_motion) {
+                (Some(x), Some(m)) => Some([x[0] + m[0], x[1] + m[1]]),
+                _ => None,
+            };
+            (inc, predicted)
         };
         let requested = [plan.phi, inc[0], inc[1], inc[2], 0.0];
-        self.release(requested, kind, f.t_us, tel, batch);
+        self.release(requested, predicted, kind, f.t_us, tel, batch);
         let Some(sent) = tel.sent_deg else {
             return;
         };

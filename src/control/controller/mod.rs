@@ -106,12 +106,13 @@ use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 use crate::control::depth;
+use crate::control::evidence::{MotionEvidence, Prediction};
 use crate::control::exchange::{Exchange, Phase, StopRule};
 use crate::control::guards::{Guards, Refusal, Released};
 use crate::control::policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
-use crate::perception::{Blob, Features, Marker};
+use crate::perception::{Blob, Features, Gate, Marker};
 use aim::Plan;
 use keep::Keep;
 use reach::{MoveKind, Reach, MIN_PLANE_STEP_DEG};
@@ -165,6 +166,10 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     reach: Reach,
     /// The model's depth goal (issue 14 item 2), if it has one.
     goal: Option<GoalFit>,
+    /// The motion-evidence rule and the effector's gate (issue 24).
+    evidence: MotionEvidence,
+    /// Hold saw only refused (implausible) candidates for the effector: its timeout says so.
+    hold_refused: bool,
 }
 
 impl Controller<LearnedApproach, LearnedPlane> {
@@ -253,6 +258,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             keep: Keep::default(),
             reach: Reach::new(settings),
             goal: None,
+            evidence: MotionEvidence::default(),
+            hold_refused: false,
         })
     }
 
@@ -284,6 +291,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     /// The deadline (frame time) of the outstanding reply, if any.
     pub fn reply_deadline_us(&self) -> Option<u64> {
         self.exchange.deadline_us()
+    }
+    /// Where the effector's marker can be on the next frame (perception holds its candidates
+    /// to it; `None` before it was first trusted, or once nothing will move again).
+    pub fn effector_gate(&self) -> Option<Gate> {
+        if matches!(self.state, State::Fault | State::Done) {
+            return None;
+        }
+        self.evidence.gate(&self.settings.evidence)
     }
     pub fn stop_requested(&self) -> bool {
         self.stop_requested
@@ -324,6 +339,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     pub fn step(&mut self, features: &Features, er: Option<ErReply>) -> StepOutput {
         let mut tel = Telemetry::new(features.seq, features.t_us, self.state, self.theta_deg());
         tel.reply_code = er.map(|r| r.code);
+        tel.effector_candidates = features.effector;
+        let features = &self.trusted(features);
         for (slot, b) in tel.markers.iter_mut().zip(features.markers.iter()) {
             *slot = usable(b.as_ref()).map(|b| BlobSummary {
                 cx: b.cx,
@@ -355,6 +372,17 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         }
     }
 
+    /// The frame's features as the controller may use them: before the effector was first
+    /// trusted, more than one candidate of its colour is no effector (which is the arm's
+    /// marker cannot be told: wait for one).
+    fn trusted(&self, f: &Features) -> Features {
+        let mut f = *f;
+        if !self.evidence.tracking() && f.effector.seen > 1 {
+            f.markers[Marker::Effector as usize] = None;
+        }
+        f
+    }
+
     fn run(&mut self, f: &Features, er: Option<ErReply>, tel: &mut Telemetry, batch: &mut Batch) {
         if matches!(self.state, State::Fault | State::Done) {
             return;
@@ -375,8 +403,11 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
 
         // Reply handling, reply watchdog and settle frames: the handshake's rules.
         let effector = usable(f.get(Marker::Effector)).map(|b| [b.cx, b.cy]);
-        if effector.is_some() {
+        if let Some(g) = usable(f.get(Marker::Effector)) {
             self.reach.last_effector_px = effector;
+            self.evidence.seen(g);
+        } else if f.effector.refused > 0 || f.effector.seen > 1 {
+            self.hold_refused = true;
         }
         let rule = StopRule {
             settle_frames: self.settings.settle_frames,
@@ -406,7 +437,20 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         if let (Some(g), Some(o)) = (effector, object) {
             tel.error_px = Some(self.image_error(g, o));
         }
-        if self.undo_if_lost(effector, object, fixed, f.t_us, tel, batch) {
+        // The verdict on the last move (invariant 10): two in a row against the model, and
+        // the marker is no evidence of the arm: nothing moves again.
+        tel.evidence = match effector {
+            Some(g) => self.evidence.decide([g.cx, g.cy], &self.settings.evidence),
+            None if f.effector.refused > 0 => self.evidence.refused(),
+            None => None,
+        };
+        if self.evidence.exhausted() {
+            return self.fault(FaultReason::MarkerImplausible);
+        }
+        // A candidate of the effector's colour refused by its gate: the effector may be
+        // anywhere, so no move (not even an undo) is made on this frame.
+        let refused = f.effector.refused > 0 && effector.is_none();
+        if !refused && self.undo_if_lost(effector, object, fixed, f.t_us, tel, batch) {
             return;
         }
         // At most Acquire → Plane → Approach → (Done) on one frame; Hold → resume → ...
@@ -514,7 +558,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                         return self.approach_move(g, o, plan, f, tel, batch);
                     }
                     let requested = [d1, 0.0, 0.0, 0.0, 0.0];
-                    self.release(requested, MoveKind::Plane, f.t_us, tel, batch);
+                    let predicted = self
+                        .reach
+                        .plane_motion
+                        .rate()
+                        .map(|r| [r[0] * d1, r[1] * d1]);
+                    self.release(requested, predicted, MoveKind::Plane, f.t_us, tel, batch);
                     if let Some(sent) = tel.sent_deg {
                         self.reach.plane_motion.sent([g.cx, g.cy], sent[0]);
                         let l = depth::ell(g, size);
@@ -553,7 +602,9 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     if f.t_us.saturating_sub(self.hold_since_us)
                         > self.settings.marker_loss_timeout_us
                     {
-                        self.fault(if self.reach.lost_by_move {
+                        self.fault(if self.hold_refused {
+                            FaultReason::MarkerImplausible
+                        } else if self.reach.lost_by_move {
                             FaultReason::MarkerLeftImage
                         } else {
                             FaultReason::MarkerLost
@@ -567,6 +618,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     }
 
     fn enter_hold(&mut self, from: State, t_us: u64) {
+        self.hold_refused = false;
         self.state = State::Hold;
         self.resume = from;
         self.hold_since_us = t_us;
@@ -582,9 +634,13 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             .sent(t_us, self.settings.reply_timeout.span_us(0), 0);
     }
 
+    /// Guards `requested` and releases it with its ER. `predicted` is the effector's image
+    /// motion the model expects of the move as requested (`None`: it cannot say); what the
+    /// guards leave of the move is its share ([`released_share`]).
     fn release(
         &mut self,
         requested: [f32; 5],
+        predicted: Option<[f32; 2]>,
         kind: MoveKind,
         t_us: u64,
         tel: &mut Telemetry,
@@ -615,6 +671,11 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.stalled_decisions = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
+        if let Some(from) = self.reach.last_effector_px {
+            let share = released_share(&requested, &sent);
+            let p = predicted.map(|motion_px| Prediction { motion_px, share });
+            self.evidence.sent(from, p);
+        }
         // Set again by `approach_move` when the policy made this move alone.
         self.last_sent_approach = None;
         self.reach.last_move = Some((sent, kind));
@@ -627,4 +688,18 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);
         self.exchange.sent(t_us, span, min_motion_us);
     }
+}
+
+/// The share of a move the guards let out: the smallest ratio sent/requested over the joints
+/// that were asked to move (1 when nothing was cut; a clamped joint shortens the move, and
+/// the image motion predicted for it with it).
+fn released_share(requested: &[f32; 5], sent: &[f32; 5]) -> f32 {
+    let mut share = 1.0f32;
+    for (&r, &s) in requested.iter().zip(sent.iter()) {
+        if libm::fabsf(r) > 1e-3 {
+            let k = s / r;
+            share = share.min(if k.is_finite() { k.max(0.0) } else { 0.0 });
+        }
+    }
+    share.min(1.0)
 }

@@ -122,7 +122,8 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             _ => self.reach.approach_scale *= 0.5,
         }
         let undo = sent.map(|v| -v);
-        self.release(undo, MoveKind::Undo, t_us, tel, batch);
+        // An undo is not judged: the move it undoes took the marker out of sight.
+        self.release(undo, None, MoveKind::Undo, t_us, tel, batch);
         true
     }
 

@@ -12,7 +12,9 @@ use super::mlp::MlpBuildError;
 
 mod run;
 pub use run::{RunMode, RunSettings, ACQUIRE_TIMEOUT_MAX_MS};
+mod evidence;
 mod reach;
+pub use evidence::EvidenceSettings;
 pub use reach::ReachSettings;
 
 /// Which joint-1 ("plane") network the controller uses.
@@ -109,6 +111,9 @@ pub struct ControlSettings {
     /// Visibility during the plane step, the undo of a move that lost a marker, the finish
     /// (issue 14; keys flat under `[control]`).
     pub reach: ReachSettings,
+    /// The motion-evidence rule and the effector's gate (issue 24; keys flat under
+    /// `[control]`).
+    pub evidence: EvidenceSettings,
 }
 
 impl Default for ControlSettings {
@@ -159,6 +164,7 @@ impl ControlSettings {
         motion_us_per_degree: 0,
         run: RunSettings::PROGRAM,
         reach: ReachSettings::PROGRAM,
+        evidence: EvidenceSettings::PROGRAM,
     };
 }
 
@@ -372,6 +378,7 @@ impl ControlSettings {
         self.check_shortest_motion()?;
         self.run.validate()?;
         self.reach.validate()?;
+        self.evidence.validate()?;
         let res_deg = self.mj_resolution_centideg() as f32 / 100.0;
         if self.reach.plane_first_step_deg < res_deg {
             return Err(err("plane_first_step_deg", Problem::BelowResolution));
