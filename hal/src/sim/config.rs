@@ -31,7 +31,7 @@ use crate::sim::camera::Camera;
 use crate::sim::controller::ControllerConfig;
 /// Re-exported: the sections' validation error lives in its own leaf module.
 pub use crate::sim::invalid_field::InvalidField;
-use crate::sim::render::{Conditions, RenderSettings};
+use crate::sim::render::{Conditions, ImageDecoy, RenderSettings};
 use crate::sim::scene::{SceneConfig, SceneMarker};
 use crate::sim::scene_events::{self, SceneEvent};
 pub use crate::sim::webcam::FrameRange;
@@ -122,6 +122,42 @@ pub struct LightingFault {
     pub to_frame: Option<u32>,
 }
 
+/// Something of a marker's colour in view that is not the marker (issue 24): a disc drawn in
+/// the image over everything (a red sleeve, a red tool, a reflection), still or moving, or
+/// the whole frame flooded with the colour.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecoyFault {
+    /// Whose colour it has.
+    pub colour_of: SceneMarker,
+    /// First frame (sequence number) with it.
+    pub from_frame: u32,
+    /// Last frame with it (inclusive); `None` = for the rest of the run.
+    #[serde(default)]
+    pub to_frame: Option<u32>,
+    /// Its centre in the image on `from_frame`, px.
+    #[serde(default)]
+    pub at_px: [f64; 2],
+    /// Its motion, px per frame (0 = still).
+    #[serde(default)]
+    pub velocity_px: [f64; 2],
+    /// Its radius, px.
+    #[serde(default = "DecoyFault::default_radius")]
+    pub radius_px: f64,
+    /// The whole frame in the colour instead of a disc.
+    #[serde(default)]
+    pub flood: bool,
+}
+
+impl DecoyFault {
+    fn default_radius() -> f64 {
+        16.0
+    }
+}
+
+/// Decoys drawn on one frame at most (more are a configuration error).
+pub const MAX_DECOYS: usize = 4;
+
 fn window_contains(from: u32, to: Option<u32>, frame: u32) -> bool {
     frame >= from && to.is_none_or(|t| frame <= t)
 }
@@ -146,6 +182,8 @@ pub struct CameraFaults {
     pub flagged: Vec<FrameRange>,
     /// Frame ranges taken at half the frame rate (two periods per frame; lockstep only).
     pub half_rate: Vec<FrameRange>,
+    /// Things of a marker's colour that are not the marker (at most [`MAX_DECOYS`]).
+    pub decoy: Vec<DecoyFault>,
 }
 
 impl CameraFaults {
@@ -171,6 +209,19 @@ impl CameraFaults {
         for l in &self.lighting {
             if window_contains(l.from_frame, l.to_frame, frame) {
                 c.lighting *= l.factor;
+            }
+        }
+        for (slot, d) in c.decoys.iter_mut().zip(&self.decoy) {
+            if window_contains(d.from_frame, d.to_frame, frame) {
+                let k = f64::from(frame - d.from_frame);
+                *slot = Some(ImageDecoy {
+                    colour_of: d.colour_of,
+                    centre_px: [
+                        d.at_px[0] + k * d.velocity_px[0],
+                        d.at_px[1] + k * d.velocity_px[1],
+                    ],
+                    radius_px: if d.flood { f64::INFINITY } else { d.radius_px },
+                });
             }
         }
         c
@@ -315,6 +366,35 @@ impl RigConfig {
             }
         }
         let cf = &self.faults.camera;
+        if cf.decoy.len() > MAX_DECOYS {
+            return Err(ConfigError::invalid(
+                "faults.camera.decoy",
+                format!("at most {MAX_DECOYS} decoys, got {}", cf.decoy.len()),
+            ));
+        }
+        for (k, d) in cf.decoy.iter().enumerate() {
+            let key = |f: &str| format!("faults.camera.decoy[{k}].{f}");
+            if d.to_frame.is_some_and(|t| t < d.from_frame) {
+                return Err(ConfigError::invalid(
+                    key("to_frame"),
+                    format!("must be ≥ from_frame ({})", d.from_frame),
+                ));
+            }
+            if !(d.radius_px.is_finite() && d.radius_px > 0.0 && d.radius_px <= 10_000.0) {
+                return Err(ConfigError::invalid(
+                    key("radius_px"),
+                    format!("must be in (0, 10000] px, got {}", d.radius_px),
+                ));
+            }
+            for (f, v) in [("at_px", d.at_px), ("velocity_px", d.velocity_px)] {
+                if !v.iter().all(|x| x.is_finite() && x.abs() <= 100_000.0) {
+                    return Err(ConfigError::invalid(
+                        key(f),
+                        format!("must be finite and within ±100000 px, got {v:?}"),
+                    ));
+                }
+            }
+        }
         for (field, p) in [
             ("drop_probability", cf.drop_probability),
             ("flag_probability", cf.flag_probability),
