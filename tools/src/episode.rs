@@ -11,6 +11,7 @@
 //! result), keeps its own copy of the rig's timing (the world's lockstep rules apply), or lets
 //! anything reach the fake controller that the core's guards did not release.
 
+use servo::control::evidence::Judged;
 use servo::control::{
     ApproachPolicy, ControlSettings, Controller, GuardReport, InvariantChecker, PlanePolicy, State,
     Violation,
@@ -185,6 +186,8 @@ pub struct EpisodeResult {
     pub transcript: Vec<String>,
     /// The first breach of the safety invariants in what was sent (none expected).
     pub violation: Option<Violation>,
+    /// Every move the motion-evidence rule judged (issue 24), in order.
+    pub evidence: Vec<Judged>,
 }
 
 impl EpisodeResult {
@@ -267,11 +270,13 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         },
     );
     let mut records = Vec::new();
+    let mut evidence = Vec::new();
     let mut final_px: Option<([f32; 2], [f32; 2])> = None;
     let (mut joint_limit_clamps, mut step_bound_clamps) = (0u32, 0u32);
     let mut phase = runner.controller().state();
     while let Step::Frame(report) = runner.step() {
         let tel = report.telemetry;
+        evidence.extend(tel.evidence);
         if report.reply.is_some() {
             checker.reply();
         }
@@ -352,6 +357,7 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         t_us,
         transcript: camera.transcript().into_iter().map(|e| e.line).collect(),
         violation,
+        evidence,
     })
 }
 

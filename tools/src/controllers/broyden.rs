@@ -73,6 +73,12 @@ impl BroydenEstimate {
         self.last_position = Some(ctx.effector_px.map(f64::from));
     }
 
+    /// The image motion the estimate expects of `dq` (px).
+    pub fn predict(&self, dq: &[f32; 3]) -> [f32; 2] {
+        self.jacobian
+            .map(|row| (0..3).map(|k| row[k] * f64::from(dq[k])).sum::<f64>() as f32)
+    }
+
     /// dθ = J⁺ d, scaled to `bound_deg`.
     pub fn step(&self, d: [f32; 2], bound_deg: f64) -> [f32; 3] {
         match pinv_solve(&self.jacobian, d.map(f64::from), DAMPING) {
@@ -146,6 +152,12 @@ impl ApproachPolicy for BroydenPolicy {
         let step = est.step(ctx.displacement_px, self.bound_deg);
         self.estimate = Some(est);
         step
+    }
+
+    /// The estimate's prediction (the step is scaled to the bound, not `d`); none for an
+    /// exploratory move.
+    fn expected_motion(&self, _ctx: &ApproachContext, increments: &[f32; 3]) -> Option<[f32; 2]> {
+        self.estimate.as_ref().map(|e| e.predict(increments))
     }
 }
 

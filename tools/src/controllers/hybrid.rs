@@ -125,6 +125,11 @@ impl ApproachPolicy for Hybrid {
         est.mark(ctx);
         est.step(ctx.displacement_px, self.bound_deg)
     }
+
+    /// The estimate's prediction (the step is scaled to the bound, not `d`).
+    fn expected_motion(&self, _ctx: &ApproachContext, increments: &[f32; 3]) -> Option<[f32; 2]> {
+        self.estimate.as_ref().map(|e| e.predict(increments))
+    }
 }
 
 #[cfg(test)]

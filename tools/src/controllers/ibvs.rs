@@ -70,6 +70,16 @@ impl ApproachPolicy for Ibvs {
             None => [f32::NAN; 3],
         }
     }
+
+    /// The true Jacobian's prediction (the step is scaled to the bound, not `d`).
+    fn expected_motion(&self, ctx: &ApproachContext, increments: &[f32; 3]) -> Option<[f32; 2]> {
+        let jac = self.jacobian(&ctx.theta_deg.map(f64::from))?;
+        Some(jac.map(|row| {
+            (0..3)
+                .map(|k| row[k] * f64::from(increments[k]))
+                .sum::<f64>() as f32
+        }))
+    }
 }
 
 #[cfg(test)]

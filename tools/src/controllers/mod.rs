@@ -82,6 +82,9 @@ impl ApproachPolicy for BoxedApproach {
     fn increments(&mut self, ctx: &ApproachContext) -> [f32; 3] {
         self.0.increments(ctx)
     }
+    fn expected_motion(&self, ctx: &ApproachContext, increments: &[f32; 3]) -> Option<[f32; 2]> {
+        self.0.expected_motion(ctx, increments)
+    }
 }
 
 /// Builds controller `name` for one episode (fresh state: Broyden estimates start over).

@@ -209,6 +209,7 @@ pub fn markdown(
         settings.speed.map_or("-".into(), |v| v.to_string()),
         settings.settle_frames
     );
+    evidence_table(&mut s, summaries, settings);
     let _ = writeln!(s, "{DISTRIBUTION}\n");
     let _ = writeln!(
         s,
@@ -405,6 +406,39 @@ pub(super) fn csv(
         );
     }
     s
+}
+
+/// The motion-evidence rule on the clean episodes (issue 24): how close they came to its
+/// bounds. A clean run is never stopped by it when `implausible` is 0.
+fn evidence_table(s: &mut String, summaries: &[Summary], settings: &ControlSettings) {
+    let e = settings.evidence;
+    let _ = writeln!(
+        s,
+        "Motion evidence (DESIGN.md §4 invariant 10): moves predicted to move the effector by \
+         ≥ {} px are judged; the measured motion must be ≥ {} of the prediction, within 120° \
+         of it, and differ from it by ≤ {} × its length + {} px.\n",
+        e.evidence_min_px, e.evidence_still_share, e.evidence_jump_share, e.evidence_min_px
+    );
+    let _ = writeln!(
+        s,
+        "| controller | moves judged | disagreed | episodes stopped (`marker_implausible`) \
+         | along / predicted, p1 | off / predicted, p99 |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for m in summaries {
+        let v = m.evidence;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            m.name.as_str(),
+            v.judged,
+            v.disagreed,
+            v.implausible_episodes,
+            opt(v.along_share_p01, 2),
+            opt(v.off_share_p99, 2)
+        );
+    }
+    let _ = writeln!(s);
 }
 
 #[cfg(test)]

@@ -34,6 +34,50 @@ pub struct Summary {
     pub invariant_breaches: usize,
     /// Non-converged episodes by reason word, sorted.
     pub failures: Vec<(&'static str, usize)>,
+    /// What the motion-evidence rule saw (issue 24).
+    pub evidence: EvidenceStats,
+}
+
+/// The motion-evidence rule over a controller's episodes: how close clean runs come to its
+/// bounds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EvidenceStats {
+    /// Moves judged (predicted to move the effector by at least `evidence_min_px`).
+    pub judged: usize,
+    /// Of those, disagreeing with the prediction.
+    pub disagreed: usize,
+    /// Episodes with two disagreeing moves in a row (Fault `marker_implausible`).
+    pub implausible_episodes: usize,
+    /// 1st percentile of the measured motion along the prediction / its length.
+    pub along_share_p01: Option<f64>,
+    /// 99th percentile of |measured − predicted| / |predicted| (the rule wants ≤
+    /// `evidence_jump_share` + `evidence_min_px` / |predicted|).
+    pub off_share_p99: Option<f64>,
+}
+
+fn evidence_stats(results: &[&EpisodeResult]) -> EvidenceStats {
+    let judged = || results.iter().flat_map(|r| r.evidence.iter());
+    let share = |j: &servo::control::evidence::Judged| {
+        let (p, m) = (j.predicted.motion_px, j.measured_px);
+        let n = f64::from(p[0].hypot(p[1]));
+        let along = f64::from(m[0] * p[0] + m[1] * p[1]) / n;
+        let off = f64::from((m[0] - p[0]).hypot(m[1] - p[1]));
+        (along / n, off / n)
+    };
+    let mut along: Vec<f64> = judged().map(|j| share(j).0).collect();
+    let mut off: Vec<f64> = judged().map(|j| share(j).1).collect();
+    EvidenceStats {
+        judged: judged().count(),
+        disagreed: judged()
+            .filter(|j| j.verdict != servo::control::evidence::Verdict::Agrees)
+            .count(),
+        implausible_episodes: results
+            .iter()
+            .filter(|r| r.evidence.iter().any(|j| j.in_a_row >= 2))
+            .count(),
+        along_share_p01: quantile(&mut along, 0.01),
+        off_share_p99: quantile(&mut off, 0.99),
+    }
 }
 
 fn quantile(v: &mut [f64], q: f64) -> Option<f64> {
@@ -101,6 +145,7 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
             .count(),
         invariant_breaches: results.iter().filter(|r| r.violation.is_some()).count(),
         failures,
+        evidence: evidence_stats(results),
     }
 }
 

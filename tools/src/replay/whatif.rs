@@ -187,6 +187,7 @@ pub fn draw(
         t_us: 0,
         transcript: Vec::new(),
         violation: None,
+        evidence: Vec::new(),
     };
     crate::trajectory_plot::write_png(
         path,
