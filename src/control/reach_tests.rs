@@ -126,6 +126,10 @@ impl ApproachPolicy for Recorder {
         self.0.push((ctx.zone, ctx.last_sent_deg));
         [1.0; 3]
     }
+    // The script's frames do not follow its moves: no prediction to judge them by.
+    fn expected_motion(&self, _ctx: &ApproachContext, _increments: &[f32; 3]) -> Option<[f32; 2]> {
+        None
+    }
 }
 
 #[test]

@@ -312,12 +312,15 @@ fn hold_in_plane_needs_object_fixed_mark_and_effector() {
     assert_eq!(k.tel().state, State::Plane);
 }
 
+/// The effector where the first approach move (d = (20, −10) px) takes it from G0.
+const G1: Px = Some((320.0, 190.0));
+
 #[test]
 fn marker_lost_too_long_faults_and_nothing_follows() {
     let mut k = to_first_approach_move();
-    k.frame(G0, OBJ, FIX, Some(0));
-    k.frame(G0, OBJ, FIX, None);
-    assert_eq!(k.frame(G0, NONE, FIX, None), "");
+    k.frame(G1, OBJ, FIX, Some(0));
+    k.frame(G1, OBJ, FIX, None);
+    assert_eq!(k.frame(G1, NONE, FIX, None), "");
     assert_eq!(k.tel().state, State::Hold);
     let lost_at = k.tel().t_us;
     let limit = settings().marker_loss_timeout_us;
@@ -453,6 +456,21 @@ fn unexpected_reply_faults() {
     assert_eq!(k.ctl.fault_reason(), Some(FaultReason::UnexpectedReply));
 }
 
+/// A policy that makes no prediction of its moves' image motion: for scripts whose frames do
+/// not follow the moves (the motion-evidence rule then judges none of the policy's moves).
+pub(super) struct Unpredicted<A>(pub(super) A);
+impl<A: ApproachPolicy> ApproachPolicy for Unpredicted<A> {
+    fn displacement_range(&self, zone: usize) -> [(f32, f32); 2] {
+        self.0.displacement_range(zone)
+    }
+    fn increments(&mut self, ctx: &ApproachContext) -> [f32; 3] {
+        self.0.increments(ctx)
+    }
+    fn expected_motion(&self, _ctx: &ApproachContext, _increments: &[f32; 3]) -> Option<[f32; 2]> {
+        None
+    }
+}
+
 /// An approach policy returning a scripted value (for NaN/∞/huge outputs).
 struct Fixed([f32; 3]);
 impl ApproachPolicy for Fixed {
@@ -461,6 +479,9 @@ impl ApproachPolicy for Fixed {
     }
     fn increments(&mut self, _ctx: &ApproachContext) -> [f32; 3] {
         self.0
+    }
+    fn expected_motion(&self, _ctx: &ApproachContext, _increments: &[f32; 3]) -> Option<[f32; 2]> {
+        None
     }
 }
 pub(super) struct Target(pub(super) f32);
@@ -647,7 +668,16 @@ fn iteration_limit_faults_instead_of_moving_forever() {
         max_iterations: 3,
         ..settings()
     };
-    let mut k = Fake::with(Controller::new(&s, &model()).unwrap(), &s);
+    // The frames do not follow the moves (the effector stays at G0): with the nets'
+    // prediction the motion-evidence rule would end it first (`a_picture_that_…`).
+    let m = model();
+    let ctl = Controller::with_policies(
+        &s,
+        Unpredicted(LearnedApproach::new(&m).unwrap()),
+        LearnedPlane::new(&m, s.plane_net).unwrap(),
+    )
+    .unwrap();
+    let mut k = Fake::with(ctl, &s);
     // The same frames as `to_first_approach_move`: two plane moves, one approach move.
     k.frame(NONE, NONE, NONE, None);
     k.frame(G0, OBJ, FIX, None);
@@ -664,6 +694,44 @@ fn iteration_limit_faults_instead_of_moving_forever() {
     assert_eq!(k.ctl.iteration(), 3);
     assert_eq!(k.ctl.fault_reason(), Some(FaultReason::IterationLimit));
     assert_eq!(FaultReason::IterationLimit.as_str(), "iteration_limit");
+    k.checker.finish().unwrap();
+}
+
+/// DESIGN.md §4 invariant 10: a picture that does not follow the moves (the effector stays
+/// at G0 while the plane step with the first approach move and the approach move each were
+/// predicted to move it by (20, −10) px) is no evidence of the arm: after the second such move
+/// nothing moves again, Fault `marker_implausible`.
+#[test]
+fn a_picture_that_does_not_follow_the_moves_faults_implausible() {
+    let mut k = to_first_approach_move();
+    let judged: Vec<_> = [k.tel()]
+        .iter()
+        .chain(core::iter::empty())
+        .filter_map(|t| t.evidence)
+        .collect();
+    assert_eq!(
+        judged.len(),
+        1,
+        "the plane step's move was judged on frame 10"
+    );
+    assert_eq!(judged[0].verdict, crate::control::evidence::Verdict::Still);
+    k.frame(G0, OBJ, FIX, Some(0));
+    k.frame(G0, OBJ, FIX, None);
+    assert_eq!(
+        k.frame(G0, OBJ, FIX, None),
+        "",
+        "a third move on a still picture"
+    );
+    let t = k.tel();
+    assert_eq!(t.fault, Some(FaultReason::MarkerImplausible));
+    assert_eq!(t.evidence.map(|j| j.in_a_row), Some(2));
+    assert_eq!(
+        FaultReason::MarkerImplausible.as_str(),
+        "marker_implausible"
+    );
+    for _ in 0..5 {
+        assert_eq!(k.frame(G1, OBJ, FIX, Some(0)), "", "nothing after Fault");
+    }
     k.checker.finish().unwrap();
 }
 

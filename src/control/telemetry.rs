@@ -465,7 +465,8 @@ mod tests {
         fn is_copy<T: Copy>() {}
         is_copy::<Telemetry>();
         assert!(
-            core::mem::size_of::<Telemetry>() <= 256,
+            // 272 with the evidence record (issue 24); the logger queue holds 256 records.
+            core::mem::size_of::<Telemetry>() <= 320,
             "{}",
             core::mem::size_of::<Telemetry>()
         );
@@ -503,7 +504,7 @@ mod tests {
         assert!(s.contains("\"fault\":\"arm_error\""), "{s}");
         assert!(s.ends_with('}'), "{s}");
         assert!(
-            s.ends_with(",\"convergences\":0,\"replans\":0,\"episode_iteration\":0,\"moved_px\":null,\"waiting\":null}"),
+            s.ends_with(",\"convergences\":0,\"replans\":0,\"episode_iteration\":0,\"moved_px\":null,\"waiting\":null,\"effector_candidates\":0,\"effector_refused\":0,\"evidence\":null}"),
             "{s}"
         );
         t.track.waiting = Some(Waiting {
@@ -517,7 +518,7 @@ mod tests {
         t.write_json(&mut b).unwrap();
         let s = core::str::from_utf8(&b.b[..b.n]).unwrap();
         assert!(
-            s.ends_with("\"moved_px\":2.5,\"waiting\":{\"missing\":[\"object\",\"fixed\"],\"since_us\":99}}"),
+            s.contains("\"moved_px\":2.5,\"waiting\":{\"missing\":[\"object\",\"fixed\"],\"since_us\":99},"),
             "{s}"
         );
     }
