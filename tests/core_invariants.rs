@@ -33,6 +33,11 @@ impl ApproachPolicy for ScriptedApproach {
         self.i += 1;
         v
     }
+    // The scripted frames do not follow the scripted moves: no prediction to judge them by
+    // (the motion-evidence rule has its own tests in control::evidence and the HIL suite).
+    fn expected_motion(&self, _ctx: &ApproachContext, _increments: &[f32; 3]) -> Option<[f32; 2]> {
+        None
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -443,16 +443,60 @@ fn bright_lighting_still_converges() {
 }
 
 #[test]
-fn target_out_of_reach_stops_at_the_joint_limits() {
-    // 254 mm below the table top: the approach drives the elbow into its lower limit.
-    let s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -400.0]);
+fn target_out_of_reach_ends_when_the_image_stops_following() {
+    // The same cube with the default evidence rule: at full stretch the effector's image
+    // stops following the moves the nets predict (issue 24): two such moves in a row and the
+    // run ends `marker_implausible`, before any joint reached its window.
+    let s = Scenario::thesis("out of reach, evidence").with_cube([390.0, 0.0, -400.0]);
     let r = run(&s);
-    // Never converges: the firmware's iteration limit ends it.
-    expect_ending(&r, "iteration_limit", 1);
+    expect_ending(&r, "marker_implausible", 1);
+    let clamped = r
+        .telemetry
+        .iter()
+        .filter(|t| {
+            t["guards"]
+                .as_array()
+                .is_some_and(|g| g.iter().any(|x| x == "joint_limit"))
+        })
+        .count();
+    let verdicts: Vec<&str> = r
+        .telemetry
+        .iter()
+        .filter_map(|t| t["evidence"]["verdict"].as_str())
+        .collect();
+    // Measured: 16 iterations, the last two judged `still`.
     check(
         &r,
-        r.result.iterations() == s.control.max_iterations,
-        "ended by control.max_iterations",
+        clamped == 0
+            && r.result.iterations() == 16
+            && verdicts.ends_with(&["still", "still"]),
+        &format!(
+            "{} iterations, {clamped} clamped at a window, verdicts {verdicts:?} (measured: 16, 0, …still, still)",
+            r.result.iterations()
+        ),
+    );
+}
+
+#[test]
+fn target_out_of_reach_stops_at_the_joint_limits() {
+    // 254 mm below the table top: the approach drives the elbow into its lower limit. At full
+    // stretch a move hardly moves the image, and the motion-evidence rule ends the run first
+    // (`target_out_of_reach_ends_when_the_image_stops_following`): its still share at its
+    // floor and its jump share at its ceiling here, so that the joint-limit clamp is what
+    // this run shows.
+    let mut s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -400.0]);
+    s.control.evidence.evidence_still_share = 0.001;
+    s.control.evidence.evidence_jump_share = 10.0;
+    let r = run(&s);
+    // Never converges. Even with those bounds the evidence rule ends it before the
+    // iteration limit: pinned at the elbow's limit, the effector goes the wrong way on a
+    // predicted move (measured: iteration 138, frame 704; it was `iteration_limit` after 200
+    // before issue 24).
+    expect_ending(&r, "marker_implausible", 1);
+    check(
+        &r,
+        r.result.iterations() == 138,
+        &format!("{} iterations (measured: 138)", r.result.iterations()),
     );
     let (lo, _) = s.control.joint_limits_deg[2];
     let elbow_floor = f64::from(lo) + f64::from(s.control.joint_margin_deg);
@@ -468,8 +512,8 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
         })
         .collect();
     // The elbow first; then (gain 0.7, issue 14) the shoulder too reaches its upper limit
-    // (measured: first elbow clamp on iteration 17, shoulder from 145; 120 moves clamped on
-    // the elbow alone, 22 on the shoulder alone, 34 on both). Never another joint.
+    // (measured before issue 24: first elbow clamp on iteration 17, shoulder from 145; the run
+    // now ends at 138, with the elbow alone clamped). Never another joint.
     let joints = |t: &serde_json::Value| t["joint_limit_joints"].as_u64().unwrap_or(0);
     check(
         &r,
@@ -517,7 +561,7 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
     );
     let first = clamped[0]["iteration"].as_u64().unwrap_or(0);
     eprintln!(
-        "out of reach: elbow pinned at {elbow_floor}° from iteration {first}; {} of {} moves clamped; iteration_limit on frame {}",
+        "out of reach: elbow pinned at {elbow_floor}° from iteration {first}; {} of {} moves clamped; marker_implausible on frame {}",
         clamped.len(),
         r.result.iterations(),
         r.result.frames()

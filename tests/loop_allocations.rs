@@ -17,6 +17,10 @@ use std::process::Command;
 
 const SERVO: &str = env!("CARGO_BIN_EXE_servo");
 const FRAMES: u64 = 1200;
+/// Frames of the console run: the out-of-reach run, with the evidence bounds at their widest,
+/// ends `marker_implausible` on frame 704 (pinned at the elbow's limit, the effector goes the
+/// wrong way; tests/hil_faults.rs).
+const CONSOLE_FRAMES: u64 = 600;
 
 /// `loop: frames=N allocations=A dropped_records=D` → (N, A, D).
 fn loop_line(stderr: &str) -> (u64, u64, u64) {
@@ -274,7 +278,7 @@ fn publishing_to_the_console_makes_no_heap_allocation_on_the_loop() {
             dir.path(),
             &format!("[console]\nsocket = {:?}\n", sock.display().to_string()),
         );
-        let frames = FRAMES.to_string();
+        let frames = CONSOLE_FRAMES.to_string();
         let args = [
             "--config",
             config.to_str().expect("utf-8 path"),
@@ -298,7 +302,7 @@ fn publishing_to_the_console_makes_no_heap_allocation_on_the_loop() {
         });
         assert_eq!(out.status.code(), Some(0), "stderr:\n{}", out.stderr);
         let (n, allocations, dropped) = loop_line(&out.stderr);
-        assert_eq!(n, FRAMES, "loop ran to --max-frames");
+        assert_eq!(n, CONSOLE_FRAMES, "loop ran to --max-frames");
         let moves: u32 = out
             .result_line()
             .split_whitespace()

@@ -132,7 +132,14 @@ pub fn never_converge(dir: &Path, extra: &str) -> PathBuf {
     let path = dir.join("never-converge.toml");
     std::fs::write(
         &path,
-        format!("[control]\ntolerance_px = 0.01\nmax_iterations = 100000\n{extra}"),
+        // The out-of-reach cube these runs use keeps the arm pushing at full stretch, where a
+        // move hardly moves the image: the motion-evidence rule (issue 24) would end the run
+        // as `marker_implausible` after a few such moves. These runs are about the loop's
+        // allocations and the feed, not evidence: its bounds are set to their widest.
+        format!(
+            "[control]\ntolerance_px = 0.01\nmax_iterations = 100000\n\
+             evidence_still_share = 0.001\nevidence_jump_share = 10\n{extra}"
+        ),
     )
     .expect("write config");
     path
