@@ -26,5 +26,8 @@ pub mod mock;
 pub mod serial;
 #[cfg(feature = "sim")]
 pub mod sim;
+// The configuration files' TOML parser (the toml dependency comes with `sim`).
+#[cfg(feature = "sim")]
+pub mod strict_toml;
 #[cfg(feature = "v4l")]
 pub mod v4l_camera;

@@ -296,7 +296,8 @@ pub fn load(path: &Path) -> Result<Config, ConfigError> {
 
 /// Parses config text; `origin` names it in errors.
 pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
-    let cfg: Config = toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
+    let cfg: Config =
+        servo_hal::strict_toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
     cfg.check()
         .map_err(|e| ConfigError(format!("config {origin}: {e}")))?;
     Ok(cfg)

@@ -242,9 +242,10 @@ impl Default for RigConfig {
 impl RigConfig {
     /// Parses a TOML document (unknown keys are errors) and validates it.
     pub fn from_toml_str(text: &str) -> Result<RigConfig, ConfigError> {
-        let cfg: RigConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            message: e.to_string(),
-        })?;
+        let cfg: RigConfig =
+            crate::strict_toml::from_str(text).map_err(|e| ConfigError::Parse {
+                message: e.to_string(),
+            })?;
         cfg.validate()?;
         Ok(cfg)
     }

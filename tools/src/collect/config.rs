@@ -132,7 +132,7 @@ pub fn read_config(path: Option<&Path>) -> Result<CollectConfig, CollectError> {
     };
     let text = std::fs::read_to_string(path)
         .map_err(|e| CollectError::Config(format!("{}: cannot read: {e}", path.display())))?;
-    toml::from_str(&text).map_err(|e| CollectError::Config(format!("{}: {e}", path.display())))
+    super::parse_config(&text, &path.display().to_string())
 }
 
 /// Control settings for the guards, from `[motion]`; errors name the key.

@@ -107,7 +107,8 @@ fn checked_plan(cfg: &CollectConfig) -> Result<babble::Plan, CollectError> {
 
 /// A collect configuration from its TOML `text` (read from `origin`, for messages).
 pub fn parse_config(text: &str, origin: &str) -> Result<CollectConfig, CollectError> {
-    toml::from_str(text).map_err(|e| CollectError::Config(format!("{origin}: {e}")))
+    servo_hal::strict_toml::from_str(text)
+        .map_err(|e| CollectError::Config(format!("{origin}: {e}")))
 }
 
 /// What `collect --sim` writes for `cfg`, without writing it: the data file text and the

@@ -1,0 +1,72 @@
+//! `servo` and the files a user names (issue 24, "Files and input"): config arrays longer than
+//! their fixed length, special and oversized files where a config or the fault latch should
+//! be, `--clear-fault` on a file that is not a latch, the keys the checks name, and a
+//! transcript that cannot be written.
+//!
+//! Every refusal is exit 2 with one stderr line naming the key or the path; nothing waits on
+//! a FIFO (a hang here is the failure). The binary is run to completion, never slept for.
+mod cli;
+
+use cli::*;
+
+// ---------------------------------------------------------------------------------------------
+// Item 5: fixed-length arrays.
+
+#[test]
+fn config_arrays_longer_than_their_length_are_refused_naming_the_key_and_the_length() {
+    let dir = tempdir();
+    let rows6 =
+        "joint_limits_deg = [[-150, 150], [-60, 100], [0, 130], [-110, 110], [-180, 180], [0, 1]]";
+    let million_less = format!("step_bound_deg = [{}1]", "1,".repeat(399_999));
+    for (section, line, found, expected) in [
+        ("control", "step_bound_deg = [1, 1, 1, 1, 1, 99]", 6, 5),
+        ("control", rows6, 6, 5),
+        ("control", million_less.as_str(), 400_000, 5),
+        ("control", "start_pose_deg = [0, 30, 90, 0, 0, 0]", 6, 5),
+        ("control", "zone_thresholds_deg = [10, 20, 30]", 3, 2),
+        ("serial", "expected_wh = [1, 2, 3, 4]", 4, 3),
+        // The rig's own sections, read by the same loader.
+        ("sim.rig.scene.object", "centre = [390, 0, -126, 7]", 4, 3),
+    ] {
+        let cfg = ConfigText::default()
+            .set(section, line)
+            .write(dir.path(), "long.toml");
+        let key = line.split(' ').next().expect("key");
+        let want = format!("invalid length {found}, expected an array of length {expected}");
+        for args in [
+            vec!["--config", path_str(&cfg)],
+            vec!["--config", path_str(&cfg), "--print-config"],
+        ] {
+            let out = servo(&args);
+            assert_bad_input(
+                &out,
+                &[path_str(&cfg), "line 3", &format!("key `{key}`"), &want],
+            );
+        }
+    }
+    // A row with a third entry names the same key.
+    let cfg = ConfigText::default()
+        .set(
+            "control",
+            "joint_limits_deg = [[-150, 150], [-60, 100, 5], [0, 130], [-110, 110], [-180, 180]]",
+        )
+        .write(dir.path(), "row.toml");
+    assert_bad_input(
+        &servo(&["--config", path_str(&cfg)]),
+        &[
+            "joint_limits_deg",
+            "invalid length 3, expected an array of length 2",
+        ],
+    );
+    // A million entries is more than a config file may hold.
+    let big = ConfigText::default()
+        .set(
+            "control",
+            &format!("step_bound_deg = [{}1]", "1,".repeat(999_999)),
+        )
+        .write(dir.path(), "million.toml");
+    assert_bad_input(
+        &servo(&["--config", path_str(&big)]),
+        &[path_str(&big), "more than the 1 MiB a config file may hold"],
+    );
+}

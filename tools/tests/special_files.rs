@@ -1,0 +1,74 @@
+//! The files servo-tools reads (issue 24, items 5 and 6): a device, a FIFO or a directory
+//! where a config, a frame, a data set or a camera file should be is exit 2 naming the path
+//! (never read: `/dev/zero` would fill memory; never waited on: a FIFO without a writer
+//! would block forever, so a hang here is the failure), and a config array longer than its
+//! fixed length is refused naming the key, in the rig's config and collect's.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+const TOOLS: &str = env!("CARGO_BIN_EXE_servo-tools");
+
+fn tools(args: &[&str]) -> Output {
+    Command::new(TOOLS)
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("servo-tools runs")
+}
+
+/// Exit 2, and stderr names every one of `names`.
+fn refused(args: &[&str], names: &[&str]) {
+    let out = tools(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    for n in names {
+        assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
+    }
+}
+
+#[test]
+fn long_arrays_in_the_rig_and_collect_configs_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let rig = dir.path().join("rig.toml");
+    std::fs::write(&rig, "[scene.object]\ncentre = [390, 0, -126, 9]\n").expect("write");
+    refused(
+        &["rig", "--config", rig.to_str().expect("utf-8")],
+        &[
+            "rig.toml",
+            "line 2",
+            "centre",
+            "invalid length 4, expected an array of length 3",
+        ],
+    );
+    let collect = dir.path().join("collect.toml");
+    let out = dir.path().join("out.csv");
+    for (text, key, found, len) in [
+        ("[motion]\nstart_pose_deg = [0, 30, 90, 0, 0, 0]\n", "start_pose_deg", 6, 5),
+        (
+            "[motion.joint_limits]\nmin = [-150, -60, 0, -110, -180, 0]\nmax = [150, 100, 130, 110, 180]\n",
+            "min",
+            6,
+            5,
+        ),
+        ("[rig.scene.object]\ncentre = [390, 0, -126, 9]\n", "centre", 4, 3),
+    ] {
+        std::fs::write(&collect, text).expect("write");
+        refused(
+            &[
+                "collect",
+                "--sim",
+                "--config",
+                collect.to_str().expect("utf-8"),
+                "--out",
+                out.to_str().expect("utf-8"),
+            ],
+            &[
+                "collect.toml",
+                key,
+                &format!("invalid length {found}, expected an array of length {len}"),
+            ],
+        );
+    }
+    assert!(!out.exists(), "nothing collected");
+}
