@@ -18,6 +18,9 @@ extern crate std;
 
 #[cfg(feature = "std")]
 pub mod config;
+// Reading the files a user names: regular files only, size-capped (std).
+#[cfg(feature = "std")]
+pub mod files;
 pub mod control;
 // The console feed a running `servo` publishes for `servo-tools console` (std: sockets, JSON).
 #[cfg(feature = "std")]

@@ -8,6 +8,12 @@
 mod cli;
 
 use cli::*;
+use std::fs;
+use std::path::Path;
+
+fn mkfifo(path: &Path) {
+    nix::unistd::mkfifo(path, nix::sys::stat::Mode::S_IRWXU).expect("mkfifo");
+}
 
 // ---------------------------------------------------------------------------------------------
 // Item 5: fixed-length arrays.
@@ -68,5 +74,40 @@ fn config_arrays_longer_than_their_length_are_refused_naming_the_key_and_the_len
     assert_bad_input(
         &servo(&["--config", path_str(&big)]),
         &[path_str(&big), "more than the 1 MiB a config file may hold"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 6: regular files only, size-capped.
+
+#[test]
+fn a_config_that_is_a_device_a_fifo_or_too_large_is_refused_unread() {
+    let dir = tempdir();
+    let fifo = dir.path().join("config.fifo");
+    mkfifo(&fifo);
+    for (path, what) in [
+        (Path::new("/dev/zero"), "a character device"),
+        (fifo.as_path(), "a FIFO"),
+        (dir.path(), "a directory"),
+    ] {
+        for flag in [&[][..], &["--print-config"][..], &["--clear-fault"][..]] {
+            let mut args = vec!["--config", path_str(path)];
+            args.extend_from_slice(flag);
+            let out = servo(&args);
+            assert_bad_input(
+                &out,
+                &[
+                    &format!("config {}", path.display()),
+                    &format!("it is {what}, not a regular file"),
+                ],
+            );
+        }
+    }
+    // 1 MiB of comments and one byte more.
+    let big = dir.path().join("big.toml");
+    fs::write(&big, format!("{}\n", "#".repeat(1 << 20))).expect("write");
+    assert_bad_input(
+        &servo(&["--config", path_str(&big)]),
+        &["1048577 bytes, more than the 1 MiB a config file may hold"],
     );
 }

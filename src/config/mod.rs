@@ -289,8 +289,8 @@ pub struct SimConfig {
 
 /// Reads and checks a config file. Every error names the file and the key.
 pub fn load(path: &Path) -> Result<Config, ConfigError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigError(format!("config {}: cannot read: {e}", path.display())))?;
+    let text = crate::files::read_text(path, crate::files::CONFIG)
+        .map_err(|e| ConfigError(format!("config {}: {e}", path.display())))?;
     parse(&text, &path.display().to_string())
 }
 

@@ -36,8 +36,8 @@ pub fn load_config(path: Option<&Path>) -> Result<RigConfig, String> {
             ..RigConfig::default()
         });
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read config file {}: {e}", path.display()))?;
+    let text = servo::files::read_text(path, servo::files::CONFIG)
+        .map_err(|e| format!("config file {}: {e}", path.display()))?;
     let mut cfg =
         RigConfig::from_toml_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     // Parsed once more as a plain table only to see whether `clock` was given (it parsed

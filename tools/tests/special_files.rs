@@ -28,6 +28,29 @@ fn refused(args: &[&str], names: &[&str]) {
 }
 
 #[test]
+fn special_files_are_refused_by_every_subcommand_that_reads_a_file() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fifo = dir.path().join("input.fifo");
+    nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).expect("mkfifo");
+    let out_csv = dir.path().join("out.csv");
+    let out = out_csv.to_str().expect("utf-8");
+    for (path, what) in [
+        (Path::new("/dev/zero"), "a character device"),
+        (fifo.as_path(), "a FIFO"),
+        (dir.path(), "a directory"),
+    ] {
+        let p = path.to_str().expect("utf-8");
+        let why = format!("{p}: cannot read: it is {what}, not a regular file");
+        refused(&["console", "--frame", p], &["--frame", &why]);
+        refused(&["rig", "--config", p], &[&why]);
+        refused(&["collect", "--sim", "--config", p, "--out", out], &[&why]);
+        refused(&["train", "--data", p], &[&why]);
+        refused(&["eval", "--camera", p, "--episodes", "1"], &[&why]);
+    }
+    assert!(!out_csv.exists(), "nothing collected");
+}
+
+#[test]
 fn long_arrays_in_the_rig_and_collect_configs_are_refused_naming_the_key() {
     let dir = tempfile::tempdir().expect("temp dir");
     let rig = dir.path().join("rig.toml");

@@ -130,8 +130,8 @@ pub fn read_config(path: Option<&Path>) -> Result<CollectConfig, CollectError> {
     let Some(path) = path else {
         return Ok(CollectConfig::default());
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CollectError::Config(format!("{}: cannot read: {e}", path.display())))?;
+    let text = servo::files::read_text(path, servo::files::CONFIG)
+        .map_err(|e| CollectError::Config(format!("{}: {e}", path.display())))?;
     super::parse_config(&text, &path.display().to_string())
 }
 

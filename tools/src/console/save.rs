@@ -205,8 +205,8 @@ fn marker_specs(m: &MarkersConfig) -> [MarkerSpec; 3] {
 /// Saves `settings`' markers into `path` (already checked with [`check_target`]).
 pub fn save(path: &Path, settings: &PerceptionSettings) -> Result<Saved, SaveError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| failed(format!("config {origin}: cannot read: {e}")))?;
+    let text = servo::files::read_text(path, servo::files::CONFIG)
+        .map_err(|e| failed(format!("config {origin}: {e}")))?;
     let (out, changed) = edit(&text, &origin, settings).map_err(failed)?;
     if changed.is_empty() {
         return Ok(Saved {

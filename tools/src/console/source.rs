@@ -318,15 +318,24 @@ fn open(cfg: &Config, choice: &SourceChoice) -> Result<(Box<dyn Grabber>, String
 
 /// A raw YUYV frame of the config's size.
 pub fn read_frame_file(path: &Path, w: u16, h: u16) -> Result<Vec<u8>, String> {
-    let data =
-        std::fs::read(path).map_err(|e| format!("--frame {}: cannot read: {e}", path.display()))?;
     let expected = usize::from(w) * usize::from(h) * 2;
+    let wrong_size = |len: u64| {
+        format!(
+            "--frame {}: {len} bytes, expected {expected} (raw YUYV of the config's camera.width x camera.height = {w}x{h} x 2, as `servo-tools camera grab --raw` writes it)",
+            path.display()
+        )
+    };
+    // The frame's own size is the limit: a larger file (or /dev/zero) is refused unread.
+    let limit = servo::files::Limit {
+        bytes: expected as u64,
+        what: "a raw frame",
+    };
+    let data = servo::files::read(path, limit).map_err(|e| match e {
+        servo::files::ReadError::TooLarge { len, .. } => wrong_size(len),
+        e => format!("--frame {}: {e}", path.display()),
+    })?;
     if data.len() != expected {
-        return Err(format!(
-            "--frame {}: {} bytes, expected {expected} (raw YUYV of the config's camera.width x camera.height = {w}x{h} x 2, as `servo-tools camera grab --raw` writes it)",
-            path.display(),
-            data.len()
-        ));
+        return Err(wrong_size(data.len() as u64));
     }
     Ok(data)
 }

@@ -215,8 +215,8 @@ pub fn draw(n: usize, seed: u64) -> Result<Vec<Placement>, String> {
 
 /// Reads a camera file (see the module doc): errors name the file and the key.
 pub fn read_camera_file(path: &Path) -> Result<Camera, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = servo::files::read_text(path, servo::files::CONFIG)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     parse_camera(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 

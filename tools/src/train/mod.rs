@@ -203,8 +203,8 @@ fn goal_of(data: &dataset::Dataset) -> Option<crate::goal_fit::GoalOutcome> {
 
 pub fn train_and_export(a: &Args) -> Result<(), Failure> {
     check_args(a)?;
-    let bytes = std::fs::read(&a.data)
-        .map_err(|e| Failure::BadInput(format!("{}: cannot read: {e}", a.data.display())))?;
+    let bytes = servo::files::read(&a.data, servo::files::DATASET)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", a.data.display())))?;
     let data = dataset::parse(&a.data, &bytes)?;
     let sha = Sha256::digest(&bytes);
     let sha_hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
