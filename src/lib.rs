@@ -21,7 +21,10 @@ pub mod config;
 // Reading the files a user names: regular files only, size-capped (std).
 #[cfg(feature = "std")]
 pub mod files;
+// The fault latch file (std): `servo` and `servo-tools arm jog` set it.
 pub mod control;
+#[cfg(feature = "std")]
+pub mod latch;
 // The console feed a running `servo` publishes for `servo-tools console` (std: sockets, JSON).
 #[cfg(feature = "std")]
 pub mod feed;

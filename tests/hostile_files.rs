@@ -9,6 +9,7 @@ mod cli;
 
 use cli::*;
 use std::fs;
+use std::os::unix::fs::FileTypeExt;
 use std::path::Path;
 
 fn mkfifo(path: &Path) {
@@ -110,4 +111,84 @@ fn a_config_that_is_a_device_a_fifo_or_too_large_is_refused_unread() {
         &servo(&["--config", path_str(&big)]),
         &["1048577 bytes, more than the 1 MiB a config file may hold"],
     );
+}
+
+/// A built-in rig config whose fault latch is `latch`, plus `extra` lines.
+fn latch_config(dir: &Path, latch: &Path, extra: &str) -> std::path::PathBuf {
+    let p = dir.join("latched.toml");
+    fs::write(
+        &p,
+        format!("[safety]\nfault_latch = {:?}\n{extra}", path_str(latch)),
+    )
+    .expect("write config");
+    p
+}
+
+#[test]
+fn a_fault_latch_that_is_a_fifo_a_directory_or_a_device_stops_the_start_and_is_not_touched() {
+    let dir = tempdir();
+    let fifo = dir.path().join("latch.fifo");
+    mkfifo(&fifo);
+    for (latch, what) in [
+        (fifo.as_path(), "a FIFO"),
+        (dir.path(), "a directory"),
+        (Path::new("/dev/null"), "a character device"),
+    ] {
+        let cfg = latch_config(dir.path(), latch, "");
+        for args in [
+            vec!["--config", path_str(&cfg), "--fast"],
+            vec!["--config", path_str(&cfg), "--clear-fault"],
+        ] {
+            let out = servo(&args);
+            assert_bad_input(
+                &out,
+                &[
+                    &format!("safety.fault_latch {}", latch.display()),
+                    &format!("it is {what}, not a regular file"),
+                ],
+            );
+            assert!(latch.exists(), "{} is still there", latch.display());
+        }
+    }
+    assert!(
+        fs::metadata(&fifo).expect("fifo").file_type().is_fifo(),
+        "still a FIFO"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 7: `--clear-fault` removes a latch, and nothing else.
+
+#[test]
+fn clear_fault_leaves_a_file_that_is_not_a_latch_as_it_is() {
+    let dir = tempdir();
+    let notes = dir.path().join("notes.txt");
+    let text = "the lab's notes: do not delete\n";
+    fs::write(&notes, text).expect("write");
+    let cfg = latch_config(dir.path(), &notes, "");
+    let out = servo(&["--config", path_str(&cfg), "--clear-fault"]);
+    assert_bad_input(
+        &out,
+        &[
+            &format!("safety.fault_latch {}", notes.display()),
+            "is not a fault latch",
+        ],
+    );
+    assert_eq!(fs::read_to_string(&notes).expect("still there"), text);
+    // A start with it is refused the same way (it is not a clear latch either).
+    let out = servo(&["--config", path_str(&cfg), "--fast"]);
+    assert_bad_input(&out, &["is not a fault latch", "refusing to start"]);
+
+    // A real latch (a fault's, as servo writes it) is cleared.
+    let latch = dir.path().join("latch");
+    fs::write(
+        &latch,
+        "fault: reason reply_timeout at unix time 1766400000 (pid 4242)\n",
+    )
+    .expect("write a latch");
+    let cfg = latch_config(dir.path(), &latch, "");
+    let out = servo(&["--config", path_str(&cfg), "--clear-fault"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr_of(&out));
+    assert!(stderr_of(&out).contains("fault: reason reply_timeout"));
+    assert!(!latch.exists(), "cleared");
 }

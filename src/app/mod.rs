@@ -8,7 +8,6 @@ pub mod alloc_count;
 pub mod camera;
 pub mod console_feed;
 pub mod episode;
-pub mod latch;
 pub mod latency;
 pub mod logger;
 pub mod notify;
@@ -52,7 +51,7 @@ pub fn run(cli: Cli) -> ExitCode {
             }
         };
     }
-    let mut latch = cfg.safety.fault_latch.as_deref().map(latch::Latch::new);
+    let mut latch = cfg.safety.fault_latch.as_deref().map(servo::latch::Latch::new);
     if cli.clear_fault {
         return clear_fault(latch.as_ref());
     }
@@ -269,7 +268,7 @@ pub fn run(cli: Cli) -> ExitCode {
 }
 
 /// `--clear-fault`: the operator has checked the arm; logged on stderr (the journal).
-fn clear_fault(latch: Option<&latch::Latch>) -> ExitCode {
+fn clear_fault(latch: Option<&servo::latch::Latch>) -> ExitCode {
     let Some(latch) = latch else {
         eprintln!("servo: --clear-fault: no fault latch is configured (safety.fault_latch)");
         return ExitCode::from(EXIT_CONFIG);
@@ -298,7 +297,7 @@ fn clear_fault(latch: Option<&latch::Latch>) -> ExitCode {
 
 /// Keeps the latch with the fault's reason, or removes it after a clean end. A failure to
 /// write it is reported: the operator must know the latch may not say what happened.
-fn finish_latch(latch: Option<&latch::Latch>, fault: Option<&str>) {
+fn finish_latch(latch: Option<&servo::latch::Latch>, fault: Option<&str>) {
     if let Some(l) = latch {
         if let Err(e) = l.finish(fault) {
             eprintln!("servo: warning: {e}");

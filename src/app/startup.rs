@@ -21,7 +21,7 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
-use super::latch::Latch;
+use servo::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
 use super::recorder::{TapCamera, TapLink};
