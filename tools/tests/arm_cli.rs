@@ -240,3 +240,118 @@ fn jog_refuses_a_step_above_the_step_bound_or_a_speed_above_the_config_before_se
     one_line_exit_2(&out, &["--speed 9", "control.speed (4)"]);
     assert!(received(&rig).is_empty(), "nothing sent");
 }
+
+/// The `servo` binary next to `servo-tools` (`cargo test` builds both).
+fn servo_binary() -> PathBuf {
+    let servo = Path::new(TOOLS).with_file_name("servo");
+    assert!(
+        servo.exists(),
+        "{} missing: cargo build --bin servo first",
+        servo.display()
+    );
+    servo
+}
+
+/// `servo --config cfg` plus `args`, run to completion.
+fn servo(cfg: &Path, args: &[&str]) -> Output {
+    Command::new(servo_binary())
+        .arg("--config")
+        .arg(cfg)
+        .args(args)
+        .env_remove("NOTIFY_SOCKET")
+        .output()
+        .expect("servo runs")
+}
+
+/// A jog moved the arm (or may have, mid-move): servo refuses the next start, naming the latch
+/// and what it holds, and sends nothing.
+fn assert_start_refused(rig: &Rig, cfg: &Path, latch: &Path) {
+    let before = received(rig).len();
+    let out = servo(cfg, &["--max-frames", "3"]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    for want in [
+        latch.to_str().expect("utf-8"),
+        "jog: the arm was moved by hand",
+        "--clear-fault",
+    ] {
+        assert!(err.contains(want), "{want:?} not in: {err}");
+    }
+    assert_eq!(received(rig).len(), before, "servo sent nothing");
+}
+
+#[test]
+fn a_jog_sets_the_fault_latch_and_servo_refuses_to_start_until_it_is_cleared() {
+    let rig = start_rig(|_| {});
+    let dir = tempfile::tempdir().expect("temp dir");
+    let latch = dir.path().join("fault-latch");
+    let cfg = config(
+        dir.path(),
+        &rig.serial_path().display().to_string(),
+        rig.camera_path(),
+        &format!(
+            "[safety]\nfault_latch = {:?}\n",
+            latch.display().to_string()
+        ),
+    );
+    // Declined and read-only commands set nothing: no move went out.
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "2 +\nn\nwh\nq\n",
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(!latch.exists(), "no move, no latch");
+
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "2 +\ny\nq\n",
+    );
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        stdout.contains(&format!("fault latch {}: set", latch.display())),
+        "{stdout}"
+    );
+    assert!(received(&rig).contains(&"MJ 0,2,0,0,0".to_string()));
+    assert_start_refused(&rig, &cfg, &latch);
+
+    let out = servo(&cfg, &["--clear-fault"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(!latch.exists(), "cleared");
+    // Cleared: the start goes through (three frames, a clean stop, the latch removed again).
+    let before = received(&rig).len();
+    let out = servo(&cfg, &["--max-frames", "3"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(received(&rig).len() > before, "servo talked to the arm");
+    assert!(!latch.exists());
+}
+
+#[test]
+fn a_jog_that_fails_mid_move_leaves_the_fault_latch_set() {
+    // The ER after the jog's MJ (command 5: ER, WH, SP 2, ER, MJ, ER) is never answered: the
+    // arm moved, the jog cannot know where it stopped.
+    let rig = start_rig(|c| c.controller.faults.ignore_er_after_command = Some(5));
+    let dir = tempfile::tempdir().expect("temp dir");
+    let latch = dir.path().join("fault-latch");
+    let cfg = config(
+        dir.path(),
+        &rig.serial_path().display().to_string(),
+        rig.camera_path(),
+        &format!(
+            "[safety]\nfault_latch = {:?}\n",
+            latch.display().to_string()
+        ),
+    );
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "2 +\ny\nq\n",
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert_eq!(
+        received(&rig),
+        ["ER", "WH", "SP 2", "ER", "MJ 0,2,0,0,0", "ER"]
+    );
+    let held = std::fs::read_to_string(&latch).expect("the latch is set");
+    assert!(held.starts_with("jog: the arm was moved by hand"), "{held}");
+    assert_start_refused(&rig, &cfg, &latch);
+}

@@ -7,7 +7,9 @@
 //! WH.
 //! Never: sends a motion the firmware's guards did not pass unchanged (a step the guards would
 //! clamp, at the step bound or a joint window, is refused by name and nothing is sent), a
-//! motion before SP was acknowledged, or anything after the arm reported an error.
+//! motion before SP was acknowledged, or anything after the arm reported an error; nor a
+//! motion before the fault latch (`safety.fault_latch`) is set: a jogged arm is not where
+//! the next `servo` run would dead-reckon from, so that run is refused until `--clear-fault`.
 //!
 //! Every request goes through the runner's `Seams::request` (line + ER, the reply deadline
 //! of the config's rule, the settle frames), paced by a [`Ticker`] (no camera: empty frames
@@ -100,6 +102,8 @@ fn jog(args: &Args) -> Result<(), Failure> {
 
     let stdin = std::io::stdin();
     let mut lines = stdin.lock().lines();
+    // The fault latch is set before the first move goes out (see `set_latch`).
+    let mut latched = false;
     loop {
         println!("jog> (J + | J - | wh | q)");
         let Some(Ok(line)) = lines.next() else {
@@ -161,6 +165,10 @@ fn jog(args: &Args) -> Result<(), Failure> {
                 return Ok(());
             }
         }
+        if !latched {
+            set_latch(&cfg)?;
+            latched = true;
+        }
         arm.request(&released.line, released.max_centideg, &text)?;
         guards = trial;
         println!(
@@ -169,6 +177,31 @@ fn jog(args: &Args) -> Result<(), Failure> {
         );
         arm.print_pose()?;
     }
+}
+
+/// Before the first move: the arm is about to leave the pose the next `servo` run would
+/// dead-reckon from (`control.start_pose_deg`), and a jog that fails mid-move leaves it
+/// anywhere, so the fault latch is set now and stays set when the jog ends, however it ends:
+/// the next start is refused until an operator has checked the pose and run `servo
+/// --clear-fault`. A latch that is set already is kept as it is (with its reason).
+fn set_latch(cfg: &Config) -> Result<(), Failure> {
+    let Some(path) = cfg.safety.fault_latch.as_deref() else {
+        println!(
+            "fault latch: none configured (safety.fault_latch): the next servo run will not \
+             know the arm was moved"
+        );
+        return Ok(());
+    };
+    let latch = servo::latch::Latch::new(path);
+    match latch.jogged().map_err(Failure::input)? {
+        None => println!(
+            "fault latch {}: set (the arm is moved by hand: the next servo run is refused until \
+             `servo --clear-fault`)",
+            path.display()
+        ),
+        Some(held) => println!("fault latch {}: already set ({held}): kept", path.display()),
+    }
+    Ok(())
 }
 
 /// The speed to send: the flag, within 0..=30 and the config's control.speed.
