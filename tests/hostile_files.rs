@@ -192,3 +192,45 @@ fn clear_fault_leaves_a_file_that_is_not_a_latch_as_it_is() {
     assert!(stderr_of(&out).contains("fault: reason reply_timeout"));
     assert!(!latch.exists(), "cleared");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Item 12: the key the user wrote; one validation for --print-config and the run.
+
+#[test]
+fn a_zero_camera_size_is_named_by_its_own_key() {
+    let dir = tempdir();
+    for (line, key) in [
+        ("width = 0", "camera.width"),
+        ("height = 0", "camera.height"),
+    ] {
+        let cfg = ConfigText::default()
+            .set("camera", line)
+            .write(dir.path(), "size.toml");
+        let line = assert_bad_input(&servo(&["--config", path_str(&cfg)]), &[key]);
+        assert!(!line.contains("image_size_px"), "{line}");
+    }
+}
+
+#[test]
+fn print_config_refuses_the_serial_settings_the_run_refuses_with_the_same_line() {
+    let dir = tempdir();
+    for (line, key) in [
+        ("baud = 0", "serial.baud must be > 0"),
+        ("data_bits = 0", "serial.data_bits must be 5..=8, not 0"),
+        ("stop_bits = 0", "serial.stop_bits must be 1 or 2, not 0"),
+        (
+            "write_timeout_ms = 0",
+            "serial.write_timeout_ms must be > 0",
+        ),
+    ] {
+        let cfg = ConfigText::default()
+            .set("serial", line)
+            .write(dir.path(), "serial.toml");
+        let printed = assert_bad_input(
+            &servo(&["--config", path_str(&cfg), "--print-config"]),
+            &[key],
+        );
+        let run = assert_bad_input(&servo(&["--config", path_str(&cfg), "--fast"]), &[key]);
+        assert_eq!(printed, run, "one validation for both");
+    }
+}

@@ -390,19 +390,15 @@ impl Config {
         if self.serial.handshake_timeout_ms == 0 {
             return Err("serial.handshake_timeout_ms: must be greater than zero".into());
         }
-        if let Some(path) = &self.serial.path {
-            self.serial_settings(path)
-                .validate()
-                .map_err(|e| e.to_string())?;
-        }
-        self.control_settings().validate().map_err(|e| {
-            let field = match e.field {
-                "reply_timeout.base_us" => "reply_timeout_base_us",
-                "reply_timeout.per_degree_us" => "reply_timeout_per_degree_us",
-                other => other,
-            };
-            format!("control.{field}: {}", e.problem)
-        })?;
+        // The built-in rig's PTY is opened with these settings too: checked here for every
+        // backend, so that `--print-config` refuses what the run would refuse.
+        const BUILTIN_PTY: &str = "(the built-in rig's PTY)";
+        let port = self.serial.path.as_deref().unwrap_or(BUILTIN_PTY);
+        self.serial_settings(port)
+            .validate()
+            .map_err(|e| e.to_string())?;
+        // Perception first: it checks camera.width and camera.height by name, which the
+        // control settings only see as their image size (`image_size_px`, no key of this file).
         self.perception_settings().validate().map_err(|e| {
             // Perception names its fields by the core's struct (`hsv.h_min`, `roi.x1`);
             // this file spells them `hue`, `saturation`, `value`, `roi`.
@@ -422,6 +418,16 @@ impl Config {
                 ),
                 None => format!("markers.{field}: {}", e.problem),
             }
+        })?;
+        self.control_settings().validate().map_err(|e| {
+            let field = match e.field {
+                "reply_timeout.base_us" => "reply_timeout_base_us",
+                "reply_timeout.per_degree_us" => "reply_timeout_per_degree_us",
+                // Made of [camera] width and height (checked above; kept for a new rule).
+                "image_size_px" => return format!("camera.width, camera.height: {}", e.problem),
+                other => other,
+            };
+            format!("control.{field}: {}", e.problem)
         })?;
         self.sim.rig.validate().map_err(|e| match e {
             // The rig's own messages say "rig config: `key` …": here the key is under sim.rig.
