@@ -10,7 +10,9 @@ mod cli;
 use cli::*;
 use std::fs;
 use std::os::unix::fs::FileTypeExt;
+use std::os::unix::process::CommandExt;
 use std::path::Path;
+use std::process::{Command, Output};
 
 fn mkfifo(path: &Path) {
     nix::unistd::mkfifo(path, nix::sys::stat::Mode::S_IRWXU).expect("mkfifo");
@@ -233,4 +235,67 @@ fn print_config_refuses_the_serial_settings_the_run_refuses_with_the_same_line()
         let run = assert_bad_input(&servo(&["--config", path_str(&cfg), "--fast"]), &[key]);
         assert_eq!(printed, run, "one validation for both");
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 12: a transcript that cannot be written.
+
+#[test]
+fn a_transcript_that_cannot_be_written_at_start_is_refused_before_the_first_move() {
+    let out = servo(&["--fast", "--transcript", "/dev/full"]);
+    let err = stderr_of(&out);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(
+        err.contains("transcript /dev/full: cannot write:")
+            && err.contains("nothing was moved by the controller"),
+        "stderr: {err}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!stdout.contains("iteration"), "no move was made: {stdout}");
+}
+
+/// The transcript file may not grow past this many bytes (RLIMIT_FSIZE): the start-up lines
+/// fit, the run's moves do not.
+const FILE_SIZE_LIMIT: u64 = 120;
+
+#[test]
+fn a_transcript_that_fails_mid_run_stops_the_run_with_exit_1_and_the_latch_set() {
+    let dir = tempdir();
+    let latch = dir.path().join("latch");
+    let transcript = dir.path().join("transcript.txt");
+    let cfg = latch_config(dir.path(), &latch, "");
+    let mut cmd = Command::new(SERVO);
+    cmd.args(["--config", path_str(&cfg), "--fast", "--transcript"])
+        .arg(&transcript)
+        .env_remove("NOTIFY_SOCKET");
+    // SAFETY: between fork and exec only async-signal-safe calls are made (setrlimit and
+    // signal), on no state of this process.
+    unsafe {
+        cmd.pre_exec(|| {
+            let limit = nix::libc::rlimit {
+                rlim_cur: FILE_SIZE_LIMIT,
+                rlim_max: FILE_SIZE_LIMIT,
+            };
+            // A write past the limit then fails with EFBIG instead of killing the process.
+            nix::libc::signal(nix::libc::SIGXFSZ, nix::libc::SIG_IGN);
+            if nix::libc::setrlimit(nix::libc::RLIMIT_FSIZE, &limit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let out: Output = cmd.output().expect("run servo");
+    let err = stderr_of(&out);
+    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    assert!(
+        err.contains(&format!(
+            "transcript {}: cannot write: File too large",
+            transcript.display()
+        )) && err.contains("the output is incomplete"),
+        "stderr: {err}"
+    );
+    let written = fs::metadata(&transcript).expect("transcript").len();
+    assert!(written <= FILE_SIZE_LIMIT, "{written} bytes");
+    let held = fs::read_to_string(&latch).expect("the latch is kept");
+    assert!(held.starts_with("fault: reason transcript"), "{held}");
 }

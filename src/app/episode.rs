@@ -3,11 +3,14 @@
 //! Owns: what only the Linux program adds to `servo::runner` — pacing the built-in rig's
 //! frames to their timestamps, the capture-to-write latency clock ([`super::latency`]), one
 //! telemetry record per frame pushed to the logger's wait-free queue, the systemd watchdog
-//! ping, the stop request (SIGINT/SIGTERM), the allocation counter around the loop, and the
+//! ping, the stop request (SIGINT/SIGTERM, or an output the logger cannot write: the
+//! transcript is the run's evidence, so a run that cannot keep it stops moving), the
+//! allocation counter around the loop, and the
 //! hand-over of frames to the recorder and to the console publisher after the step's write.
 //! Never: allocates on the per-frame path (measured by the counting allocator: see
 //! `alloc_count`), sends anything itself (the runner writes what the controller released), or
 //! formats the failure text before the loop has ended.
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use heapless::spsc::Producer;
@@ -39,6 +42,8 @@ pub struct Summary {
     pub failure: Option<String>,
     /// Bad frames skipped, sequence gaps and frames dropped in them (the `loop:` line).
     pub camera: CameraCounts,
+    /// The loop asked the run to stop because the logger could not write an output.
+    pub stopped_for_output: bool,
 }
 
 pub struct LoopOptions {
@@ -58,6 +63,8 @@ pub struct Outlets<'a, 'q, 'c> {
     pub recorder: Option<(&'a mut LoopSide<'q>, &'a dyn Fn())>,
     /// `[console]`: the publisher's frame hand-over (the publisher is on the logger thread).
     pub console: Option<&'a mut console_feed::LoopSide<'c>>,
+    /// Set by the logger when an output (transcript, telemetry, stdout) cannot be written.
+    pub output_failed: &'a AtomicBool,
 }
 
 /// The firmware's edges inside the runner's frame sequence.
@@ -110,6 +117,7 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
         notifier,
         mut recorder,
         mut console,
+        output_failed,
     } = outlets;
     let mut edges = FirmwareEdges {
         pace_to_frame_time: options.pace_to_frame_time,
@@ -119,6 +127,7 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
         last_release: None,
     };
     let mut dropped: u64 = 0;
+    let mut stopped_for_output = false;
     let start = Instant::now();
 
     // The step prompt's stdin and stdout buffers exist before the count starts.
@@ -129,8 +138,13 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
     alloc_count::count_this_thread(true);
     let before = alloc_count::counted();
     loop {
-        let stop_asked = signals::stop_requested() && !runner.controller().stop_requested();
+        // A transcript (or telemetry) that cannot be written stops the run like SIGTERM: the
+        // move in flight ends (its ER is awaited), nothing new is sent.
+        let output_lost = output_failed.load(Ordering::Acquire);
+        let stop_asked =
+            (signals::stop_requested() || output_lost) && !runner.controller().stop_requested();
         if stop_asked {
+            stopped_for_output |= output_lost;
             runner.request_stop();
         }
         let (features, ended) = match runner.step_with(&mut edges) {
@@ -174,5 +188,6 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
         latency: edges.latency.summary(),
         failure: runner.failure().map(|f| f.to_string()),
         camera: runner.camera_counts(),
+        stopped_for_output,
     }
 }

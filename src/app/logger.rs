@@ -53,16 +53,58 @@ pub struct LoggerOptions {
 
 pub struct Sinks {
     iterations: bool,
-    json: Option<BufWriter<File>>,
-    transcript: Option<BufWriter<File>>,
+    json: Option<Sink>,
+    transcript: Option<Sink>,
     json_line: String,
     track_lines: TrackLines,
 }
 
-fn create(path: &Path, what: &str) -> Result<BufWriter<File>, String> {
-    File::create(path)
-        .map(BufWriter::new)
-        .map_err(|e| format!("{what} {}: cannot create: {e}", path.display()))
+/// An output file and what it is called in a message (`transcript`, `telemetry`).
+struct Sink {
+    what: &'static str,
+    path: PathBuf,
+    w: BufWriter<File>,
+}
+
+impl Sink {
+    fn create(path: &Path, what: &'static str) -> Result<Sink, String> {
+        File::create(path)
+            .map(|f| Sink {
+                what,
+                path: path.to_path_buf(),
+                w: BufWriter::new(f),
+            })
+            .map_err(|e| format!("{what} {}: cannot create: {e}", path.display()))
+    }
+
+    fn failed(&self, e: io::Error) -> OutputError {
+        OutputError {
+            what: self.what,
+            text: format!("{} {}: cannot write: {e}", self.what, self.path.display()),
+        }
+    }
+}
+
+/// An output the operator asked for could not be written (a full disk, a file size limit):
+/// what it is (`transcript`, `telemetry`, `stdout`: also the latch's reason word) and a line
+/// naming the file.
+#[derive(Debug)]
+pub struct OutputError {
+    pub what: &'static str,
+    pub text: String,
+}
+
+impl std::fmt::Display for OutputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+fn stdout_failed(e: io::Error) -> OutputError {
+    OutputError {
+        what: "stdout",
+        text: format!("stdout (the iteration lines): cannot write: {e}"),
+    }
 }
 
 impl Sinks {
@@ -74,12 +116,12 @@ impl Sinks {
             json: o
                 .json
                 .as_deref()
-                .map(|p| create(p, "telemetry"))
+                .map(|p| Sink::create(p, "telemetry"))
                 .transpose()?,
             transcript: o
                 .transcript
                 .as_deref()
-                .map(|p| create(p, "transcript"))
+                .map(|p| Sink::create(p, "transcript"))
                 .transpose()?,
             json_line: String::with_capacity(1024),
             track_lines: TrackLines::default(),
@@ -87,45 +129,46 @@ impl Sinks {
     }
 
     /// Bytes written at start-up (the handshake), before the loop.
-    pub fn transcript_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
+    pub fn transcript_bytes(&mut self, bytes: &[u8]) -> Result<(), OutputError> {
         if let Some(t) = &mut self.transcript {
-            write_transcript(t, bytes)?;
+            write_transcript(&mut t.w, bytes).map_err(|e| t.failed(e))?;
         }
         Ok(())
     }
 
-    fn write(&mut self, r: &Record) -> io::Result<()> {
+    fn write(&mut self, r: &Record) -> Result<(), OutputError> {
         let t = &r.telemetry;
         if let Some(j) = &mut self.json {
             self.json_line.clear();
             t.write_json(&mut self.json_line)
-                .map_err(|_| io::Error::other("telemetry record could not be formatted"))?;
-            j.write_all(self.json_line.as_bytes())?;
-            j.write_all(b"\n")?;
+                .map_err(|_| j.failed(io::Error::other("a record could not be formatted")))?;
+            j.w.write_all(self.json_line.as_bytes())
+                .and_then(|()| j.w.write_all(b"\n"))
+                .map_err(|e| j.failed(e))?;
         }
         if let Some(tr) = &mut self.transcript {
-            write_transcript(tr, r.batch())?;
+            write_transcript(&mut tr.w, r.batch()).map_err(|e| tr.failed(e))?;
         }
         // A move that was not written (held back by --dry-run or --step's `q`, or a failed
         // write) was not made: no iteration line for it.
         // Track mode's events first: a replan's first move is said after its reason.
         if self.iterations {
-            self.track_lines.write(t, &mut io::stdout().lock())?;
-        }
-        if self.iterations && t.sent_deg.is_some() && !r.batch().is_empty() {
-            println!("{}", IterationLine(t));
+            let mut out = io::stdout().lock();
+            self.track_lines.write(t, &mut out).map_err(stdout_failed)?;
+            if t.sent_deg.is_some() && !r.batch().is_empty() {
+                writeln!(out, "{}", IterationLine(t)).map_err(stdout_failed)?;
+            }
         }
         Ok(())
     }
 
-    fn flush(&mut self) -> io::Result<()> {
-        if let Some(j) = &mut self.json {
-            j.flush()?;
+    /// Everything buffered goes to its file now: an output that cannot be written shows here
+    /// (start-up calls it after the handshake, before the controller's first move).
+    pub fn flush(&mut self) -> Result<(), OutputError> {
+        for s in [&mut self.json, &mut self.transcript].into_iter().flatten() {
+            s.w.flush().map_err(|e| s.failed(e))?;
         }
-        if let Some(t) = &mut self.transcript {
-            t.flush()?;
-        }
-        io::stdout().flush()
+        io::stdout().flush().map_err(stdout_failed)
     }
 }
 
@@ -271,24 +314,31 @@ pub trait Observer {
     fn finish(&mut self);
 }
 
-/// The logger thread's body: drain until `done` is set and the queue is empty.
+/// The logger thread's body: drain until `done` is set and the queue is empty. An output
+/// that cannot be written sets `failed` (the loop stops the run on it: see `episode`) and
+/// ends the thread with the error.
 pub fn drain(
     mut sinks: Sinks,
     mut queue: Consumer<'_, Record, QUEUE_LEN>,
     done: &AtomicBool,
+    failed: &AtomicBool,
     mut observer: Option<&mut dyn Observer>,
-) -> io::Result<()> {
+) -> Result<(), OutputError> {
+    let fail = |e: OutputError| {
+        failed.store(true, Ordering::Release);
+        e
+    };
     loop {
         let mut wrote = false;
         while let Some(r) = queue.dequeue() {
-            sinks.write(&r)?;
+            sinks.write(&r).map_err(fail)?;
             if let Some(o) = observer.as_deref_mut() {
                 o.record(&r);
             }
             wrote = true;
         }
         if wrote {
-            sinks.flush()?;
+            sinks.flush().map_err(fail)?;
         }
         if let Some(o) = observer.as_deref_mut() {
             o.after_records();
@@ -297,7 +347,7 @@ pub fn drain(
             if let Some(o) = observer {
                 o.finish();
             }
-            return sinks.flush();
+            return sinks.flush().map_err(fail);
         }
         // Woken by the loop's unpark after each push; the timeout only bounds a lost wake-up.
         std::thread::park_timeout(Duration::from_millis(100));

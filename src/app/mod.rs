@@ -51,7 +51,11 @@ pub fn run(cli: Cli) -> ExitCode {
             }
         };
     }
-    let mut latch = cfg.safety.fault_latch.as_deref().map(servo::latch::Latch::new);
+    let mut latch = cfg
+        .safety
+        .fault_latch
+        .as_deref()
+        .map(servo::latch::Latch::new);
     if cli.clear_fault {
         return clear_fault(latch.as_ref());
     }
@@ -136,6 +140,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Box::default();
     let (mut producer, consumer) = queue.split();
     let done = AtomicBool::new(false);
+    let output_failed = AtomicBool::new(false);
     if let (Some(plan), Some(sink)) = (&record_plan, record_sink.as_mut()) {
         let head = recorder::header(&cfg, plan, cli.dry_run, cli.max_frames, &parts.seams);
         if let Err(e) = head.and_then(|h| sink.head(&h)) {
@@ -189,7 +194,7 @@ pub fn run(cli: Cli) -> ExitCode {
             camera: cfg.camera.limits(),
         },
     );
-    let summary = std::thread::scope(|s| {
+    let (summary, lost) = std::thread::scope(|s| {
         let rt = &cfg.realtime;
         let logger = s.spawn(|| {
             for w in realtime::background(rt) {
@@ -197,7 +202,7 @@ pub fn run(cli: Cli) -> ExitCode {
             }
             let observer = publisher.as_mut().map(|p| p as &mut dyn logger::Observer);
             match sinks {
-                Some(sinks) => logger::drain(sinks, consumer, &done, observer),
+                Some(sinks) => logger::drain(sinks, consumer, &done, &output_failed, observer),
                 None => Ok(()),
             }
         });
@@ -228,6 +233,7 @@ pub fn run(cli: Cli) -> ExitCode {
                 notifier: &mut notifier,
                 recorder: record_loop.as_mut().map(|l| (l, &wake_writer as &dyn Fn())),
                 console: console_loop.as_mut(),
+                output_failed: &output_failed,
             },
             &options,
         );
@@ -236,9 +242,13 @@ pub fn run(cli: Cli) -> ExitCode {
         notifier.stopping();
         done.store(true, Ordering::Release);
         wake();
-        if let Ok(Err(e)) = logger.join() {
-            eprintln!("servo: warning: telemetry writer failed: {e}");
-        }
+        let lost = match logger.join() {
+            Ok(r) => r.err(),
+            Err(_) => Some(logger::OutputError {
+                what: "logger",
+                text: "the logger thread panicked".into(),
+            }),
+        };
         record_done.store(true, Ordering::Release);
         wake_writer();
         if let (Some(w), Some(l)) = (writer, &record_loop) {
@@ -252,16 +262,31 @@ pub fn run(cli: Cli) -> ExitCode {
                 Err(_) => eprintln!("servo: warning: the recording's writer thread panicked"),
             }
         }
-        summary
+        (summary, lost)
     });
     drop(runner);
     drop(_rig);
     let fault = match summary.result.ending {
         Ending::Fault(reason) => Some(reason.as_str()),
-        _ => None,
+        // The output's word (`transcript`, …) is the latch's reason.
+        _ => lost.as_ref().map(|e| e.what),
     };
     finish_latch(latch.as_ref(), fault);
-    let code = report(&summary);
+    let mut code = report(&summary);
+    if let Some(e) = &lost {
+        // The transcript is the lab's evidence of every byte the arm was sent: a run that
+        // cannot keep it is not a clean run (exit 1, the latch keeps it), and was stopped by
+        // the loop as soon as it knew (the move in flight finished, nothing sent after it).
+        eprintln!(
+            "servo: {e}: the output is incomplete; {}",
+            if summary.stopped_for_output {
+                "the run was stopped (no command sent after the move in flight)"
+            } else {
+                "the run had ended before the failure was known"
+            }
+        );
+        code = ExitCode::from(EXIT_FAULT);
+    }
     // Every connection was closed by the publisher; the socket file goes now.
     drop(console_file);
     code

@@ -21,11 +21,11 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
-use servo::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
 use super::recorder::{TapCamera, TapLink};
 use servo::config::{CameraBackend, Config};
+use servo::latch::Latch;
 
 pub enum StartError {
     /// Bad config, missing device, busy port, camera that cannot do the format: exit 2.
@@ -145,6 +145,12 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
         latch.arm().map_err(cfg_err)?;
     }
     handshake(cfg, &mut parts, dry_run)?;
+    // The handshake's lines go to the transcript now: a file that cannot be written (a full
+    // disk) is found before the controller's first move, as a bad output file (exit 2).
+    if let Some(s) = &mut parts.sinks {
+        s.flush()
+            .map_err(|e| cfg_err(format!("{e} (nothing was moved by the controller)")))?;
+    }
     Ok(parts)
 }
 
@@ -351,7 +357,7 @@ fn start_move(cfg: &Config, parts: &mut Parts, cmd: Command) -> Result<(), Start
     if let Some(s) = &mut parts.sinks {
         s.transcript_bytes(&line)
             .and_then(|()| s.transcript_bytes(servo::runner::ER_LINE))
-            .map_err(|e| StartError::Runtime(format!("transcript: {e}")))?;
+            .map_err(|e| StartError::Config(e.to_string()))?;
     }
     let frame_timeout_us = cfg.camera.timeout_ms.saturating_mul(1000);
     match parts.seams.request(
@@ -380,7 +386,7 @@ fn send(parts: &mut Parts, c: &Command) -> Result<(), StartError> {
     }
     if let Some(s) = &mut parts.sinks {
         s.transcript_bytes(&line)
-            .map_err(|e| StartError::Runtime(format!("transcript: {e}")))?;
+            .map_err(|e| StartError::Config(e.to_string()))?;
     }
     Ok(())
 }
