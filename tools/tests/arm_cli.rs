@@ -241,6 +241,69 @@ fn jog_refuses_a_step_above_the_step_bound_or_a_speed_above_the_config_before_se
     assert!(received(&rig).is_empty(), "nothing sent");
 }
 
+#[test]
+fn probe_of_a_port_that_babbles_stops_reading_and_prints_a_capped_line() {
+    let (mut master, slave) = TTYPort::pair().expect("PTY pair");
+    for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+        nix::fcntl::fcntl(
+            fd,
+            nix::fcntl::FcntlArg::F_SETFD(nix::fcntl::FdFlag::FD_CLOEXEC),
+        )
+        .expect("FD_CLOEXEC");
+    }
+    let path = slave.name().expect("slave path");
+    let dir = tempfile::tempdir().expect("temp dir");
+    // A long handshake timeout: the probe must stop on the reply's length, not on time.
+    let cfg = dir.path().join("babble.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[camera]\nbackend = \"sim\"\nsocket = \"/nonexistent.sock\"\n[serial]\npath = \
+             {path:?}\nhandshake_timeout_ms = 60000\n"
+        ),
+    )
+    .expect("write config");
+    let child = Command::new(TOOLS)
+        .args(["arm", "probe", "--config", cfg.to_str().expect("utf-8")])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("servo-tools starts");
+    master
+        .set_timeout(Duration::from_secs(10))
+        .expect("timeout");
+    let mut got = [0u8; 3];
+    master.read_exact(&mut got).expect("the probe sends ER");
+    assert_eq!(&got, b"ER\r");
+    // The arm's side answers up to 1 MB without a line end: as much as the PTY takes.
+    nix::fcntl::fcntl(
+        master.as_raw_fd(),
+        nix::fcntl::FcntlArg::F_SETFL(nix::fcntl::OFlag::O_NONBLOCK),
+    )
+    .expect("O_NONBLOCK");
+    let chunk = [b'x'; 4096];
+    let mut sent = 0;
+    while sent < 1 << 20 {
+        match master.write(&chunk) {
+            Ok(n) => sent += n,
+            Err(_) => break,
+        }
+    }
+    assert!(sent > 1024, "the PTY took {sent} bytes");
+    let out = child.wait_with_output().expect("servo-tools runs");
+    let line = one_line_exit_2(
+        &out,
+        &[
+            "bytes without a line end, more than any reply (1024), so reading stopped",
+            &format!("\"{}\"…", "x".repeat(80)),
+            "more of",
+            "expected an error code",
+        ],
+    );
+    assert!(line.len() < 600, "{} characters", line.len());
+}
+
 /// The `servo` binary next to `servo-tools` (`cargo test` builds both).
 fn servo_binary() -> PathBuf {
     let servo = Path::new(TOOLS).with_file_name("servo");

@@ -124,14 +124,37 @@ pub struct RawReply {
 
 impl RawReply {
     pub fn shown(&self) -> String {
-        format!("\"{}\"", self.raw.escape_ascii())
+        shown(&self.raw)
+    }
+}
+
+/// No reply of the controller is this long (WH's is about 50 bytes): more bytes without a
+/// line end are not a reply, and reading stops (a babbling port would otherwise fill memory
+/// until the timeout, and the message with it).
+pub const MAX_REPLY_BYTES: usize = 1024;
+
+/// How many of a reply's bytes a message shows.
+pub const SHOWN_BYTES: usize = 80;
+
+/// `bytes` quoted and escaped, at most [`SHOWN_BYTES`] of them, saying how many were cut.
+pub fn shown(bytes: &[u8]) -> String {
+    let head = &bytes[..bytes.len().min(SHOWN_BYTES)];
+    let cut = bytes.len() - head.len();
+    if cut == 0 {
+        format!("\"{}\"", head.escape_ascii())
+    } else {
+        format!(
+            "\"{}\"… ({cut} more of {} bytes not shown)",
+            head.escape_ascii(),
+            bytes.len()
+        )
     }
 }
 
 /// Sends `command` (e.g. `b"ER\r"`) and reads bytes until a line end (CR, or CR LF, or a bare
 /// LF) or `timeout`. A leading LF (the tail of a previous CR LF) is kept in `raw` but is not
-/// part of the line. Nothing, or bytes without a line end, is an input failure naming what
-/// was received and `expected`.
+/// part of the line. Nothing, or bytes without a line end (within the timeout or within
+/// [`MAX_REPLY_BYTES`]), is an input failure naming what was received and `expected`.
 pub fn ask(
     link: &mut SerialLink,
     command: &[u8],
@@ -160,6 +183,16 @@ pub fn ask(
             let line = raw[body_start..end].to_vec();
             return Ok(RawReply { raw, line });
         }
+        if raw.len() > MAX_REPLY_BYTES {
+            return Err(Failure::input(format!(
+                "{name} on {}: received {} bytes without a line end, more than any reply \
+                 ({MAX_REPLY_BYTES}), so reading stopped: {}; expected {expected} ending in \
+                 CR (baud or parity wrong?)",
+                link.path(),
+                raw.len(),
+                shown(&raw)
+            )));
+        }
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() {
             let ms = timeout.as_millis();
@@ -171,10 +204,10 @@ pub fn ask(
                 )
             } else {
                 format!(
-                    "{name} on {}: received \"{}\" without a line end within {ms} ms; expected \
+                    "{name} on {}: received {} without a line end within {ms} ms; expected \
                      {expected} ending in CR (baud or parity wrong?)",
                     link.path(),
-                    raw.escape_ascii()
+                    shown(&raw)
                 )
             }));
         }
