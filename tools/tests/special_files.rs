@@ -55,15 +55,35 @@ fn long_arrays_in_the_rig_and_collect_configs_are_refused_naming_the_key() {
     let dir = tempfile::tempdir().expect("temp dir");
     let rig = dir.path().join("rig.toml");
     std::fs::write(&rig, "[scene.object]\ncentre = [390, 0, -126, 9]\n").expect("write");
-    refused(
-        &["rig", "--config", rig.to_str().expect("utf-8")],
-        &[
-            "rig.toml",
-            "line 2",
-            "centre",
-            "invalid length 4, expected an array of length 3",
-        ],
-    );
+    // A rig that took the config serves until stopped: its first stdout line says so.
+    let mut child = Command::new(TOOLS)
+        .args(["rig", "--config"])
+        .arg(&rig)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("servo-tools runs");
+    let mut first = String::new();
+    let stdout = child.stdout.take().expect("piped stdout");
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut first)
+        .expect("read stdout");
+    if !first.is_empty() {
+        let _ = child.kill();
+        let _ = child.wait();
+        panic!("the rig took the config and serves: {first}");
+    }
+    let out = child.wait_with_output().expect("servo-tools ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for n in [
+        "rig.toml",
+        "line 2",
+        "centre",
+        "invalid length 4, expected an array of length 3",
+    ] {
+        assert!(err.contains(n), "{n:?} not in {err}");
+    }
     let collect = dir.path().join("collect.toml");
     let out = dir.path().join("out.csv");
     for (text, key, found, len) in [
