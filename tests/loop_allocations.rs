@@ -320,3 +320,103 @@ fn publishing_to_the_console_makes_no_heap_allocation_on_the_loop() {
         }
     }
 }
+
+/// Issue 24: the camera's peer closes the socket between two frames, mid-run. The link's
+/// error names the socket path, and making it must not allocate on the loop (it cloned a
+/// `PathBuf`: `allocations=1`). The rig runs in-process; a proxy between it and the firmware
+/// forwards each frame request and its frame, and after [`CLOSE_AFTER`] frames closes both
+/// ends instead of forwarding the next request.
+#[test]
+fn the_camera_peer_closing_makes_no_heap_allocation_on_the_loop() {
+    use servo_hal::camera_link::{FrameHeader, HEADER_LEN, REQUEST_LEN};
+    use servo_hal::sim::config::{ClockMode, RigConfig};
+    use servo_hal::sim::rig::Rig;
+    use std::io::{Read, Write};
+    use std::os::unix::net::{UnixListener, UnixStream};
+
+    /// Frames forwarded before the close: past the start-up moves' frames, before the
+    /// thesis scenario converges (~115 frames).
+    const CLOSE_AFTER: usize = 60;
+    let rig = Rig::start(RigConfig {
+        clock: ClockMode::Lockstep,
+        ..RigConfig::default()
+    })
+    .expect("rig starts");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let sock = dir.path().join("camera-proxy.sock");
+    let listener = UnixListener::bind(&sock).expect("bind the proxy");
+    let upstream = rig.camera_path().to_path_buf();
+    let proxy = std::thread::spawn(move || -> usize {
+        let Ok((mut down, _)) = listener.accept() else {
+            return 0;
+        };
+        let mut up = UnixStream::connect(&upstream).expect("the rig's camera");
+        let mut served = 0;
+        let mut request = [0u8; REQUEST_LEN];
+        let mut head = [0u8; HEADER_LEN];
+        // The request is read before the close: the firmware is waiting for its answer.
+        while down.read_exact(&mut request).is_ok() && served < CLOSE_AFTER {
+            up.write_all(&request).expect("request to the rig");
+            up.read_exact(&mut head)
+                .expect("a frame header from the rig");
+            let h = FrameHeader::decode(&head, usize::MAX).expect("the rig's header");
+            let mut payload = vec![0u8; h.payload_len as usize];
+            up.read_exact(&mut payload).expect("the rig's frame");
+            if down.write_all(&head).is_err() || down.write_all(&payload).is_err() {
+                break;
+            }
+            served += 1;
+        }
+        served
+    });
+    let config = dir.path().join("proxied.toml");
+    fs::write(
+        &config,
+        format!(
+            "[camera]\nbackend = \"sim\"\nsocket = {:?}\n[serial]\npath = {:?}\n[sim]\npace = \"fast\"\n",
+            sock.display().to_string(),
+            rig.serial_path().display().to_string()
+        ),
+    )
+    .expect("write config");
+    let out = Command::new(SERVO)
+        .args(["--config", config.to_str().expect("utf-8 path")])
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .output()
+        .expect("spawn servo");
+    // If the firmware never connected, the proxy still waits in accept: a connection that
+    // closes at once ends it.
+    let _ = UnixStream::connect(&sock);
+    let served = proxy.join().expect("proxy thread");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(served, CLOSE_AFTER, "frames the proxy forwarded\n{stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a runtime fault\nstderr:\n{stderr}\nstdout tail:\n{}",
+        tail(&stdout)
+    );
+    let result = stdout
+        .lines()
+        .find(|l| l.starts_with("result: "))
+        .expect("result line");
+    assert!(
+        result.starts_with("result: failed reason=camera"),
+        "{result}"
+    );
+    assert!(
+        stderr.contains(&format!(
+            "camera socket {} closed by the rig",
+            sock.display()
+        )),
+        "the error names the socket:\n{stderr}"
+    );
+    let (n, allocations, _) = loop_line(&stderr);
+    assert!(n >= 10, "the loop ran {n} frames before the close");
+    assert_eq!(
+        allocations, 0,
+        "heap allocations on the loop thread when the camera's peer closed"
+    );
+}

@@ -23,7 +23,8 @@ use crate::link::{Frame, FrameSource, PixelFormat};
 use crate::serial::TxCounter;
 use std::io::{self, Read, Write};
 use std::os::unix::net::UnixStream;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use std::{
     format,
@@ -272,14 +273,15 @@ pub enum CameraLinkError {
     /// Could not connect to the rig's socket.
     Connect {
         /// The socket path.
-        path: PathBuf,
+        path: Arc<Path>,
         /// Why.
         source: io::Error,
     },
     /// The rig closed the connection between frames.
     Closed {
-        /// The socket path.
-        path: PathBuf,
+        /// The socket path (shared with the client: this error is made on the per-frame path,
+        /// when the rig goes away mid-run, and naming the path must not allocate there).
+        path: Arc<Path>,
     },
     /// No complete frame within the timeout (the next call resumes the same frame).
     Timeout {
@@ -380,7 +382,9 @@ enum Exchange {
 #[derive(Debug)]
 pub struct CameraLinkClient {
     stream: UnixStream,
-    path: PathBuf,
+    /// Shared, not owned: [`CameraLinkError::Closed`] names it by cloning this (no allocation
+    /// on the loop when the peer closes; the serial link does the same with its `Arc<str>`).
+    path: Arc<Path>,
     tx_counter: Option<TxCounter>,
     max_payload: usize,
     header_bytes: [u8; HEADER_LEN],
@@ -402,7 +406,7 @@ impl CameraLinkClient {
         path: impl AsRef<Path>,
         options: ClientOptions,
     ) -> Result<CameraLinkClient, CameraLinkError> {
-        let path = path.as_ref().to_path_buf();
+        let path: Arc<Path> = Arc::from(path.as_ref());
         let stream = UnixStream::connect(&path).map_err(|source| CameraLinkError::Connect {
             path: path.clone(),
             source,
@@ -604,6 +608,7 @@ impl FrameSource for CameraLinkClient {
 mod tests {
     use super::*;
     use std::os::unix::net::UnixListener;
+    use std::path::PathBuf;
     use std::thread;
 
     #[test]
