@@ -148,7 +148,7 @@ fn a_flipped_cut_foreign_or_newer_file_is_refused_naming_file_chunk_and_fault() 
     assert!(e.contains("truncated: no END chunk"), "{e}");
     let mut newer = good.clone();
     newer[8] = 9;
-    assert!(refuse(&newer).contains("format version 9: this build reads version 1 only"));
+    assert!(refuse(&newer).contains("format version 9: this build reads versions 1 and 2"));
     let e = refuse(b"{\"not\": \"a recording\"}");
     assert!(
         e.contains(&name) && e.contains("not a servo recording"),

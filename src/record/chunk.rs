@@ -1,8 +1,10 @@
 //! Chunk framing of a recording: kind, length, CRC-32, payload (see the module doc above).
 //!
-//! Owns: the chunk kinds and their payload bounds, writing one chunk, splitting a file's
-//! bytes into checked chunks, and [`RecordError`] (file, chunk, what is wrong).
-//! Never: trusts a length before comparing it with the kind's bound and the bytes left.
+//! Owns: the chunk kinds and their payload bounds, the file header's check, writing one
+//! chunk, splitting a file's bytes into checked chunks (version 2 numbered, version 1 as it
+//! was), and [`RecordError`] (file, chunk, what is wrong).
+//! Never: trusts a length before comparing it with the kind's bound and the bytes left, or a
+//! chunk's place in the file before its sequence number says it is there.
 
 use std::format;
 use std::prelude::rust_2021::*;
@@ -13,10 +15,16 @@ use std::path::{Path, PathBuf};
 
 use super::{MAGIC, VERSION};
 
+const _: () = assert!(VERSION == 2, "READS names the versions this build reads");
+
 /// Bytes before the first chunk: magic, version, reserved.
 pub const FILE_HEADER_LEN: usize = 12;
-/// Bytes of a chunk's framing: kind, length, CRC.
-pub const CHUNK_HEADER_LEN: usize = 12;
+/// Bytes of a chunk's framing: kind, length, sequence number, CRC.
+pub const CHUNK_HEADER_LEN: usize = 16;
+/// Bytes of a version-1 chunk's framing: kind, length, CRC (no sequence number).
+pub const CHUNK_HEADER_LEN_V1: usize = 12;
+/// The versions this build reads (it writes [`VERSION`]).
+pub const READS: [u16; 2] = [1, VERSION];
 
 /// What a chunk holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -102,8 +110,14 @@ pub fn file_header() -> [u8; FILE_HEADER_LEN] {
     h
 }
 
-/// Writes one chunk; returns the bytes written.
-pub fn write_chunk(out: &mut impl Write, kind: ChunkKind, payload: &[u8]) -> io::Result<u64> {
+/// Writes one chunk, numbered `seq` (0 for the `HEAD`, one more for each chunk after it);
+/// returns the bytes written.
+pub fn write_chunk(
+    out: &mut impl Write,
+    kind: ChunkKind,
+    seq: u32,
+    payload: &[u8],
+) -> io::Result<u64> {
     if payload.len() > kind.max_len() {
         return Err(io::Error::new(
             io::ErrorKind::InvalidInput,
@@ -114,15 +128,15 @@ pub fn write_chunk(out: &mut impl Write, kind: ChunkKind, payload: &[u8]) -> io:
             ),
         ));
     }
-    let tag = kind.tag();
-    let len = (payload.len() as u32).to_le_bytes();
+    let mut head = [0u8; CHUNK_HEADER_LEN];
+    head[..4].copy_from_slice(&kind.tag());
+    head[4..8].copy_from_slice(&(payload.len() as u32).to_le_bytes());
+    head[8..12].copy_from_slice(&seq.to_le_bytes());
     let mut crc = crc32fast::Hasher::new();
-    crc.update(&tag);
-    crc.update(&len);
+    crc.update(&head[..12]);
     crc.update(payload);
-    out.write_all(&tag)?;
-    out.write_all(&len)?;
-    out.write_all(&crc.finalize().to_le_bytes())?;
+    head[12..].copy_from_slice(&crc.finalize().to_le_bytes());
+    out.write_all(&head)?;
     out.write_all(payload)?;
     Ok((CHUNK_HEADER_LEN + payload.len()) as u64)
 }
@@ -135,7 +149,43 @@ pub struct Chunk<'a> {
     pub payload: &'a [u8],
 }
 
-/// Splits `bytes` (a whole file) into checked chunks, or names the first fault.
+/// The format version of a file's bytes (its header checked: magic, a version this build
+/// reads, the reserved field zero).
+pub fn file_version(path: &Path, bytes: &[u8]) -> Result<u16, RecordError> {
+    let err = |offset: u64, what: String| RecordError {
+        file: path.to_path_buf(),
+        chunk: None,
+        offset,
+        what,
+    };
+    if bytes.len() < FILE_HEADER_LEN || bytes[..8] != MAGIC {
+        return Err(err(
+            0,
+            "not a servo recording (it does not start with \"SERVOREC\")".into(),
+        ));
+    }
+    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+    if !READS.contains(&version) {
+        return Err(err(
+            8,
+            format!("format version {version}: this build reads versions 1 and {VERSION}"),
+        ));
+    }
+    let reserved = u16::from_le_bytes([bytes[10], bytes[11]]);
+    if reserved != 0 {
+        return Err(err(
+            10,
+            format!("the header's reserved field is {reserved:#06x}, it must be 0"),
+        ));
+    }
+    Ok(version)
+}
+
+/// Splits `bytes` (a whole file) into checked chunks, or names the first fault: the file
+/// header ([`file_version`]), then per chunk its length against the kind's bound and the
+/// bytes left, its CRC, its kind, and (version 2) its sequence number against its place in
+/// the file, so that a chunk cut out, repeated or moved is named even though its own CRC
+/// is good.
 pub fn chunks<'a>(path: &Path, bytes: &'a [u8]) -> Result<Vec<Chunk<'a>>, RecordError> {
     let err = |chunk, offset: usize, what: String| RecordError {
         file: path.to_path_buf(),
@@ -143,40 +193,34 @@ pub fn chunks<'a>(path: &Path, bytes: &'a [u8]) -> Result<Vec<Chunk<'a>>, Record
         offset: offset as u64,
         what,
     };
-    if bytes.len() < FILE_HEADER_LEN || bytes[..8] != MAGIC {
-        return Err(err(
-            None,
-            0,
-            "not a servo recording (it does not start with \"SERVOREC\")".into(),
-        ));
-    }
-    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
-    if version != VERSION {
-        return Err(err(
-            None,
-            8,
-            format!("format version {version}: this build reads version {VERSION} only"),
-        ));
-    }
+    let numbered = file_version(path, bytes)? >= 2;
+    let header_len = if numbered {
+        CHUNK_HEADER_LEN
+    } else {
+        CHUNK_HEADER_LEN_V1
+    };
     let mut out = Vec::new();
     let mut at = FILE_HEADER_LEN;
     while at < bytes.len() {
         let index = out.len();
         let left = bytes.len() - at;
-        if left < CHUNK_HEADER_LEN {
+        if left < header_len {
             return Err(err(
                 Some((index, None)),
                 at,
-                format!("truncated: {left} byte(s) where a chunk header needs {CHUNK_HEADER_LEN}"),
+                format!("truncated: {left} byte(s) where a chunk header needs {header_len}"),
             ));
         }
+        let word = |i: usize| {
+            let b = &bytes[at + i..at + i + 4];
+            u32::from_le_bytes([b[0], b[1], b[2], b[3]])
+        };
         let tag = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
-        let len = u32::from_le_bytes([bytes[at + 4], bytes[at + 5], bytes[at + 6], bytes[at + 7]]);
-        let crc =
-            u32::from_le_bytes([bytes[at + 8], bytes[at + 9], bytes[at + 10], bytes[at + 11]]);
+        let len = word(4) as usize;
+        let seq = numbered.then(|| word(8));
+        let crc = word(header_len - 4);
         let kind = ChunkKind::from_tag(tag);
-        let len = len as usize;
-        let body = at + CHUNK_HEADER_LEN;
+        let body = at + header_len;
         let fits = kind.is_some_and(|k| len <= k.max_len());
         if fits && bytes.len() - body < len {
             return Err(err(
@@ -188,15 +232,15 @@ pub fn chunks<'a>(path: &Path, bytes: &'a [u8]) -> Result<Vec<Chunk<'a>>, Record
                 ),
             ));
         }
-        // The CRC covers kind and length too: a flipped byte there is a checksum error, not
-        // a confusing kind or length.
+        // The CRC covers kind, length and sequence number too: a flipped byte there is a
+        // checksum error, not a confusing kind, length or place.
         let end = if fits {
             body + len
         } else {
             bytes.len().min(body + len)
         };
         let mut h = crc32fast::Hasher::new();
-        h.update(&bytes[at..at + 8]);
+        h.update(&bytes[at..body - 4]);
         h.update(&bytes[body..end]);
         if h.finalize() != crc {
             return Err(err(
@@ -222,6 +266,20 @@ pub fn chunks<'a>(path: &Path, bytes: &'a [u8]) -> Result<Vec<Chunk<'a>>, Record
                     kind.max_len()
                 ),
             ));
+        }
+        if let Some(seq) = seq.filter(|&s| u64::from(s) != index as u64) {
+            let what = if u64::from(seq) > index as u64 {
+                format!(
+                    "sequence number {seq} where {index} was expected: chunks are missing \
+                     before it, or out of order"
+                )
+            } else {
+                format!(
+                    "sequence number {seq} where {index} was expected: chunk {seq} was \
+                     already read (a repeated or reordered chunk)"
+                )
+            };
+            return Err(err(Some((index, Some(kind))), at, what));
         }
         out.push(Chunk {
             index,

@@ -11,12 +11,13 @@
 //! Never: used by the core; allocates a length read from a file before bounding it; panics
 //! on any input.
 //!
-//! # Format (version 1)
+//! # Format (version 2)
 //! A recording is a directory holding one file, [`FILE_NAME`] (`run.srec`):
 //! ```text
-//! file   = "SERVOREC" (8 bytes)  version: u16 LE (= 1)  reserved: u16 (= 0)  chunk*
-//! chunk  = kind: 4 ASCII bytes   len: u32 LE (payload bytes)  crc: u32 LE  payload
-//!          crc = CRC-32 (IEEE) of kind ‖ len ‖ payload; len ≤ the kind's bound
+//! file   = "SERVOREC" (8 bytes)  version: u16 LE (= 2)  reserved: u16 (= 0)  chunk*
+//! chunk  = kind: 4 ASCII bytes  len: u32 LE (payload bytes)  seq: u32 LE  crc: u32 LE  payload
+//!          seq = the chunk's place in the file (HEAD = 0, then 1, 2, …)
+//!          crc = CRC-32 (IEEE) of kind ‖ len ‖ seq ‖ payload; len ≤ the kind's bound
 //! ```
 //! Chunks, in order: one `HEAD` (JSON [`Header`]: firmware version, the model's SHA-256, the
 //! effective config as `servo --print-config` prints it, whether frames are recorded, the
@@ -24,17 +25,26 @@
 //! see [`step`]) and, when frames are recorded and the loop could take the frame, one `FRAM`
 //! (the step's index, seq, t_us, width, height, codec = 1 (LZ4 block), raw length, the
 //! compressed YUYV bytes), and last one `END ` (JSON [`End`]: counts, whether the recording
-//! is complete, the result line). A missing `END ` (the firmware killed), a cut chunk, a bad
-//! CRC, an unknown kind or version, a `STEP` out of order: the reader refuses the file,
-//! naming it, the chunk (index, kind, byte offset) and what is wrong.
+//! is complete, the result line). The reader refuses, naming the file, the chunk (index,
+//! kind, byte offset) and what is wrong: a missing `END ` (the firmware killed), a cut chunk,
+//! a bad CRC, an unknown kind or version, a reserved field not zero, a chunk whose sequence
+//! number is not its place (a chunk cut out, repeated or moved: each has its own good CRC),
+//! a `STEP` out of order, counts in `END ` that are not what the file holds, a frame that
+//! does not inflate to its size or does not match its step's pull.
 //! Incomplete recordings (the loop could not hand a step to the writer, or the size cap was
 //! reached) say so in `END `; the steps up to the first one missing replay exactly. A frame
 //! the loop could not take is replayed from its features.
+//!
+//! Version 1 (before issue 24) had no `seq` (chunk = kind len crc payload, crc of kind ‖ len
+//! ‖ payload); it is still read, with every check but the sequence numbers: the counts of
+//! `END ` and the steps' order still catch a `STEP` cut out, repeated or moved, and a `FRAM`
+//! cut out or repeated (two `FRAM` chunks swapped are the same recording there).
 
 use std::format;
 use std::prelude::rust_2021::*;
 
 pub mod chunk;
+mod consistency;
 pub mod replay;
 pub mod step;
 pub mod tape;
@@ -42,7 +52,7 @@ pub mod tape;
 mod reader;
 
 pub use chunk::{ChunkKind, RecordError};
-pub use reader::{read_dir, read_file, Recording};
+pub use reader::{read_bytes, read_dir, read_file, Recording};
 pub use step::{
     FrameMark, PerceptionOutcome, Pull, ReadOutcome, ReleaseMark, StepRecord, WriteOutcome,
 };
@@ -55,7 +65,7 @@ pub const FILE_NAME: &str = "run.srec";
 /// The first bytes of a recording.
 pub const MAGIC: [u8; 8] = *b"SERVOREC";
 /// The format version this build writes and reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Codec number of an LZ4 block (lz4_flex's block format) in a `FRAM` chunk.
 pub const CODEC_LZ4: u8 = 1;
 

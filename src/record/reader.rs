@@ -1,10 +1,12 @@
 //! Reading a recording back: every chunk checked, every field bounded.
 //!
 //! Owns: [`Recording`] (header, steps in order, the frames by step, the end record) and
-//! [`read_dir`] / [`read_file`]. Frames stay compressed until asked for
-//! ([`RecordedFrame::decompress_into`]): a long recording is not inflated at once.
+//! [`read_dir`] / [`read_file`] / [`read_bytes`]. Every frame is inflated once to check it,
+//! into one buffer; frames stay compressed until asked for
+//! ([`RecordedFrame::decompress_into`]): a long recording is not held inflated.
 //! Never: allocates a length from the file before bounding it; accepts a recording without
-//! its `HEAD` first and its `END ` last.
+//! its `HEAD` first and its `END ` last, or one whose chunks do not add up (see
+//! [`super::consistency`]).
 
 use std::format;
 use std::prelude::rust_2021::*;
@@ -13,7 +15,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::chunk::{chunks, Chunk, ChunkKind, RecordError};
-use super::step::{Bytes, FrameMark, StepRecord};
+use super::consistency;
+use super::step::{Bytes, StepRecord};
 use super::{End, Header, CODEC_LZ4, FILE_NAME};
 use crate::perception::{MAX_HEIGHT, MAX_WIDTH};
 
@@ -80,7 +83,13 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
         offset: 0,
         what: format!("cannot read: {e}"),
     })?;
-    let list = chunks(file, &bytes)?;
+    read_bytes(file, &bytes)
+}
+
+/// Reads a recording from its bytes (`file` names it in errors): every chunk checked, then
+/// the chunks against each other and against the counts of `END `.
+pub fn read_bytes(file: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
+    let list = chunks(file, bytes)?;
     let err = |c: &Chunk<'_>, what: String| RecordError {
         file: file.to_path_buf(),
         chunk: Some((c.index, Some(c.kind))),
@@ -103,6 +112,8 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut frames = HashMap::new();
     let mut end: Option<End> = None;
+    // One buffer to inflate every frame into (a frame that does not inflate is a bad file).
+    let mut inflated = Vec::new();
     for c in &list[1..] {
         if end.is_some() {
             return Err(err(c, "a chunk after END".into()));
@@ -124,7 +135,14 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
                 steps.push(s);
             }
             ChunkKind::Frame => {
+                if !header.frames {
+                    return Err(err(
+                        c,
+                        "a frame, and HEAD says frames are not recorded".into(),
+                    ));
+                }
                 let (step, frame) = decode_frame(c).map_err(|e| err(c, e))?;
+                frame.decompress_into(file, &mut inflated)?;
                 if frames.insert(step, frame).is_some() {
                     return Err(err(c, format!("a second frame for step {step}")));
                 }
@@ -146,32 +164,18 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
                 .into(),
         });
     };
-    for s in &steps {
-        let has = frames.contains_key(&s.index);
-        // Under the size cap a step can be written and its frame not: replayed from features.
-        let cut = end.truncated && !has;
-        if has != (s.frame == FrameMark::Recorded) && !cut {
-            return Err(RecordError {
-                file: file.to_path_buf(),
-                chunk: None,
-                offset: 0,
-                what: format!(
-                    "step {} says its frame is {}, the file {} one",
-                    s.index,
-                    if has { "not recorded" } else { "recorded" },
-                    if has { "has" } else { "has no" }
-                ),
-            });
-        }
-    }
-    Ok(Recording {
+    let rec = Recording {
         file: file.to_path_buf(),
         header,
         steps,
         frames,
         end,
         bytes: bytes.len() as u64,
-    })
+    };
+    // The END chunk is the last: its place names it in what does not add up.
+    let last = &list[list.len() - 1];
+    consistency::check(&rec).map_err(|what| err(last, what))?;
+    Ok(rec)
 }
 
 fn decode_frame(c: &Chunk<'_>) -> Result<(u64, RecordedFrame), String> {

@@ -114,6 +114,9 @@ pub fn replay<A: ApproachPolicy>(
         };
         tape.borrow_mut().end();
         steps = at + 1;
+        if let Some(bad) = tape.borrow_mut().bad_recording.take() {
+            return Err(bad);
+        }
         if tape.borrow().divergence.is_some() {
             break;
         }

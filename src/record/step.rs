@@ -14,7 +14,8 @@
 //! write u8: 0 none | 1 ok | 2 error; if not 0: len u16 ≤ 128, bytes
 //! frame u8: 0 not recorded | 1 in a FRAM chunk | 2 missed (no free buffer)
 //! ```
-//! Never: decodes a length beyond its bound, or accepts trailing bytes.
+//! Never: decodes a length beyond its bound, or accepts trailing bytes or a field the writer
+//! would have written otherwise (what decodes encodes to the same bytes).
 
 use std::format;
 use std::prelude::rust_2021::*;
@@ -263,6 +264,12 @@ impl StepRecord {
                 let small =
                     |v: u32| u16::try_from(v).map_err(|_| format!("refusal value {v} > 65535"));
                 PerceptionOutcome::Refused(match kind {
+                    // The writer puts 0, 0 there: anything else is not a record it wrote.
+                    0 if (a, b) != (0, 0) => {
+                        return Err(format!(
+                            "format refusal with values {a}, {b} (expected 0, 0)"
+                        ))
+                    }
                     0 => FrameError::Format {
                         got: PixelFormat::Yuyv,
                     },

@@ -70,6 +70,9 @@ pub struct Tape {
     pub divergence: Option<Divergence>,
     /// Frames whose perception differed from the recorded features (frames replay only).
     pub perception_differs: u64,
+    /// A recorded frame that does not inflate: the recording is bad, not the replay
+    /// different (the reader inflates every frame once, so this is its second line).
+    pub bad_recording: Option<String>,
 }
 
 pub type SharedTape = Rc<RefCell<Tape>>;
@@ -87,6 +90,7 @@ impl Tape {
             use_frames,
             divergence: None,
             perception_differs: 0,
+            bad_recording: None,
         }))
     }
 
@@ -197,9 +201,13 @@ impl FrameSource for TapeCamera {
             } => {
                 self.buf.clear();
                 if t.use_frames {
-                    if let Some(f) = t.rec.frames.get(&s.index) {
-                        f.decompress_into(&t.rec.file, &mut self.buf)
-                            .map_err(|e| TapeCameraError::Corrupt(e.to_string()))?;
+                    let rec = t.rec.clone();
+                    if let Some(f) = rec.frames.get(&s.index) {
+                        if let Err(e) = f.decompress_into(&rec.file, &mut self.buf) {
+                            let e = e.to_string();
+                            t.bad_recording.get_or_insert_with(|| e.clone());
+                            return Err(TapeCameraError::Corrupt(e));
+                        }
                     }
                 }
                 Ok(Frame {

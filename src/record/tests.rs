@@ -72,7 +72,7 @@ fn a_flipped_byte_anywhere_in_a_chunk_is_named() {
     let mut file = file_header().to_vec();
     let mut payload = Vec::new();
     sample().encode(&mut payload);
-    write_chunk(&mut file, ChunkKind::Step, &payload).unwrap();
+    write_chunk(&mut file, ChunkKind::Step, 0, &payload).unwrap();
     let path = std::path::Path::new("x/run.srec");
     assert_eq!(chunks(path, &file).unwrap().len(), 1);
     for at in 12..file.len() {
@@ -94,13 +94,13 @@ fn a_flipped_byte_anywhere_in_a_chunk_is_named() {
             .contains("chunk 0 (STEP) at byte 12: truncated"),
         "{e}"
     );
-    let mut v2 = file.clone();
-    v2[8] = 2;
-    assert!(chunks(path, &v2)
+    let mut v3 = file.clone();
+    v3[8] = 3;
+    assert!(chunks(path, &v3)
         .err()
         .unwrap()
         .to_string()
-        .contains("format version 2"));
+        .contains("format version 3: this build reads versions 1 and 2"));
     let e = chunks(path, b"PNG\x89 not a recording").err().unwrap();
     assert!(e.to_string().contains("not a servo recording"), "{e}");
 }

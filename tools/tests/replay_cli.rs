@@ -1,8 +1,13 @@
 //! `servo-tools replay DIR` on the kept recordings: exit 0 when identical, 1 at a divergence
 //! (first step named, expected vs produced), 2 for a bad file (named with its chunk) or a
 //! recording made with another model (its hash named; `--model` replays it); the what-if
-//! prints the side-by-side and says the frames are the recorded ones.
+//! prints the side-by-side and says the frames are the recorded ones. A damaged file is 2
+//! also when each chunk's CRC is good (chunks cut out, a reserved field set, a frame that does
+//! not inflate).
 #![forbid(unsafe_code)]
+
+#[path = "../../tests/fuzz/checks/recording_pieces.rs"]
+mod pieces;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -38,7 +43,7 @@ fn rewritten(name: &str, edit: impl Fn(ChunkKind, &[u8]) -> Vec<u8>) -> tempfile
     let bytes = std::fs::read(&src).unwrap();
     let mut out = file_header().to_vec();
     for c in chunks(&src, &bytes).unwrap() {
-        write_chunk(&mut out, c.kind, &edit(c.kind, c.payload)).unwrap();
+        write_chunk(&mut out, c.kind, c.index as u32, &edit(c.kind, c.payload)).unwrap();
     }
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join(FILE_NAME), out).unwrap();
@@ -167,4 +172,81 @@ fn a_what_if_shows_both_runs_and_says_the_frames_are_the_recorded_ones() {
     let rows = out.lines().filter(|l| l.contains(" | approach ")).count();
     assert!(rows >= 5, "{out}");
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+/// A copy of the kept recording `name` (a directory under tests/fixtures/recordings), its
+/// pieces edited by `edit`.
+fn damaged(name: &str, edit: impl FnOnce(&mut pieces::Pieces)) -> tempfile::TempDir {
+    let bytes = std::fs::read(fixture(name).join(FILE_NAME)).unwrap();
+    let mut p = pieces::Pieces::parse(&bytes);
+    edit(&mut p);
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(FILE_NAME), p.bytes()).unwrap();
+    dir
+}
+
+/// Replays `dir`; asserts exit 2, nothing replayed, and stderr naming the file and `want`.
+fn refused(dir: &Path, want: &[&str]) {
+    let (code, out, err) = replay(dir, &[]);
+    let file = dir.join(FILE_NAME).display().to_string();
+    assert_eq!(code, Some(2), "{want:?}: stdout:\n{out}\nstderr:\n{err}");
+    assert!(!out.contains("identical bytes"), "{out}");
+    assert!(
+        err.starts_with(&format!("servo-tools replay: recording {file}: ")),
+        "{err}"
+    );
+    assert!(want.iter().any(|w| err.contains(w)), "{want:?}: {err}");
+}
+
+#[test]
+fn a_recording_with_its_steps_cut_out_exits_2_not_0_with_0_steps() {
+    // The file: every STEP cut out, each chunk left has its own good CRC; END says
+    // 115 steps. Version 2 names the first chunk out of place; version 1 the counts.
+    for name in ["version1/converge", "converge"] {
+        let dir = damaged(name, |p| p.chunks.retain(|c| &c.tag != b"STEP"));
+        refused(
+            dir.path(),
+            &[
+                "chunk 1 (END) at byte",
+                "END says 115 step(s) were written, the file holds 0 STEP chunk(s)",
+            ],
+        );
+        let dir = damaged(name, |p| {
+            p.chunks.remove(5);
+        });
+        refused(
+            dir.path(),
+            &[
+                "sequence number 6 where 5 was expected",
+                "END says 115 step(s) were written, the file holds 114",
+            ],
+        );
+    }
+}
+
+#[test]
+fn a_header_whose_reserved_field_is_not_zero_exits_2() {
+    for name in ["version1/converge", "converge"] {
+        let dir = damaged(name, |p| p.header[11] = 0x80);
+        refused(
+            dir.path(),
+            &["at byte 10: the header's reserved field is 0x8000, it must be 0"],
+        );
+    }
+}
+
+#[test]
+fn a_frame_of_lz4_garbage_with_a_good_crc_exits_2_not_1() {
+    for name in ["version1/frames_small", "frames_small"] {
+        let dir = damaged(name, |p| {
+            let f = p.find(b"FRAM", 0).unwrap();
+            // The frame's fields kept (step … raw length: 29 bytes), its LZ4 bytes garbage.
+            let mut payload = p.payload(f)[..29].to_vec();
+            payload.extend((0..3000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8));
+            p.set_payload(f, &payload);
+        });
+        refused(dir.path(), &["(FRAM) at byte"]);
+        let (_, _, err) = replay(dir.path(), &[]);
+        assert!(err.contains("the frame does not inflate"), "{err}");
+    }
 }

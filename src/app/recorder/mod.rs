@@ -19,7 +19,7 @@ use std::time::Duration;
 
 use heapless::spsc::{Consumer, Producer, Queue};
 use servo::record::{
-    chunk::{file_header, write_chunk, ChunkKind},
+    chunk::{file_header, write_chunk, ChunkKind, CHUNK_HEADER_LEN},
     End, FrameMark, Header, PerceptionOutcome, Pull, ReadOutcome, ReleaseMark, StepRecord,
     WriteOutcome, CODEC_LZ4,
 };
@@ -230,6 +230,8 @@ pub struct Sink {
     steps_written: u64,
     frames_written: u64,
     truncated: bool,
+    /// The next chunk's sequence number (the `HEAD` is 0).
+    seq: u32,
 }
 
 /// Room kept for the `END ` chunk under the size cap.
@@ -252,6 +254,7 @@ impl Sink {
             steps_written: 0,
             frames_written: 0,
             truncated: false,
+            seq: 0,
         })
     }
 
@@ -261,7 +264,8 @@ impl Sink {
         let named = |e: io::Error| format!("record: {}: {e}", self.path.display());
         let head = serde_json::to_vec(header).map_err(|e| format!("record: header: {e}"))?;
         self.out.write_all(&file_header()).map_err(named)?;
-        self.bytes = 12 + write_chunk(&mut self.out, ChunkKind::Head, &head).map_err(named)?;
+        self.bytes = 12 + write_chunk(&mut self.out, ChunkKind::Head, 0, &head).map_err(named)?;
+        self.seq = 1;
         Ok(())
     }
 
@@ -273,12 +277,14 @@ impl Sink {
         if self.truncated {
             return Ok(false);
         }
-        let len = 12 + payload.len() as u64;
-        if self.bytes + len + END_RESERVE > self.max_bytes {
+        let len = (CHUNK_HEADER_LEN + payload.len()) as u64;
+        // The last sequence number is the END's: running out of numbers is the cap too.
+        if self.bytes + len + END_RESERVE > self.max_bytes || self.seq == u32::MAX {
             self.truncated = true;
             return Ok(false);
         }
-        self.bytes += write_chunk(&mut self.out, kind, payload)?;
+        self.bytes += write_chunk(&mut self.out, kind, self.seq, payload)?;
+        self.seq += 1;
         Ok(true)
     }
 
@@ -286,7 +292,8 @@ impl Sink {
     pub fn finish(mut self, end: &End) -> Result<u64, String> {
         let named = |e: io::Error| format!("record: {}: {e}", self.path.display());
         let payload = serde_json::to_vec(end).map_err(|e| format!("record: end: {e}"))?;
-        self.bytes += write_chunk(&mut self.out, ChunkKind::End, &payload).map_err(named)?;
+        self.bytes +=
+            write_chunk(&mut self.out, ChunkKind::End, self.seq, &payload).map_err(named)?;
         self.out.flush().map_err(named)?;
         self.out.get_ref().sync_all().map_err(named)?;
         Ok(self.bytes)
