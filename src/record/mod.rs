@@ -30,7 +30,8 @@
 //! a bad CRC, an unknown kind or version, a reserved field not zero, a chunk whose sequence
 //! number is not its place (a chunk cut out, repeated or moved: each has its own good CRC),
 //! a `STEP` out of order, counts in `END ` that are not what the file holds, a frame that
-//! does not inflate to its size or does not match its step's pull.
+//! does not inflate to its size or does not match its step's pull, a file that is not a
+//! regular file.
 //! Incomplete recordings (the loop could not hand a step to the writer, or the size cap was
 //! reached) say so in `END `; the steps up to the first one missing replay exactly. A frame
 //! the loop could not take is replayed from its features.
@@ -45,6 +46,7 @@ use std::prelude::rust_2021::*;
 
 pub mod chunk;
 mod consistency;
+mod file;
 pub mod replay;
 pub mod step;
 pub mod tape;
@@ -52,7 +54,8 @@ pub mod tape;
 mod reader;
 
 pub use chunk::{ChunkKind, RecordError};
-pub use reader::{read_bytes, read_dir, read_file, Recording};
+pub use file::read_regular;
+pub use reader::{read_bytes, read_dir, read_file, Recording, MAX_FILE_BYTES};
 pub use step::{
     FrameMark, PerceptionOutcome, Pull, ReadOutcome, ReleaseMark, StepRecord, WriteOutcome,
 };

@@ -14,8 +14,11 @@ use std::prelude::rust_2021::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use super::chunk::{chunks, Chunk, ChunkKind, RecordError};
+use std::io::Read;
+
+use super::chunk::{chunks, file_version, Chunk, ChunkKind, RecordError, FILE_HEADER_LEN};
 use super::consistency;
+use super::file::{open_regular, read_rest};
 use super::step::{Bytes, StepRecord};
 use super::{End, Header, CODEC_LZ4, FILE_NAME};
 use crate::perception::{MAX_HEIGHT, MAX_WIDTH};
@@ -70,19 +73,39 @@ pub struct Recording {
     pub bytes: u64,
 }
 
+/// The largest recording read: the largest the firmware writes (`record.max_mb` ≤ 1,000,000,
+/// MB = 10^6 bytes). A regular file whose first bytes are a recording's header is read whole:
+/// the memory it takes is its size, as a valid recording of that size needs.
+pub const MAX_FILE_BYTES: u64 = 1_000_000 * 1_000_000;
+
 /// Reads `DIR/run.srec`.
 pub fn read_dir(dir: &Path) -> Result<Recording, RecordError> {
     read_file(&dir.join(FILE_NAME))
 }
 
-/// Reads one recording file.
+/// Reads one recording file: a regular file (a FIFO, a device or a link to one is refused
+/// without waiting or reading), its header checked before the rest is read.
 pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
-    let bytes = std::fs::read(file).map_err(|e| RecordError {
+    let err = |what: String| RecordError {
         file: file.to_path_buf(),
         chunk: None,
         offset: 0,
-        what: format!("cannot read: {e}"),
-    })?;
+        what,
+    };
+    let (mut f, len) = open_regular(file).map_err(&err)?;
+    if len > MAX_FILE_BYTES {
+        return Err(err(format!(
+            "{len} bytes, more than a recording can have ({MAX_FILE_BYTES})"
+        )));
+    }
+    // The header first: a large file that is not a recording is refused after 12 bytes.
+    let mut bytes = Vec::with_capacity(FILE_HEADER_LEN);
+    f.by_ref()
+        .take(FILE_HEADER_LEN as u64)
+        .read_to_end(&mut bytes)
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    file_version(file, &bytes)?;
+    read_rest(&mut f, len, &mut bytes).map_err(&err)?;
     read_bytes(file, &bytes)
 }
 

@@ -3,12 +3,14 @@
 //! recording made with another model (its hash named; `--model` replays it); the what-if
 //! prints the side-by-side and says the frames are the recorded ones. A damaged file is 2
 //! also when each chunk's CRC is good (chunks cut out, a reserved field set, a frame that does
-//! not inflate).
+//! not inflate), and so is a `run.srec` that is not a regular file (a link to `/dev/zero`, a
+//! FIFO), at once.
 #![forbid(unsafe_code)]
 
 #[path = "../../tests/fuzz/checks/recording_pieces.rs"]
 mod pieces;
 
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -249,4 +251,77 @@ fn a_frame_of_lz4_garbage_with_a_good_crc_exits_2_not_1() {
         let (_, _, err) = replay(dir.path(), &[]);
         assert!(err.contains("the frame does not inflate"), "{err}");
     }
+}
+
+#[test]
+fn a_run_srec_linked_to_dev_zero_exits_2_naming_it_without_reading_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join(FILE_NAME)).unwrap();
+    // Under a 1 GB address-space limit: reading /dev/zero to its end (what the reader did)
+    // dies of it instead of running until the machine's memory is gone.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1000000 && exec \"$0\" replay \"$1\"")
+        .arg(TOOLS)
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let file = dir.path().join(FILE_NAME).display().to_string();
+    assert!(
+        err.contains(&format!("recording {file}: "))
+            && err.contains("a character device, not a regular file"),
+        "{err}"
+    );
+    // `--model` is read the same way.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1000000 && exec \"$0\" replay \"$1\" --model /dev/zero")
+        .arg(TOOLS)
+        .arg(fixture("converge"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--model /dev/zero: a character device, not a regular file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_run_srec_that_is_a_fifo_exits_2_without_waiting_for_a_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join(FILE_NAME);
+    nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).unwrap();
+    let child = Command::new(TOOLS)
+        .arg("replay")
+        .arg(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A writer that closes at once: a reader that waited for one (what the replay did)
+    // goes on and reads an empty file. Its open waits for a reader; the one the replay
+    // made may have come and gone, so a reader of our own lets it go after the replay ended.
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || drop(std::fs::OpenOptions::new().write(true).open(&fifo)))
+    };
+    let out = child.wait_with_output().unwrap();
+    let release = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(nix::libc::O_NONBLOCK)
+        .open(&fifo)
+        .unwrap();
+    writer.join().unwrap();
+    drop(release);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("recording {}: ", fifo.display()))
+            && err.contains("a FIFO, not a regular file"),
+        "{err}"
+    );
 }

@@ -4,15 +4,23 @@
 //! MlpWeights { … };` block's numbers in field order, and `DEFAULT`'s names for the plane,
 //! image-plane and approach nets; the `GoalFit` block (`goal: Some(NAME)`) or `goal: None`. The hidden sizes must be the compiled-in ones (the core's
 //! nets are sized at compile time); the error says so.
-//! Never: evaluates Rust: anything but that shape is refused with the line that broke it.
+//! Never: evaluates Rust: anything but that shape is refused with the line that broke it; reads
+//! a path that is not a regular file, or more than 16 MiB.
 use std::collections::HashMap;
 use std::path::Path;
 
 use servo_models::{GoalFit, MlpWeights, ServoModel, APPROACH_HIDDEN, GOAL_TERMS, PLANE_HIDDEN};
 
+/// Most bytes of a model file: the compiled-in model's source is ~10 kB (its nets' sizes are
+/// fixed at compile time), so anything near this is not one.
+const MAX_MODEL_BYTES: u64 = 16 << 20;
+
 pub fn load(path: &Path) -> Result<ServoModel, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("--model {}: cannot read: {e}", path.display()))?;
+    // A regular file only, size-capped: `--model /dev/zero` or a FIFO is refused at once.
+    let bytes = servo::record::read_regular(path, MAX_MODEL_BYTES)
+        .map_err(|e| format!("--model {}: {e}", path.display()))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|e| format!("--model {}: not UTF-8 text: {e}", path.display()))?;
     parse(&text).map_err(|e| format!("--model {}: {e}", path.display()))
 }
 
