@@ -18,7 +18,7 @@ seconds="${FUZZ_SECONDS:-30}"
 if [ "$#" -gt 0 ]; then
   targets=("$@")
 else
-  targets=(reply_parser command_parser config_loader rig_config)
+  targets=(reply_parser command_parser config_loader rig_config recording_reader)
 fi
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
@@ -43,8 +43,14 @@ for t in "${targets[@]}"; do
     inputs+=("tests/fuzz/regressions/$t")
   fi
   log="$work/$t.log"
+  limits=()
+  case "$t" in
+    # The recording reader allocates at most one frame (640×480 YUYV, 614 kB) beyond the file
+    # it reads (a few kB here): any single allocation over 64 MB is an unbounded one.
+    recording_reader) limits=(-malloc_limit_mb=64) ;;
+  esac
   if cargo fuzz run --fuzz-dir tests/fuzz "$t" "${inputs[@]}" -- \
-      -max_total_time="$seconds" -timeout=10 -print_final_stats=1 >"$log" 2>&1; then
+      -max_total_time="$seconds" -timeout=10 -print_final_stats=1 "${limits[@]}" >"$log" 2>&1; then
     result=ok
   else
     result=FAILED
