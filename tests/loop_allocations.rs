@@ -84,10 +84,7 @@ fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
         tail(&stdout)
     );
     // It ran to --max-frames: it neither converged nor faulted on the way.
-    let result = stdout
-        .lines()
-        .find(|l| l.starts_with("result: "))
-        .expect("result line");
+    let result = result_line(&stdout);
     assert!(
         result.starts_with("result: failed reason=max_frames "),
         "{result}"
@@ -200,6 +197,14 @@ fn recording_every_frame_makes_no_heap_allocation_on_the_loop() {
     assert!(rec.join("run.srec").exists());
 }
 
+/// The firmware's `result:` line.
+fn result_line(stdout: &str) -> &str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with("result: "))
+        .unwrap_or_else(|| panic!("no result line in\n{stdout}"))
+}
+
 fn tail(s: &str) -> String {
     let lines: Vec<&str> = s.lines().collect();
     lines[lines.len().saturating_sub(5)..].join("\n")
@@ -234,10 +239,7 @@ fn track_mode_loop_makes_no_heap_allocation() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
-    let result = stdout
-        .lines()
-        .find(|l| l.starts_with("result: "))
-        .expect("result line");
+    let result = result_line(&stdout);
     assert!(
         result.starts_with("result: failed reason=max_frames ")
             && result.ends_with(" convergences=3"),
@@ -398,10 +400,7 @@ fn the_camera_peer_closing_makes_no_heap_allocation_on_the_loop() {
         "a runtime fault\nstderr:\n{stderr}\nstdout tail:\n{}",
         tail(&stdout)
     );
-    let result = stdout
-        .lines()
-        .find(|l| l.starts_with("result: "))
-        .expect("result line");
+    let result = result_line(&stdout);
     assert!(
         result.starts_with("result: failed reason=camera"),
         "{result}"

@@ -7,13 +7,14 @@
 //! Also: the version-1 originals read and replay as their version-2 re-recordings do.
 #![forbid(unsafe_code)]
 
-#[path = "fuzz/checks/recording_pieces.rs"]
-mod pieces;
+#[path = "fuzz/checks/recording_reader.rs"]
+mod recording_reader;
 
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use pieces::{Op, Pieces};
+use recording_reader::pieces::{Op, Pieces};
+use recording_reader::step_bytes;
 use servo::record::replay::replay_identity;
 use servo::record::{read_bytes, read_dir, RecordError, Recording, StepRecord};
 
@@ -290,17 +291,7 @@ fn version_1_recordings_read_and_replay_as_their_version_2_re_recordings() {
     for name in ["converge", "frames_small"] {
         let old = read_dir(fixture(&format!("version1/{name}")).parent().unwrap()).unwrap();
         let new = read_dir(fixture(name).parent().unwrap()).unwrap();
-        let encoded = |r: &Recording| -> Vec<Vec<u8>> {
-            r.steps
-                .iter()
-                .map(|s| {
-                    let mut v = Vec::new();
-                    s.encode(&mut v);
-                    v
-                })
-                .collect()
-        };
-        assert_eq!(encoded(&old), encoded(&new), "{name}: the steps");
+        assert_eq!(step_bytes(&old), step_bytes(&new), "{name}: the steps");
         assert_eq!(old.end, new.end, "{name}: END");
         assert_eq!(old.frames.len(), new.frames.len(), "{name}: frames");
         let old = Rc::new(old);

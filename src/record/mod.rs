@@ -1,10 +1,11 @@
 //! The recording format of `servo --record DIR`, read by `servo-tools replay DIR`.
 //!
 //! Owns: what a recording holds and its byte layout (version [`VERSION`]), the chunk framing
-//! with a CRC-32 per chunk ([`chunk`]), the per-step record of everything that entered the
-//! core ([`StepRecord`], [`step`]), the header and end records ([`Header`], [`End`]), the
-//! model identity hash ([`model_sha256`]), and the reader that validates every byte
-//! ([`read_dir`]). It lives in the `servo` library (std feature, like [`crate::config`])
+//! with a sequence number and a CRC-32 per chunk ([`chunk`]), the per-step record of
+//! everything that entered the core ([`StepRecord`], [`step`]), the header and end records
+//! ([`Header`], [`End`]), the model identity hash ([`model_sha256`]), and the reader that
+//! validates every byte ([`read_dir`]; the chunks against each other in `consistency`, the
+//! file opened as a regular file only in `file`). It lives in the `servo` library (std feature, like [`crate::config`])
 //! because both the firmware (which writes) and `servo-tools` (which reads) need it, and it
 //! is made of the core's own types (features, batches, reply bytes); `servo-hal` cannot see
 //! those.

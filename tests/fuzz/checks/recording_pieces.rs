@@ -172,7 +172,7 @@ impl Pieces {
             } => {
                 let p = self.piece_mut(piece);
                 let k = at % (p.len() + 1);
-                let fill = std::iter::repeat(byte).take(count % 65);
+                let fill = std::iter::repeat_n(byte, count % 65);
                 p.splice(k..k, fill);
             }
             Op::ResealFlip { chunk, at, mask } if n > 0 => {

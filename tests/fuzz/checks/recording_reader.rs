@@ -239,18 +239,20 @@ fn valid(rec: &Recording, bytes: &[u8], ops: &[Op]) {
     }
 }
 
+/// Every step record of `r` as the bytes of its `STEP` chunk.
+pub fn step_bytes(r: &Recording) -> Vec<Vec<u8>> {
+    r.steps
+        .iter()
+        .map(|s| {
+            let mut v = Vec::new();
+            s.encode(&mut v);
+            v
+        })
+        .collect()
+}
+
 /// Two recordings hold the same: header, end, every step's bytes, every frame's pixels.
 fn same(a: &Recording, b: &Recording) -> bool {
-    let encoded = |r: &Recording| -> Vec<Vec<u8>> {
-        r.steps
-            .iter()
-            .map(|s| {
-                let mut v = Vec::new();
-                s.encode(&mut v);
-                v
-            })
-            .collect()
-    };
     let pixels = |r: &Recording, k: &u64| {
         let mut v = Vec::new();
         let f = &r.frames[k];
@@ -260,7 +262,7 @@ fn same(a: &Recording, b: &Recording) -> bool {
     };
     a.header == b.header
         && a.end == b.end
-        && encoded(a) == encoded(b)
+        && step_bytes(a) == step_bytes(b)
         && a.frames.len() == b.frames.len()
         && a.frames.keys().all(|k| {
             b.frames.contains_key(k) && pixels(a, k).is_some() && pixels(a, k) == pixels(b, k)
