@@ -1,22 +1,24 @@
 //! The recording format of `servo --record DIR`, read by `servo-tools replay DIR`.
 //!
 //! Owns: what a recording holds and its byte layout (version [`VERSION`]), the chunk framing
-//! with a CRC-32 per chunk ([`chunk`]), the per-step record of everything that entered the
-//! core ([`StepRecord`], [`step`]), the header and end records ([`Header`], [`End`]), the
-//! model identity hash ([`model_sha256`]), and the reader that validates every byte
-//! ([`read_dir`]). It lives in the `servo` library (std feature, like [`crate::config`])
+//! with a sequence number and a CRC-32 per chunk ([`chunk`]), the per-step record of
+//! everything that entered the core ([`StepRecord`], [`step`]), the header and end records
+//! ([`Header`], [`End`]), the model identity hash ([`model_sha256`]), and the reader that
+//! validates every byte ([`read_dir`]; the chunks against each other in `consistency`, the
+//! file opened as a regular file only in `file`). It lives in the `servo` library (std feature, like [`crate::config`])
 //! because both the firmware (which writes) and `servo-tools` (which reads) need it, and it
 //! is made of the core's own types (features, batches, reply bytes); `servo-hal` cannot see
 //! those.
 //! Never: used by the core; allocates a length read from a file before bounding it; panics
 //! on any input.
 //!
-//! # Format (version 1)
+//! # Format (version 2)
 //! A recording is a directory holding one file, [`FILE_NAME`] (`run.srec`):
 //! ```text
-//! file   = "SERVOREC" (8 bytes)  version: u16 LE (= 1)  reserved: u16 (= 0)  chunk*
-//! chunk  = kind: 4 ASCII bytes   len: u32 LE (payload bytes)  crc: u32 LE  payload
-//!          crc = CRC-32 (IEEE) of kind ‖ len ‖ payload; len ≤ the kind's bound
+//! file   = "SERVOREC" (8 bytes)  version: u16 LE (= 2)  reserved: u16 (= 0)  chunk*
+//! chunk  = kind: 4 ASCII bytes  len: u32 LE (payload bytes)  seq: u32 LE  crc: u32 LE  payload
+//!          seq = the chunk's place in the file (HEAD = 0, then 1, 2, …)
+//!          crc = CRC-32 (IEEE) of kind ‖ len ‖ seq ‖ payload; len ≤ the kind's bound
 //! ```
 //! Chunks, in order: one `HEAD` (JSON [`Header`]: firmware version, the model's SHA-256, the
 //! effective config as `servo --print-config` prints it, whether frames are recorded, the
@@ -24,17 +26,28 @@
 //! see [`step`]) and, when frames are recorded and the loop could take the frame, one `FRAM`
 //! (the step's index, seq, t_us, width, height, codec = 1 (LZ4 block), raw length, the
 //! compressed YUYV bytes), and last one `END ` (JSON [`End`]: counts, whether the recording
-//! is complete, the result line). A missing `END ` (the firmware killed), a cut chunk, a bad
-//! CRC, an unknown kind or version, a `STEP` out of order: the reader refuses the file,
-//! naming it, the chunk (index, kind, byte offset) and what is wrong.
+//! is complete, the result line). The reader refuses, naming the file, the chunk (index,
+//! kind, byte offset) and what is wrong: a missing `END ` (the firmware killed), a cut chunk,
+//! a bad CRC, an unknown kind or version, a reserved field not zero, a chunk whose sequence
+//! number is not its place (a chunk cut out, repeated or moved: each has its own good CRC),
+//! a `STEP` out of order, counts in `END ` that are not what the file holds, a frame that
+//! does not inflate to its size or does not match its step's pull, a file that is not a
+//! regular file.
 //! Incomplete recordings (the loop could not hand a step to the writer, or the size cap was
 //! reached) say so in `END `; the steps up to the first one missing replay exactly. A frame
 //! the loop could not take is replayed from its features.
+//!
+//! Version 1 (before issue 24) had no `seq` (chunk = kind len crc payload, crc of kind ‖ len
+//! ‖ payload); it is still read, with every check but the sequence numbers: the counts of
+//! `END ` and the steps' order still catch a `STEP` cut out, repeated or moved, and a `FRAM`
+//! cut out or repeated (two `FRAM` chunks swapped are the same recording there).
 
 use std::format;
 use std::prelude::rust_2021::*;
 
 pub mod chunk;
+mod consistency;
+mod file;
 pub mod replay;
 pub mod step;
 pub mod tape;
@@ -42,7 +55,8 @@ pub mod tape;
 mod reader;
 
 pub use chunk::{ChunkKind, RecordError};
-pub use reader::{read_dir, read_file, Recording};
+pub use file::read_regular;
+pub use reader::{read_bytes, read_dir, read_file, Recording, MAX_FILE_BYTES};
 pub use step::{
     FrameMark, PerceptionOutcome, Pull, ReadOutcome, ReleaseMark, StepRecord, WriteOutcome,
 };
@@ -55,7 +69,7 @@ pub const FILE_NAME: &str = "run.srec";
 /// The first bytes of a recording.
 pub const MAGIC: [u8; 8] = *b"SERVOREC";
 /// The format version this build writes and reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Codec number of an LZ4 block (lz4_flex's block format) in a `FRAM` chunk.
 pub const CODEC_LZ4: u8 = 1;
 

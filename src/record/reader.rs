@@ -1,10 +1,12 @@
 //! Reading a recording back: every chunk checked, every field bounded.
 //!
 //! Owns: [`Recording`] (header, steps in order, the frames by step, the end record) and
-//! [`read_dir`] / [`read_file`]. Frames stay compressed until asked for
-//! ([`RecordedFrame::decompress_into`]): a long recording is not inflated at once.
+//! [`read_dir`] / [`read_file`] / [`read_bytes`]. Every frame is inflated once to check it,
+//! into one buffer; frames stay compressed until asked for
+//! ([`RecordedFrame::decompress_into`]): a long recording is not held inflated.
 //! Never: allocates a length from the file before bounding it; accepts a recording without
-//! its `HEAD` first and its `END ` last.
+//! its `HEAD` first and its `END ` last, or one whose chunks do not add up (see
+//! [`super::consistency`]).
 
 use std::format;
 use std::prelude::rust_2021::*;
@@ -12,8 +14,12 @@ use std::prelude::rust_2021::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use super::chunk::{chunks, Chunk, ChunkKind, RecordError};
-use super::step::{Bytes, FrameMark, StepRecord};
+use std::io::Read;
+
+use super::chunk::{chunks, file_version, Chunk, ChunkKind, RecordError, FILE_HEADER_LEN};
+use super::consistency;
+use super::file::{open_regular, read_rest};
+use super::step::{Bytes, StepRecord};
 use super::{End, Header, CODEC_LZ4, FILE_NAME};
 use crate::perception::{MAX_HEIGHT, MAX_WIDTH};
 
@@ -67,20 +73,46 @@ pub struct Recording {
     pub bytes: u64,
 }
 
+/// The largest recording read: the largest the firmware writes (`record.max_mb` ≤ 1,000,000,
+/// MB = 10^6 bytes). A regular file whose first bytes are a recording's header is read whole:
+/// the memory it takes is its size, as a valid recording of that size needs.
+pub const MAX_FILE_BYTES: u64 = 1_000_000 * 1_000_000;
+
 /// Reads `DIR/run.srec`.
 pub fn read_dir(dir: &Path) -> Result<Recording, RecordError> {
     read_file(&dir.join(FILE_NAME))
 }
 
-/// Reads one recording file.
+/// Reads one recording file: a regular file (a FIFO, a device or a link to one is refused
+/// without waiting or reading), its header checked before the rest is read.
 pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
-    let bytes = std::fs::read(file).map_err(|e| RecordError {
+    let err = |what: String| RecordError {
         file: file.to_path_buf(),
         chunk: None,
         offset: 0,
-        what: format!("cannot read: {e}"),
-    })?;
-    let list = chunks(file, &bytes)?;
+        what,
+    };
+    let (mut f, len) = open_regular(file).map_err(&err)?;
+    if len > MAX_FILE_BYTES {
+        return Err(err(format!(
+            "{len} bytes, more than a recording can have ({MAX_FILE_BYTES})"
+        )));
+    }
+    // The header first: a large file that is not a recording is refused after 12 bytes.
+    let mut bytes = Vec::with_capacity(FILE_HEADER_LEN);
+    f.by_ref()
+        .take(FILE_HEADER_LEN as u64)
+        .read_to_end(&mut bytes)
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    file_version(file, &bytes)?;
+    read_rest(&mut f, len, &mut bytes).map_err(&err)?;
+    read_bytes(file, &bytes)
+}
+
+/// Reads a recording from its bytes (`file` names it in errors): every chunk checked, then
+/// the chunks against each other and against the counts of `END `.
+pub fn read_bytes(file: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
+    let list = chunks(file, bytes)?;
     let err = |c: &Chunk<'_>, what: String| RecordError {
         file: file.to_path_buf(),
         chunk: Some((c.index, Some(c.kind))),
@@ -103,6 +135,8 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut frames = HashMap::new();
     let mut end: Option<End> = None;
+    // One buffer to inflate every frame into (a frame that does not inflate is a bad file).
+    let mut inflated = Vec::new();
     for c in &list[1..] {
         if end.is_some() {
             return Err(err(c, "a chunk after END".into()));
@@ -124,7 +158,14 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
                 steps.push(s);
             }
             ChunkKind::Frame => {
+                if !header.frames {
+                    return Err(err(
+                        c,
+                        "a frame, and HEAD says frames are not recorded".into(),
+                    ));
+                }
                 let (step, frame) = decode_frame(c).map_err(|e| err(c, e))?;
+                frame.decompress_into(file, &mut inflated)?;
                 if frames.insert(step, frame).is_some() {
                     return Err(err(c, format!("a second frame for step {step}")));
                 }
@@ -146,32 +187,18 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
                 .into(),
         });
     };
-    for s in &steps {
-        let has = frames.contains_key(&s.index);
-        // Under the size cap a step can be written and its frame not: replayed from features.
-        let cut = end.truncated && !has;
-        if has != (s.frame == FrameMark::Recorded) && !cut {
-            return Err(RecordError {
-                file: file.to_path_buf(),
-                chunk: None,
-                offset: 0,
-                what: format!(
-                    "step {} says its frame is {}, the file {} one",
-                    s.index,
-                    if has { "not recorded" } else { "recorded" },
-                    if has { "has" } else { "has no" }
-                ),
-            });
-        }
-    }
-    Ok(Recording {
+    let rec = Recording {
         file: file.to_path_buf(),
         header,
         steps,
         frames,
         end,
         bytes: bytes.len() as u64,
-    })
+    };
+    // The END chunk is the last: its place names it in what does not add up.
+    let last = &list[list.len() - 1];
+    consistency::check(&rec).map_err(|what| err(last, what))?;
+    Ok(rec)
 }
 
 fn decode_frame(c: &Chunk<'_>) -> Result<(u64, RecordedFrame), String> {

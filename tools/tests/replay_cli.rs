@@ -1,9 +1,16 @@
 //! `servo-tools replay DIR` on the kept recordings: exit 0 when identical, 1 at a divergence
 //! (first step named, expected vs produced), 2 for a bad file (named with its chunk) or a
 //! recording made with another model (its hash named; `--model` replays it); the what-if
-//! prints the side-by-side and says the frames are the recorded ones.
+//! prints the side-by-side and says the frames are the recorded ones. A damaged file is 2
+//! also when each chunk's CRC is good (chunks cut out, a reserved field set, a frame that does
+//! not inflate), and so is a `run.srec` that is not a regular file (a link to `/dev/zero`, a
+//! FIFO), at once.
 #![forbid(unsafe_code)]
 
+#[path = "../../tests/fuzz/checks/recording_pieces.rs"]
+mod pieces;
+
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -38,7 +45,7 @@ fn rewritten(name: &str, edit: impl Fn(ChunkKind, &[u8]) -> Vec<u8>) -> tempfile
     let bytes = std::fs::read(&src).unwrap();
     let mut out = file_header().to_vec();
     for c in chunks(&src, &bytes).unwrap() {
-        write_chunk(&mut out, c.kind, &edit(c.kind, c.payload)).unwrap();
+        write_chunk(&mut out, c.kind, c.index as u32, &edit(c.kind, c.payload)).unwrap();
     }
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join(FILE_NAME), out).unwrap();
@@ -167,4 +174,154 @@ fn a_what_if_shows_both_runs_and_says_the_frames_are_the_recorded_ones() {
     let rows = out.lines().filter(|l| l.contains(" | approach ")).count();
     assert!(rows >= 5, "{out}");
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+/// A copy of the kept recording `name` (a directory under tests/fixtures/recordings), its
+/// pieces edited by `edit`.
+fn damaged(name: &str, edit: impl FnOnce(&mut pieces::Pieces)) -> tempfile::TempDir {
+    let bytes = std::fs::read(fixture(name).join(FILE_NAME)).unwrap();
+    let mut p = pieces::Pieces::parse(&bytes);
+    edit(&mut p);
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(FILE_NAME), p.bytes()).unwrap();
+    dir
+}
+
+/// Replays `dir`; asserts exit 2, nothing replayed, and stderr naming the file and `want`.
+fn refused(dir: &Path, want: &[&str]) {
+    let (code, out, err) = replay(dir, &[]);
+    let file = dir.join(FILE_NAME).display().to_string();
+    assert_eq!(code, Some(2), "{want:?}: stdout:\n{out}\nstderr:\n{err}");
+    assert!(!out.contains("identical bytes"), "{out}");
+    assert!(
+        err.starts_with(&format!("servo-tools replay: recording {file}: ")),
+        "{err}"
+    );
+    assert!(want.iter().any(|w| err.contains(w)), "{want:?}: {err}");
+}
+
+#[test]
+fn a_recording_with_its_steps_cut_out_exits_2_not_0_with_0_steps() {
+    // The file: every STEP cut out, each chunk left has its own good CRC; END says
+    // 115 steps. Version 2 names the first chunk out of place; version 1 the counts.
+    for name in ["version1/converge", "converge"] {
+        let dir = damaged(name, |p| p.chunks.retain(|c| &c.tag != b"STEP"));
+        refused(
+            dir.path(),
+            &[
+                "chunk 1 (END) at byte",
+                "END says 115 step(s) were written, the file holds 0 STEP chunk(s)",
+            ],
+        );
+        let dir = damaged(name, |p| {
+            p.chunks.remove(5);
+        });
+        refused(
+            dir.path(),
+            &[
+                "sequence number 6 where 5 was expected",
+                "END says 115 step(s) were written, the file holds 114",
+            ],
+        );
+    }
+}
+
+#[test]
+fn a_header_whose_reserved_field_is_not_zero_exits_2() {
+    for name in ["version1/converge", "converge"] {
+        let dir = damaged(name, |p| p.header[11] = 0x80);
+        refused(
+            dir.path(),
+            &["at byte 10: the header's reserved field is 0x8000, it must be 0"],
+        );
+    }
+}
+
+#[test]
+fn a_frame_of_lz4_garbage_with_a_good_crc_exits_2_not_1() {
+    for name in ["version1/frames_small", "frames_small"] {
+        let dir = damaged(name, |p| {
+            let f = p.find(b"FRAM", 0).unwrap();
+            // The frame's fields kept (step … raw length: 29 bytes), its LZ4 bytes garbage.
+            let mut payload = p.payload(f)[..29].to_vec();
+            payload.extend((0..3000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8));
+            p.set_payload(f, &payload);
+        });
+        refused(dir.path(), &["(FRAM) at byte"]);
+        let (_, _, err) = replay(dir.path(), &[]);
+        assert!(err.contains("the frame does not inflate"), "{err}");
+    }
+}
+
+#[test]
+fn a_run_srec_linked_to_dev_zero_exits_2_naming_it_without_reading_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join(FILE_NAME)).unwrap();
+    // Under a 1 GB address-space limit: reading /dev/zero to its end (what the reader did)
+    // dies of it instead of running until the machine's memory is gone.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1000000 && exec \"$0\" replay \"$1\"")
+        .arg(TOOLS)
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let file = dir.path().join(FILE_NAME).display().to_string();
+    assert!(
+        err.contains(&format!("recording {file}: "))
+            && err.contains("a character device, not a regular file"),
+        "{err}"
+    );
+    // `--model` is read the same way.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1000000 && exec \"$0\" replay \"$1\" --model /dev/zero")
+        .arg(TOOLS)
+        .arg(fixture("converge"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--model /dev/zero: a character device, not a regular file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_run_srec_that_is_a_fifo_exits_2_without_waiting_for_a_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join(FILE_NAME);
+    nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).unwrap();
+    let child = Command::new(TOOLS)
+        .arg("replay")
+        .arg(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A writer that closes at once: a reader that waited for one (what the replay did)
+    // goes on and reads an empty file. Its open waits for a reader; the one the replay
+    // made may have come and gone, so a reader of our own lets it go after the replay ended.
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || drop(std::fs::OpenOptions::new().write(true).open(&fifo)))
+    };
+    let out = child.wait_with_output().unwrap();
+    let release = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(nix::libc::O_NONBLOCK)
+        .open(&fifo)
+        .unwrap();
+    writer.join().unwrap();
+    drop(release);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("recording {}: ", fifo.display()))
+            && err.contains("a FIFO, not a regular file"),
+        "{err}"
+    );
 }
