@@ -184,15 +184,40 @@ fn live_view_tuning_click_and_save_in_a_real_browser() {
     ]);
     let browser = browser();
     let tab = browser.new_tab().expect("tab");
+    // Opened without the token the page shows, but no change is taken.
     tab.navigate_to(&format!("http://{}/", console.addr))
         .expect("navigate");
     tab.wait_until_navigated().expect("page loaded");
+    wait_for(&tab, "window.consoleView.live !== null");
+    assert!(
+        text(&tab, "about").contains("no token"),
+        "{}",
+        text(&tab, "about")
+    );
+    set_control(&tab, "h-min", 100.0, "input");
+    wait_for(
+        &tab,
+        "document.getElementById('tune-msg').textContent.includes('token')",
+    );
+    assert_eq!(
+        eval(&tab, "window.consoleView.live.generation"),
+        json!(1),
+        "a tuning was taken without the token"
+    );
 
+    // Opened at the address the console printed (`open: …?token=…`): the token leaves the
+    // address bar and every change carries it.
+    let open = format!("open: http://{}/?token={}", console.addr, console.token);
+    assert!(console.banner.contains(&open), "{:?}", console.banner);
+    tab.navigate_to(open.strip_prefix("open: ").unwrap())
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
     // It loads and shows the three markers where `camera grab` found them.
     wait_for(
         &tab,
         "window.consoleView.live !== null && document.body.dataset.liveGeneration === '1'",
     );
+    assert_eq!(eval(&tab, "location.search"), json!(""));
     for (name, x, y) in &grabbed {
         assert_eq!(text(&tab, &format!("{name}-found")), "yes", "{name}");
         assert_eq!(
@@ -343,8 +368,11 @@ fn the_run_view_follows_a_feed_to_its_result_in_a_real_browser() {
     let console = start(&["--feed", socket.to_str().unwrap()]);
     let browser = browser();
     let tab = browser.new_tab().expect("tab");
-    tab.navigate_to(&format!("http://{}/#run", console.addr))
-        .expect("navigate");
+    tab.navigate_to(&format!(
+        "http://{}/?token={}#run",
+        console.addr, console.token
+    ))
+    .expect("navigate");
     tab.wait_until_navigated().expect("page loaded");
     wait_for(
         &tab,
@@ -391,8 +419,11 @@ fn the_run_view_of_a_live_built_in_episode_shows_the_iteration_advancing_to_the_
     let console = start(&["--feed", socket.to_str().unwrap()]);
     let browser = browser();
     let tab = browser.new_tab().expect("tab");
-    tab.navigate_to(&format!("http://{}/#run", console.addr))
-        .expect("navigate");
+    tab.navigate_to(&format!(
+        "http://{}/?token={}#run",
+        console.addr, console.token
+    ))
+    .expect("navigate");
     tab.wait_until_navigated().expect("page loaded");
     wait_for(
         &tab,

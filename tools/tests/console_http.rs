@@ -5,7 +5,7 @@
 mod console_support;
 
 use console_support::feed::{error_at, FakeServo};
-use console_support::{get, grab_rig_frame, post, refused, request, start};
+use console_support::{get, grab_rig_frame, post, refused, request, start, wait_run};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -58,7 +58,7 @@ fn the_page_and_its_assets_are_served_under_a_strict_policy() {
         (missing.status, missing.json()["field"].as_str()),
         (404, Some("path"))
     );
-    let wrong = post(&c.addr, "/api/live", &json!({}));
+    let wrong = post(&c, "/api/live", &json!({}));
     assert_eq!(wrong.status, 405);
     let state = get(&c.addr, "/api/state").json();
     assert_eq!(state["config"], Value::Null);
@@ -126,7 +126,7 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
     t["marker"] = json!("object");
     // A hue range beside the cube's (about 129°): no pixel of it is left.
     t["hue"] = json!([160, 200]);
-    let narrow = post(&c.addr, "/api/tuning", &t);
+    let narrow = post(&c, "/api/tuning", &t);
     assert_eq!(narrow.status, 200);
     let narrow = narrow.json();
     assert!(narrow["generation"].as_u64() > before["generation"].as_u64());
@@ -138,11 +138,11 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
     );
     // Half the range: the cube is still found, with no more pixels than before.
     t["hue"] = json!([115, 145]);
-    let half = post(&c.addr, "/api/tuning", &t).json();
+    let half = post(&c, "/api/tuning", &t).json();
     let half_px = marker(&half, "object")["mask_pixels"].as_u64().unwrap();
     assert!(half_px > 0 && half_px <= pixels, "{half_px} of {pixels}");
     t["hue"] = object["settings"]["hue"].clone();
-    let back = post(&c.addr, "/api/tuning", &t).json();
+    let back = post(&c, "/api/tuning", &t).json();
     assert_eq!(
         marker(&back, "object")["mask_pixels"].as_u64(),
         Some(pixels)
@@ -163,7 +163,7 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
         for (k, v) in patch.as_object().unwrap() {
             bad[k] = v.clone();
         }
-        let a = post(&c.addr, "/api/tuning", &bad);
+        let a = post(&c, "/api/tuning", &bad);
         assert_eq!(a.status, 400, "{patch}");
         let e = a.json();
         assert_eq!(e["field"], json!(field), "{e}");
@@ -173,7 +173,10 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
         &c.addr,
         "POST",
         "/api/tuning",
-        &[("Content-Type", "application/x-www-form-urlencoded")],
+        &[
+            ("Content-Type", "application/x-www-form-urlencoded"),
+            ("X-Console-Token", &c.token),
+        ],
         b"a=1",
     );
     assert_eq!(form.status, 415);
@@ -184,6 +187,7 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
         &[
             ("Content-Type", "application/json"),
             ("Origin", "http://evil.example"),
+            ("X-Console-Token", &c.token),
         ],
         t.to_string().as_bytes(),
     );
@@ -207,7 +211,10 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
         &c.addr,
         "POST",
         "/api/tuning",
-        &[("Content-Type", "application/json")],
+        &[
+            ("Content-Type", "application/json"),
+            ("X-Console-Token", &c.token),
+        ],
         &big,
     );
     assert_eq!(huge.status, 413);
@@ -215,7 +222,10 @@ fn tuning_changes_the_mask_and_every_bad_input_names_its_field() {
         &c.addr,
         "POST",
         "/api/tuning",
-        &[("Content-Type", "application/json")],
+        &[
+            ("Content-Type", "application/json"),
+            ("X-Console-Token", &c.token),
+        ],
         b"{\"marker\":",
     );
     assert_eq!(
@@ -237,7 +247,7 @@ fn a_click_on_the_effector_proposes_a_range_that_finds_it() {
     let (_, x, y) = grabbed.iter().find(|g| g.0 == "effector").unwrap().clone();
     let c = start(&["--frame", raw.to_str().unwrap()]);
     let p = post(
-        &c.addr,
+        &c,
         "/api/propose",
         &json!({"marker": "effector", "x": x, "y": y}),
     );
@@ -258,14 +268,14 @@ fn a_click_on_the_effector_proposes_a_range_that_finds_it() {
         json!([330.0, 30.0])
     );
     let grey = post(
-        &c.addr,
+        &c,
         "/api/propose",
         &json!({"marker": "effector", "x": 5, "y": 5}),
     );
     assert_eq!(grey.status, 400);
     assert!(grey.json()["error"].as_str().unwrap().contains("grey"));
     let out = post(
-        &c.addr,
+        &c,
         "/api/propose",
         &json!({"marker": "effector", "x": 640, "y": 5}),
     );
@@ -286,12 +296,8 @@ fn save_writes_the_markers_into_its_own_config_and_nothing_else() {
     std::fs::write(&other, "# someone else's\n").unwrap();
     let c = start(&["--config", path.to_str().unwrap()]);
     let t = json!({"marker": "effector", "hue": [335, 25], "saturation": [0.5, 1], "value": [0.12, 1], "min_area": 25, "roi": null});
-    assert_eq!(post(&c.addr, "/api/tuning", &t).status, 200);
-    let refused = post(
-        &c.addr,
-        "/api/save",
-        &json!({"path": other.to_str().unwrap()}),
-    );
+    assert_eq!(post(&c, "/api/tuning", &t).status, 200);
+    let refused = post(&c, "/api/save", &json!({"path": other.to_str().unwrap()}));
     assert_eq!(refused.status, 403);
     assert!(refused.json()["error"]
         .as_str()
@@ -301,11 +307,7 @@ fn save_writes_the_markers_into_its_own_config_and_nothing_else() {
         std::fs::read_to_string(&other).unwrap(),
         "# someone else's\n"
     );
-    let saved = post(
-        &c.addr,
-        "/api/save",
-        &json!({"path": path.to_str().unwrap()}),
-    );
+    let saved = post(&c, "/api/save", &json!({"path": path.to_str().unwrap()}));
     assert_eq!(
         saved.status,
         200,
@@ -325,7 +327,7 @@ fn save_writes_the_markers_into_its_own_config_and_nothing_else() {
     assert_eq!(cfg.control.gain, 0.5);
 
     let without = start(&[]);
-    let no = post(&without.addr, "/api/save", &json!({}));
+    let no = post(&without, "/api/save", &json!({}));
     assert_eq!(no.status, 403);
     assert!(no.json()["error"].as_str().unwrap().contains("--config"));
 }
@@ -338,7 +340,13 @@ fn only_loopback_unless_allowed_and_bad_sources_are_named() {
         err.contains("--allow-remote") && err.contains("loopback"),
         "{err}"
     );
-    let mut c = start(&["--listen", "0.0.0.0:0", "--allow-remote"]);
+    let mut c = start(&[
+        "--listen",
+        "0.0.0.0:0",
+        "--allow-remote",
+        "--allow-host",
+        "lab-pc.example",
+    ]);
     let port = c.addr.rsplit(':').next().unwrap().to_string();
     // The warning came before the first line; the console answers on loopback too.
     let local = format!("127.0.0.1:{port}");
@@ -405,19 +413,6 @@ fn the_console_has_no_path_to_the_serial_port() {
         "only {checked} files under {}",
         dir.display()
     );
-}
-
-/// The newest `/api/run` for which `done` holds, waiting on the run view's long poll (an
-/// answer comes with each change of the view, or after 10 s without one).
-fn wait_run(addr: &str, done: impl Fn(&Value) -> bool) -> Value {
-    let mut r = get(addr, "/api/run").json();
-    for _ in 0..100 {
-        if done(&r) {
-            return r;
-        }
-        r = get(addr, &format!("/api/run?after={}", r["updates"])).json();
-    }
-    panic!("the run view never got there: {r}");
 }
 
 #[test]

@@ -1,18 +1,21 @@
 //! The console's HTTP side: the routes, the checks every request passes, and the answers.
 //!
 //! Owns: the routes (`/` and the page's embedded script and style; `GET /api/state`,
-//! `/api/live`, `/api/run`; `POST /api/tuning`, `/api/propose`, `/api/save`), the request
-//! checks — a loopback console answers only requests addressed to a loopback host (no DNS
-//! rebinding), a POST must be `application/json` (no cross-site form can send one) from no
-//! other origin, a body is at most [`MAX_BODY`] bytes — the status codes (400 a bad field,
-//! 403 a refused save or request, 404, 405, 413, 415, 503 no frame) with a JSON
-//! `{"error", "field"}`, and the response headers (no caching; a content security policy
-//! that allows nothing but this server and `data:` images).
-//! Never: serves a file from disk, or answers a request it did not check.
+//! `/api/live`, `/api/run`; `POST /api/tuning`, `/api/propose`, `/api/save`), the order of
+//! the request checks — [`access`](super::access) (Host, Origin, the token, one of each),
+//! a POST's media type ([`media`](super::media): `application/json`, which no cross-site
+//! form can send), a body of at most [`MAX_BODY`] bytes — the status codes (400 a bad field
+//! or header, 403 a refused save or request, 404, 405, 413, 415, 503 no frame or too many
+//! long polls) with a JSON `{"error", "field"}`, the response headers (no caching; a content
+//! security policy that allows nothing but this server and `data:` images), and the workers:
+//! a run view's long poll that has to wait is handed to [`long_poll`](super::long_poll), so
+//! the workers are always free for the next request.
+//! Never: serves a file from disk, answers a request it did not check, or waits for the feed
+//! on a worker.
 
-use super::page;
-use super::save;
+use super::long_poll::{self, LongPolls};
 use super::tuning::{self, InputError};
+use super::{access, media, page, save};
 use super::{live::TuneError, Console};
 use serde_json::{json, Value};
 use std::io::Read;
@@ -27,6 +30,8 @@ pub struct Reply {
     pub status: u16,
     pub content_type: &'static str,
     pub body: Vec<u8>,
+    /// `Retry-After` (seconds), for a 503 that will pass.
+    pub retry_after: Option<u32>,
 }
 
 impl Reply {
@@ -35,6 +40,7 @@ impl Reply {
             status,
             content_type: "application/json",
             body: v.to_string().into_bytes(),
+            retry_after: None,
         }
     }
     fn error(status: u16, field: &str, message: impl Into<String>) -> Reply {
@@ -45,57 +51,18 @@ impl Reply {
     }
 }
 
-fn header(req: &Request, name: &'static str) -> Option<String> {
-    req.headers()
-        .iter()
-        .find(|h| h.field.equiv(name))
-        .map(|h| h.value.as_str().to_string())
-}
-
-/// The host part of a `Host` header (`127.0.0.1:8080` → `127.0.0.1`, `[::1]:80` → `::1`).
-fn host_name(host: &str) -> &str {
-    if let Some(rest) = host.strip_prefix('[') {
-        return rest.split(']').next().unwrap_or("");
-    }
-    host.rsplit_once(':').map_or(host, |(h, _)| h)
-}
-
-fn is_loopback_host(host: &str) -> bool {
-    let name = host_name(host);
-    name.eq_ignore_ascii_case("localhost")
-        || name
-            .parse::<std::net::IpAddr>()
-            .is_ok_and(|ip| ip.is_loopback())
-}
-
-/// The checks every request passes before it is routed.
+/// The checks every request passes before it is routed: [`access`](super::access) (Host,
+/// Origin, token, one of each), then a POST's media type.
 fn check(console: &Console, req: &Request) -> Result<(), Reply> {
-    let host = header(req, "Host").unwrap_or_default();
-    if console.listen.ip().is_loopback() && !is_loopback_host(&host) {
-        return Err(Reply::error(
-            403,
-            "Host",
-            format!("this console serves only this machine, not Host {host:?}"),
-        ));
-    }
+    let refused = |r: access::Refused| Reply::error(r.status, r.field, r.message);
+    console
+        .access
+        .check(req.method(), req.headers())
+        .map_err(refused)?;
     if *req.method() == Method::Post {
-        let ct = header(req, "Content-Type").unwrap_or_default();
-        if !ct.to_ascii_lowercase().starts_with("application/json") {
-            return Err(Reply::error(
-                415,
-                "Content-Type",
-                format!("a POST body must be application/json, not {ct:?}"),
-            ));
-        }
-        if let Some(origin) = header(req, "Origin") {
-            if origin != format!("http://{host}") {
-                return Err(Reply::error(
-                    403,
-                    "Origin",
-                    format!("requests from {origin} are refused: only this console's own page may change it"),
-                ));
-            }
-        }
+        let ct = access::single(req.headers(), "Content-Type").map_err(refused)?;
+        media::check_json(ct.unwrap_or_default())
+            .map_err(|e| Reply::error(415, "Content-Type", e))?;
     }
     Ok(())
 }
@@ -143,31 +110,43 @@ fn tune_error(e: TuneError) -> Reply {
     }
 }
 
-/// Routes one checked request.
-pub fn route(console: &Console, req: &mut Request) -> Reply {
+/// What a routed request gets: an answer now, or a wait for a run view newer than update N.
+pub enum Routed {
+    Now(Reply),
+    Wait(u64),
+}
+
+/// Routes one checked request; `polls` for the count of held long polls in `/api/state`.
+pub fn route<T>(console: &Console, polls: &LongPolls<T>, req: &mut Request) -> Routed {
     if let Err(r) = check(console, req) {
-        return r;
+        return Routed::Now(r);
     }
     let path = req.url().split('?').next().unwrap_or("").to_string();
     let method = req.method().clone();
     let get = method == Method::Get || method == Method::Head;
     let post = method == Method::Post;
-    match path.as_str() {
+    Routed::Now(match path.as_str() {
         "/" | "/console.js" | "/console.css" if get => {
             let (content_type, bytes) = page::asset(&path).unwrap_or(("text/plain", b""));
             Reply {
                 status: 200,
                 content_type,
                 body: bytes.to_vec(),
+                retry_after: None,
             }
         }
-        "/api/state" if get => Reply::json(200, &console.state_json()),
+        "/api/state" if get => {
+            let mut state = console.state_json();
+            state["long_polls"] = json!({ "held": polls.held(), "max": polls.max() });
+            Reply::json(200, &state)
+        }
         "/api/live" if get => match console.live.view() {
             Ok(v) => Reply::json(200, &v),
             Err(u) => Reply::error(503, "frame", u.0),
         },
         "/api/run" if get => match after(req.url()) {
-            Ok(n) => Reply::json(200, &console.run.to_json(n)),
+            Ok(Some(n)) if console.run.updates() <= n => return Routed::Wait(n),
+            Ok(_) => Reply::json(200, &console.run.to_json(None)),
             Err(e) => Reply::input(&e),
         },
         "/api/tuning" if post => match object(req) {
@@ -193,7 +172,7 @@ pub fn route(console: &Console, req: &mut Request) -> Reply {
             Reply::error(405, "method", format!("{method} is not allowed on {path}"))
         }
         _ => Reply::error(404, "path", format!("no such page: {path}")),
-    }
+    })
 }
 
 fn save_reply(console: &Console, o: &serde_json::Map<String, Value>) -> Reply {
@@ -235,30 +214,51 @@ fn static_header(name: &str, value: &str) -> Option<Header> {
 const CSP: &str = "default-src 'self'; img-src 'self' data:; script-src 'self'; \
                    style-src 'self'; connect-src 'self'; frame-ancestors 'none'; form-action 'none'";
 
-/// Answers requests on `workers` threads until the server fails.
+fn respond(req: Request, reply: Reply) {
+    let mut response = Response::from_data(reply.body).with_status_code(reply.status);
+    let retry = reply.retry_after.map(|s| s.to_string());
+    for (name, value) in [
+        ("Content-Type", Some(reply.content_type)),
+        ("Cache-Control", Some("no-store")),
+        ("X-Content-Type-Options", Some("nosniff")),
+        ("Content-Security-Policy", Some(CSP)),
+        ("Retry-After", retry.as_deref()),
+    ] {
+        if let Some(h) = value.and_then(|v| static_header(name, v)) {
+            response.add_header(h);
+        }
+    }
+    // A client that went away is no failure of the console.
+    let _ = req.respond(response);
+}
+
+/// Answers requests on `workers` threads until the server fails; a long poll that waits is
+/// held on one of [`long_poll::MAX_HELD`] threads of its own.
 pub fn serve(server: Arc<Server>, console: Arc<Console>, workers: usize) {
+    let polls = {
+        let console = console.clone();
+        Arc::new(LongPolls::start(
+            long_poll::MAX_HELD,
+            move |(req, after): (Request, u64)| {
+                respond(req, Reply::json(200, &console.run.to_json(Some(after))));
+            },
+        ))
+    };
     let threads: Vec<_> = (0..workers.max(1))
         .filter_map(|i| {
-            let (server, console) = (server.clone(), console.clone());
+            let (server, console, polls) = (server.clone(), console.clone(), polls.clone());
             std::thread::Builder::new()
                 .name(format!("console-http-{i}"))
                 .spawn(move || {
                     while let Ok(mut req) = server.recv() {
-                        let reply = route(&console, &mut req);
-                        let mut response =
-                            Response::from_data(reply.body).with_status_code(reply.status);
-                        for (name, value) in [
-                            ("Content-Type", reply.content_type),
-                            ("Cache-Control", "no-store"),
-                            ("X-Content-Type-Options", "nosniff"),
-                            ("Content-Security-Policy", CSP),
-                        ] {
-                            if let Some(h) = static_header(name, value) {
-                                response.add_header(h);
+                        match route(&console, &polls, &mut req) {
+                            Routed::Now(reply) => respond(req, reply),
+                            Routed::Wait(after) => {
+                                if let Err((req, _)) = polls.hold((req, after)) {
+                                    respond(req, busy(polls.max()));
+                                }
                             }
                         }
-                        // A client that went away is no failure of the console.
-                        let _ = req.respond(response);
                     }
                 })
                 .ok()
@@ -269,29 +269,13 @@ pub fn serve(server: Arc<Server>, console: Arc<Console>, workers: usize) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn loopback_hosts_are_told_from_others() {
-        for h in [
-            "127.0.0.1:8080",
-            "localhost:1",
-            "LOCALHOST",
-            "[::1]:80",
-            "127.3.2.1",
-        ] {
-            assert!(is_loopback_host(h), "{h}");
-        }
-        for h in [
-            "",
-            "evil.example:8080",
-            "198.51.100.5:8080",
-            "[fe80::1]:80",
-            "127.0.0.1.evil.example",
-        ] {
-            assert!(!is_loopback_host(h), "{h}");
-        }
-    }
+/// The answer to a long poll beyond the ones held.
+fn busy(max: usize) -> Reply {
+    let mut r = Reply::error(
+        503,
+        "after",
+        format!("{max} long polls are waiting already, the most this console holds: ask again in a second (or without after=N, answered at once)"),
+    );
+    r.retry_after = Some(1);
+    r
 }

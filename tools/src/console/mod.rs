@@ -1,23 +1,29 @@
 //! `servo-tools console`: a local web page that shows what the firmware sees, tunes the
 //! marker colours, and watches a run.
 //!
-//! Owns: the command line, the start-up order (config → listen rule → bind → frame source →
-//! first frame → `console: http://ADDR:PORT/` as the first line on stdout, the tests' sync
-//! point → serve), the exit codes (2 bad usage, config, address or source; 1 the source
-//! gave no first frame), and [`Console`], the state the HTTP workers share. One concept per
-//! module: `source` (frames), `analysis` (perception on a frame), `picture` (PNGs),
-//! `tuning` (the settings and HTTP input), `propose` (a click → a range), `live` (the live
-//! view), `save` (the one file written), `run_view` (the feed of a running `servo`),
-//! `listen` (the address rule), `http` (routes and checks), `page` (the embedded page).
+//! Owns: the command line, the start-up order (config → listen rule → bind → token → frame
+//! source → first frame → `console: http://ADDR:PORT/` as the first line on stdout, the
+//! tests' sync point, then `token:`, one `open:` address per way in, `source:`, `config:`,
+//! `feed:` → serve), the exit codes (2 bad usage, config, address or source; 1 the source
+//! gave no first frame or the OS no token), and [`Console`], the state the HTTP workers
+//! share. One concept per module: `source` (frames), `analysis` (perception on a frame),
+//! `picture` (PNGs), `tuning` (the settings and HTTP input), `propose` (a click → a range),
+//! `live` (the live view), `save` (the one file written), `run_view` (the feed of a running
+//! `servo`), `listen` (the address rule), `access` (who may ask what: Host, Origin, token),
+//! `media` (a body's media type), `http` (routes and the order of checks), `long_poll` (the
+//! run view's waits, off the workers), `page` (the embedded page).
 //! Never: opens the serial port, sends anything to the arm, or links any code that could:
 //! no module here names `serialport`, `servo_hal::serial`, a `ByteLink` or the rig's PTY
 //! (the test `tools/tests/console_http.rs` reads these sources and checks it). The feed is
 //! only read. The only file written is the `--config` file, by "save".
 
+mod access;
 mod analysis;
 mod http;
 mod listen;
 mod live;
+mod long_poll;
+mod media;
 mod page;
 mod picture;
 mod propose;
@@ -54,9 +60,13 @@ pub struct Args {
     /// Address to serve on; port 0 = any free port. Only loopback unless --allow-remote.
     #[arg(long, value_name = "ADDR:PORT", default_value = listen::DEFAULT)]
     pub listen: SocketAddr,
-    /// Allow a --listen address other than loopback (prints a warning).
+    /// Allow a --listen address other than loopback (prints a warning); needs --allow-host.
     #[arg(long)]
     pub allow_remote: bool,
+    /// A host name or address the page may be opened by, besides loopback (repeatable;
+    /// without PORT: the port listened on). Any other Host is refused (DNS rebinding).
+    #[arg(long = "allow-host", value_name = "NAME[:PORT]")]
+    pub allow_host: Vec<access::AllowedHost>,
     /// Show this raw YUYV frame (as `servo-tools camera grab --raw` writes it, the config's
     /// camera size) instead of the config's camera.
     #[arg(long, value_name = "FILE", conflicts_with = "recording")]
@@ -84,6 +94,8 @@ pub struct Console {
     pub source: String,
     pub listen: SocketAddr,
     pub feed: Option<PathBuf>,
+    /// Who may ask what (Host, Origin, the token).
+    pub access: access::Access,
 }
 
 impl Console {
@@ -115,10 +127,12 @@ pub fn run(args: Args) -> ExitCode {
 
 fn start(args: Args) -> Result<(), Failure> {
     let cfg = crate::camera::load(args.config.as_deref())?;
-    if let Some(w) = listen::check(args.listen, args.allow_remote).map_err(Failure::input)? {
+    let hosts = &args.allow_host;
+    if let Some(w) = listen::check(args.listen, args.allow_remote, hosts).map_err(Failure::input)? {
         eprintln!("{w}");
     }
     let (server, bound) = listen::bind(args.listen).map_err(Failure::input)?;
+    let token = access::Token::draw().map_err(Failure::runtime)?;
     let choice = match (&args.frame, &args.recording) {
         (Some(f), _) => SourceChoice::FrameFile(f.clone()),
         (None, Some(d)) => SourceChoice::Recording(d.clone()),
@@ -158,10 +172,16 @@ fn start(args: Args) -> Result<(), Failure> {
         source,
         listen: bound,
         feed,
+        access: access::Access::new(args.allow_host.clone(), bound.port(), token),
     });
     let mut out = std::io::stdout().lock();
     // The first line is the sync point of whoever started the console (tests, scripts).
     let _ = writeln!(out, "console: http://{bound}/");
+    let token = console.access.token().as_str();
+    let _ = writeln!(out, "token: {token}");
+    for a in listen::open_addresses(bound, &args.allow_host) {
+        let _ = writeln!(out, "open: http://{a}/?token={token}");
+    }
     let _ = writeln!(out, "source: {}", console.source);
     let _ = writeln!(
         out,

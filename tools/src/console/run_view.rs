@@ -185,6 +185,11 @@ impl RunView {
         }
     }
 
+    /// The number of the newest update (what `/api/run?after=N` compares N with).
+    pub fn updates(&self) -> u64 {
+        self.lock().updates
+    }
+
     /// `/api/run`; with `after = Some(n)`, once there is something newer than update `n`
     /// (or [`LONG_POLL`] passed): the page's and the tests' sync point.
     pub fn to_json(&self, after: Option<u64>) -> Value {

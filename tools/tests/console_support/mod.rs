@@ -16,7 +16,9 @@ pub struct Console {
     pub child: Child,
     /// `127.0.0.1:PORT`
     pub addr: String,
-    /// The lines printed after the first (source, config, feed).
+    /// The token it printed (`token: HEX`): every change sends it.
+    pub token: String,
+    /// The lines printed after the first (token, open addresses, source, config, feed).
     pub banner: Vec<String>,
     pub stderr: Option<ChildStderr>,
 }
@@ -60,16 +62,23 @@ pub fn start(args: &[&str]) -> Console {
             panic!("first line {first:?}, stderr: {err}");
         }
     };
-    let mut banner = Vec::new();
-    for _ in 0..3 {
+    // The banner ends with its `feed:` line.
+    let mut banner: Vec<String> = Vec::new();
+    while !banner.last().is_some_and(|l| l.starts_with("feed: ")) {
         let mut l = String::new();
-        out.read_line(&mut l).expect("banner line");
+        assert_ne!(out.read_line(&mut l).expect("banner line"), 0, "{banner:?}");
         banner.push(l.trim_end().to_string());
     }
+    let token = banner
+        .iter()
+        .find_map(|l| l.strip_prefix("token: "))
+        .unwrap_or_else(|| panic!("no token line: {banner:?}"))
+        .to_string();
     let stderr = child.stderr.take();
     Console {
         child,
         addr,
+        token,
         banner,
         stderr,
     }
@@ -109,7 +118,8 @@ impl Answer {
     }
 }
 
-/// One HTTP/1.1 request (Connection: close) with the given extra headers.
+/// One HTTP/1.1 request (Connection: close) with the given extra headers (and a `Host` of
+/// `addr` unless one is given).
 pub fn request(
     addr: &str,
     method: &str,
@@ -117,7 +127,17 @@ pub fn request(
     headers: &[(&str, &str)],
     body: &[u8],
 ) -> Answer {
-    let mut s = TcpStream::connect(addr).expect("connect to the console");
+    answer(send(addr, &raw_request(addr, method, path, headers, body)))
+}
+
+/// The bytes of [`request`]'s request.
+pub fn raw_request(
+    addr: &str,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> Vec<u8> {
     let mut head = format!("{method} {path} HTTP/1.1\r\nConnection: close\r\n");
     if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
         head.push_str(&format!("Host: {addr}\r\n"));
@@ -126,8 +146,25 @@ pub fn request(
         head.push_str(&format!("{k}: {v}\r\n"));
     }
     head.push_str(&format!("Content-Length: {}\r\n\r\n", body.len()));
-    s.write_all(head.as_bytes()).expect("send");
-    s.write_all(body).expect("send body");
+    let mut raw = head.into_bytes();
+    raw.extend_from_slice(body);
+    raw
+}
+
+/// Sends `raw` (a whole request, as is) and reads the answer.
+pub fn exchange(addr: &str, raw: &[u8]) -> Answer {
+    answer(send(addr, raw))
+}
+
+/// Connects and sends `raw`; the answer is for [`answer`] to read.
+pub fn send(addr: &str, raw: &[u8]) -> TcpStream {
+    let mut s = TcpStream::connect(addr).expect("connect to the console");
+    s.write_all(raw).expect("send");
+    s
+}
+
+/// Reads an answer to its end (the request said Connection: close).
+pub fn answer(mut s: TcpStream) -> Answer {
     let mut raw = Vec::new();
     s.read_to_end(&mut raw).expect("read the answer");
     let split = raw
@@ -179,14 +216,31 @@ pub fn get(addr: &str, path: &str) -> Answer {
     request(addr, "GET", path, &[], b"")
 }
 
-pub fn post(addr: &str, path: &str, body: &Value) -> Answer {
+/// A POST from the console's own client: JSON, with its token.
+pub fn post(c: &Console, path: &str, body: &Value) -> Answer {
     request(
-        addr,
+        &c.addr,
         "POST",
         path,
-        &[("Content-Type", "application/json")],
+        &[
+            ("Content-Type", "application/json"),
+            ("X-Console-Token", &c.token),
+        ],
         body.to_string().as_bytes(),
     )
+}
+
+/// The newest `/api/run` for which `done` holds, waiting on the run view's long poll (an
+/// answer comes with each change of the view, or after 10 s without one).
+pub fn wait_run(addr: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let mut r = get(addr, "/api/run").json();
+    for _ in 0..100 {
+        if done(&r) {
+            return r;
+        }
+        r = get(addr, &format!("/api/run?after={}", r["updates"])).json();
+    }
+    panic!("the run view never got there: {r}");
 }
 
 /// A raw frame of the built-in rig (as `servo-tools camera grab --raw` writes it) and grab's

@@ -19,10 +19,27 @@ const view = {
 };
 window.consoleView = view;
 
+// The token the console printed at start (its `open:` address carries `?token=…`): every
+// change sends it; the server never serves it. Kept for this tab only (a reload keeps it)
+// and taken out of the address bar.
+const TOKEN_KEY = 'servo-console-token';
+const token = (() => {
+  const given = new URLSearchParams(location.search).get('token');
+  let kept = null;
+  try {
+    if (given) sessionStorage.setItem(TOKEN_KEY, given);
+    kept = sessionStorage.getItem(TOKEN_KEY);
+  } catch (e) { /* no storage: the address's token for this load only */ }
+  if (given) history.replaceState(null, '', location.pathname + location.hash);
+  return given || kept;
+})();
+
 async function api(path, body) {
+  const headers = { 'Content-Type': 'application/json' };
+  if (token) headers['X-Console-Token'] = token;
   const init = body === undefined ? {} : {
     method: 'POST',
-    headers: { 'Content-Type': 'application/json' },
+    headers,
     body: JSON.stringify(body),
   };
   const r = await fetch(path, init);
@@ -351,7 +368,8 @@ async function start() {
   const st = await api('/api/state');
   view.state = st;
   view.tuning = st.tuning.markers;
-  $('about').textContent = `source: ${st.source} · config: ${st.config || 'none (save disabled)'} · feed: ${st.feed || 'none'}`;
+  $('about').textContent = `source: ${st.source} · config: ${st.config || 'none (save disabled)'} · feed: ${st.feed || 'none'}` +
+    (token ? '' : ' · no token: changes are refused (open the address the console printed, with ?token=…)');
   $('save-target').textContent = st.config ? `into ${st.config}` : 'no --config: nothing to save to';
   $('save').disabled = !st.config;
   showControls();
