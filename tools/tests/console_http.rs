@@ -355,6 +355,8 @@ fn only_loopback_unless_allowed_and_bad_sources_are_named() {
     let mut err = String::new();
     std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.starts_with("warning: --allow-remote"), "{err}");
+    // It names the address bound (not the port 0 asked for) under the allowed name.
+    assert!(err.contains(&format!("as lab-pc.example:{port} ")), "{err}");
 
     let dir = tempfile::tempdir().unwrap();
     let short = dir.path().join("short.yuyv");

@@ -15,14 +15,10 @@ use tiny_http::Server;
 /// The default `--listen`.
 pub const DEFAULT: &str = "127.0.0.1:8090";
 
-/// Checks `addr` against the rule; Ok(Some(warning)) for an allowed remote address.
-pub fn check(
-    addr: SocketAddr,
-    allow_remote: bool,
-    hosts: &[AllowedHost],
-) -> Result<Option<String>, String> {
+/// Checks `addr` against the rule (before binding it).
+pub fn check(addr: SocketAddr, allow_remote: bool, hosts: &[AllowedHost]) -> Result<(), String> {
     if addr.ip().is_loopback() {
-        return Ok(None);
+        return Ok(());
     }
     if !allow_remote {
         return Err(format!(
@@ -34,11 +30,19 @@ pub fn check(
             "--listen {addr} --allow-remote: add --allow-host NAME[:PORT] for each name or address the page is opened by (e.g. --allow-host lab-pc.local --allow-host 192.168.1.20; repeatable): a console that answers any host name can be driven by any web page through DNS rebinding"
         ));
     }
-    let names: Vec<String> = hosts.iter().map(|h| h.address(addr.port())).collect();
-    Ok(Some(format!(
-        "warning: --allow-remote: listening on {addr}: anyone who can reach it as {} sees the camera and the run; changes need the token printed at start (the console can never move the arm)",
+    Ok(())
+}
+
+/// The warning for a console bound to `bound`, a remote address (None for loopback).
+pub fn warning(bound: SocketAddr, hosts: &[AllowedHost]) -> Option<String> {
+    if bound.ip().is_loopback() {
+        return None;
+    }
+    let names: Vec<String> = hosts.iter().map(|h| h.address(bound.port())).collect();
+    Some(format!(
+        "warning: --allow-remote: listening on {bound}: anyone who can reach it as {} sees the camera and the run; changes need the token printed at start (the console can never move the arm)",
         names.join(", ")
-    )))
+    ))
 }
 
 /// The addresses (`host:port`) a browser opens the console by: the loopback one where the
@@ -79,9 +83,10 @@ mod tests {
     fn loopback_is_taken_and_anything_else_needs_the_flags() {
         let lab: Vec<AllowedHost> = vec!["lab-pc.local".parse().unwrap()];
         for a in ["127.0.0.1:0", "127.0.0.2:8090", "[::1]:8090"] {
-            assert_eq!(check(a.parse().unwrap(), false, &[]), Ok(None), "{a}");
+            assert_eq!(check(a.parse().unwrap(), false, &[]), Ok(()), "{a}");
+            assert_eq!(warning(a.parse().unwrap(), &lab), None, "{a}");
         }
-        for a in ["0.0.0.0:8090", "[::]:8090", "198.51.100.7:80"] {
+        for a in ["0.0.0.0:8090", "[::]:8090", "198.51.100.7:8090"] {
             let e = check(a.parse().unwrap(), false, &lab).unwrap_err();
             assert!(
                 e.contains("--allow-remote") && e.contains("loopback"),
@@ -89,9 +94,10 @@ mod tests {
             );
             let e = check(a.parse().unwrap(), true, &[]).unwrap_err();
             assert!(e.contains("add --allow-host NAME[:PORT]"), "{e}");
-            let w = check(a.parse().unwrap(), true, &lab).unwrap().unwrap();
+            assert_eq!(check(a.parse().unwrap(), true, &lab), Ok(()));
+            let w = warning(a.parse().unwrap(), &lab).unwrap();
             assert!(
-                w.starts_with("warning:") && w.contains("lab-pc.local:"),
+                w.starts_with("warning:") && w.contains("as lab-pc.local:8090 "),
                 "{w}"
             );
         }

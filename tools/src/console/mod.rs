@@ -127,11 +127,11 @@ pub fn run(args: Args) -> ExitCode {
 
 fn start(args: Args) -> Result<(), Failure> {
     let cfg = crate::camera::load(args.config.as_deref())?;
-    let hosts = &args.allow_host;
-    if let Some(w) = listen::check(args.listen, args.allow_remote, hosts).map_err(Failure::input)? {
+    listen::check(args.listen, args.allow_remote, &args.allow_host).map_err(Failure::input)?;
+    let (server, bound) = listen::bind(args.listen).map_err(Failure::input)?;
+    if let Some(w) = listen::warning(bound, &args.allow_host) {
         eprintln!("{w}");
     }
-    let (server, bound) = listen::bind(args.listen).map_err(Failure::input)?;
     let token = access::Token::draw().map_err(Failure::runtime)?;
     let choice = match (&args.frame, &args.recording) {
         (Some(f), _) => SourceChoice::FrameFile(f.clone()),
