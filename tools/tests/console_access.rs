@@ -46,7 +46,7 @@ fn a_rebinding_page_is_refused_and_a_change_needs_the_token_from_an_allowed_host
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("lab.toml");
     std::fs::write(&config, CONFIG).unwrap();
-    let c = start(&[
+    let mut c = start(&[
         "--config",
         config.to_str().unwrap(),
         "--listen",
@@ -61,6 +61,8 @@ fn a_rebinding_page_is_refused_and_a_change_needs_the_token_from_an_allowed_host
         format!("lab-pc.example:{port}"),
         format!("rebind.evil.example:{port}"),
     );
+    // It answers on loopback too.
+    assert_eq!(get(&local, "/api/state").status, 200);
     // The ways in, each with the token; the token is on stdout only, never in an answer.
     for a in [&local, &lab] {
         let open = format!("open: http://{a}/?token={}", c.token);
@@ -119,6 +121,13 @@ fn a_rebinding_page_is_refused_and_a_change_needs_the_token_from_an_allowed_host
         saved.contains("hue = [335.0, 25.0]   # the red disc"),
         "{saved}"
     );
+    // The warning came before the first line, naming the port bound (not the 0 asked for)
+    // under the allowed name.
+    let _ = c.child.kill();
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(err.starts_with("warning: --allow-remote"), "{err}");
+    assert!(err.contains(&format!("as {lab} ")), "{err}");
     drop(c);
 
     // --allow-remote alone does not start: it says what to add.

@@ -340,24 +340,7 @@ fn only_loopback_unless_allowed_and_bad_sources_are_named() {
         err.contains("--allow-remote") && err.contains("loopback"),
         "{err}"
     );
-    let mut c = start(&[
-        "--listen",
-        "0.0.0.0:0",
-        "--allow-remote",
-        "--allow-host",
-        "lab-pc.example",
-    ]);
-    let port = c.addr.rsplit(':').next().unwrap().to_string();
-    // The warning came before the first line; the console answers on loopback too.
-    let local = format!("127.0.0.1:{port}");
-    assert_eq!(get(&local, "/api/state").status, 200);
-    let _ = c.child.kill();
-    let mut err = String::new();
-    std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err).unwrap();
-    assert!(err.starts_with("warning: --allow-remote"), "{err}");
-    // It names the address bound (not the port 0 asked for) under the allowed name.
-    assert!(err.contains(&format!("as lab-pc.example:{port} ")), "{err}");
-
+    // Allowed, it needs --allow-host and warns: `console_access.rs`.
     let dir = tempfile::tempdir().unwrap();
     let short = dir.path().join("short.yuyv");
     std::fs::write(&short, [0u8; 100]).unwrap();

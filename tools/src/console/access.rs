@@ -252,6 +252,22 @@ mod tests {
             .collect()
     }
 
+    /// Asserts that `a` takes a GET addressed to each of `taken` and refuses each of
+    /// `refused` with `status`.
+    fn hosts(a: &Access, taken: &[&str], refused: &[&str], status: u16) {
+        for h in taken {
+            assert_eq!(
+                a.check(&Method::Get, &headers(&[("Host", h)])),
+                Ok(()),
+                "{h}"
+            );
+        }
+        for h in refused {
+            let e = a.check(&Method::Get, &headers(&[("Host", h)])).unwrap_err();
+            assert_eq!((e.status, e.field), (status, "Host"), "{h:?}");
+        }
+    }
+
     fn access(allowed: &[&str]) -> Access {
         Access::new(
             allowed.iter().map(|a| a.parse().unwrap()).collect(),
@@ -263,61 +279,41 @@ mod tests {
     #[test]
     fn loopback_hosts_are_told_from_others() {
         let a = access(&[]);
-        for h in [
+        let loopback = [
             "127.0.0.1:8080",
             "localhost:1",
             "LOCALHOST",
             "[::1]:80",
             "127.3.2.1",
-        ] {
-            assert_eq!(
-                a.check(&Method::Get, &headers(&[("Host", h)])),
-                Ok(()),
-                "{h}"
-            );
-        }
-        for h in [
+        ];
+        let others = [
             "evil.example:8080",
             "198.51.100.5:8080",
             "[fe80::1]:80",
             "127.0.0.1.evil.example",
-        ] {
-            let e = a.check(&Method::Get, &headers(&[("Host", h)])).unwrap_err();
-            assert_eq!((e.status, e.field), (403, "Host"), "{h}");
-        }
-        for h in ["", "127.0.0.1:", "127.0.0.1:80x", "[::1", "a b", "x:99999"] {
-            let e = a.check(&Method::Get, &headers(&[("Host", h)])).unwrap_err();
-            assert_eq!((e.status, e.field), (400, "Host"), "{h:?}");
-        }
+        ];
+        hosts(&a, &loopback, &others, 403);
+        let malformed = ["", "127.0.0.1:", "127.0.0.1:80x", "[::1", "a b", "x:99999"];
+        hosts(&a, &[], &malformed, 400);
     }
 
     #[test]
     fn an_allowed_host_is_matched_by_name_and_port() {
         let a = access(&["Lab-PC.local", "192.168.1.20:9000", "[fd00::20]"]);
-        for h in [
+        let allowed = [
             "lab-pc.local:8090",
             "LAB-PC.LOCAL:8090",
             "192.168.1.20:9000",
             "[fd00:0::20]:8090",
-        ] {
-            assert_eq!(
-                a.check(&Method::Get, &headers(&[("Host", h)])),
-                Ok(()),
-                "{h}"
-            );
-        }
-        for h in [
+        ];
+        let others = [
             "lab-pc.local:8091",
             "lab-pc.local",
             "lab-pc.local.evil.example:8090",
             "192.168.1.20:8090",
             "[fd00::21]:8090",
-        ] {
-            assert!(
-                a.check(&Method::Get, &headers(&[("Host", h)])).is_err(),
-                "{h}"
-            );
-        }
+        ];
+        hosts(&a, &allowed, &others, 403);
         assert_eq!(
             "Lab-PC.local".parse::<AllowedHost>().unwrap().address(8090),
             "lab-pc.local:8090"
