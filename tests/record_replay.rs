@@ -91,6 +91,25 @@ fn a_fault_scenario_replays_to_the_same_bytes() {
     );
 }
 
+/// A run whose effector gate refused a flood of its colour (issue 24) replays to the same
+/// bytes from its features alone: the features carry the candidates the gate refused, which
+/// the controller's decisions (and its fault word) depend on.
+#[test]
+fn a_run_that_refused_a_flood_replays_from_features_and_from_frames() {
+    let (_tmp, dir) = round_trip(
+        "[record]\nframes = true\nframe_buffers = 16\n\
+         [[sim.rig.faults.camera.decoy]]\ncolour_of = \"effector\"\nfrom_frame = 40\nflood = true\n",
+        &[],
+        1,
+        "marker_implausible",
+    );
+    let rec = read_dir(&dir).unwrap();
+    assert!(rec.steps.iter().any(|s| matches!(
+        s.perception,
+        servo::record::PerceptionOutcome::Features(f) if f.effector.refused > 0
+    )));
+}
+
 #[test]
 fn a_changed_recorded_byte_is_the_first_divergence_named_with_expected_and_produced() {
     let (_tmp, dir) = round_trip("", &["--max-frames", "40"], 0, "max_frames");

@@ -113,6 +113,7 @@ pub fn read_file(file: &Path) -> Result<Recording, RecordError> {
 /// the chunks against each other and against the counts of `END `.
 pub fn read_bytes(file: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
     let list = chunks(file, bytes)?;
+    let version = file_version(file, bytes)?;
     let err = |c: &Chunk<'_>, what: String| RecordError {
         file: file.to_path_buf(),
         chunk: Some((c.index, Some(c.kind))),
@@ -144,7 +145,7 @@ pub fn read_bytes(file: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
         match c.kind {
             ChunkKind::Head => return Err(err(c, "a second HEAD".into())),
             ChunkKind::Step => {
-                let s = StepRecord::decode(c.payload)
+                let s = StepRecord::decode_version(c.payload, version)
                     .map_err(|e| err(c, format!("step record: {e}")))?;
                 let want = steps.last().map_or(0, |p| p.index + 1);
                 // A step the loop could not hand over leaves a gap: allowed (END counts it),

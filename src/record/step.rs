@@ -6,7 +6,8 @@
 //! ```text
 //! index u64 · flags u8 (bit 0: the host asked to stop before the step) · bad_pulls u16
 //! pull u8: 0 none | 1 frame (seq u32, t_us u64, width u16, height u16) | 2 timeout | 3 error
-//! perception u8: 0 not run | 1 features (seq u32, t_us u64, 3 × marker, runs u32, blobs u32)
+//! perception u8: 0 not run | 1 features (seq u32, t_us u64, 3 × marker, runs u32, blobs u32,
+//!                  then, from version 2: effector candidates seen u8, refused u8)
 //!                | 2 refused (kind u8: 0 format 1 width 2 height 3 length, a u32, b u32)
 //!     marker = present u8, then if 1: area u32, cx f32, cy f32, x_min y_min x_max y_max u16
 //! read u8: 0 none | 1 bytes (len u16 ≤ 256, bytes) | 2 error
@@ -14,8 +15,11 @@
 //! write u8: 0 none | 1 ok | 2 error; if not 0: len u16 ≤ 128, bytes
 //! frame u8: 0 not recorded | 1 in a FRAM chunk | 2 missed (no free buffer)
 //! ```
+//! A version-1 record has no effector candidates (the firmware had no gate then): they are
+//! read as one seen where the effector was chosen, none refused — what a clean run's
+//! perception gives.
 //! Never: decodes a length beyond its bound, or accepts trailing bytes or a field the writer
-//! would have written otherwise (what decodes encodes to the same bytes).
+//! would have written otherwise (what decodes encodes to the same bytes, in version 2).
 
 use std::format;
 use std::prelude::rust_2021::*;
@@ -24,7 +28,7 @@ use heapless::Vec as FixedVec;
 use servo_hal::link::PixelFormat;
 
 use crate::control::{Batch, BATCH_CAPACITY};
-use crate::perception::{Blob, Features, FrameError, OverflowCounts};
+use crate::perception::{Blob, EffectorCandidates, Features, FrameError, OverflowCounts};
 use crate::runner::seams::RX_CHUNK;
 
 /// The camera pull that ended the step's frame search (after `bad_pulls` bad frames).
@@ -160,6 +164,8 @@ impl StepRecord {
                 }
                 out.extend_from_slice(&f.overflow.runs.to_le_bytes());
                 out.extend_from_slice(&f.overflow.blobs.to_le_bytes());
+                out.push(f.effector.seen);
+                out.push(f.effector.refused);
             }
             PerceptionOutcome::Refused(e) => {
                 out.push(2);
@@ -207,8 +213,14 @@ impl StepRecord {
         });
     }
 
-    /// Reads a `STEP` payload; the error says which field is wrong.
+    /// Reads a `STEP` payload of this build's format version; the error says which field is
+    /// wrong.
     pub fn decode(payload: &[u8]) -> Result<StepRecord, String> {
+        StepRecord::decode_version(payload, super::VERSION)
+    }
+
+    /// Reads a `STEP` payload of a file of format `version` (1 or 2).
+    pub fn decode_version(payload: &[u8], version: u16) -> Result<StepRecord, String> {
         let mut r = Bytes { b: payload, at: 0 };
         let mut s = StepRecord::new(r.u64("index")?);
         s.stop_requested = match r.u8("flags")? {
@@ -255,6 +267,17 @@ impl StepRecord {
                 f.overflow = OverflowCounts {
                     runs: r.u32("overflow.runs")?,
                     blobs: r.u32("overflow.blobs")?,
+                };
+                f.effector = if version >= 2 {
+                    EffectorCandidates {
+                        seen: r.u8("effector.seen")?,
+                        refused: r.u8("effector.refused")?,
+                    }
+                } else {
+                    EffectorCandidates {
+                        seen: u8::from(f.markers[0].is_some()),
+                        refused: 0,
+                    }
                 };
                 PerceptionOutcome::Features(f)
             }

@@ -16,7 +16,7 @@ use std::rc::Rc;
 use std::string::ToString;
 
 use crate::control::Telemetry;
-use crate::perception::{Features, FrameError, Perception};
+use crate::perception::{Features, FrameError, Gate, Perception};
 use crate::runner::{Edges, Perceive, Release};
 
 use super::{
@@ -330,6 +330,13 @@ pub struct TapePerception {
 }
 
 impl Perceive for TapePerception {
+    /// The controller's gate for the effector reaches the replay's perception as it reached
+    /// the firmware's (recorded features were chosen under it already).
+    fn set_effector_gate(&mut self, gate: Option<Gate>) {
+        if let Some(p) = &mut self.perception {
+            p.set_effector_gate(gate);
+        }
+    }
     fn perceive(&mut self, frame: &Frame<'_>) -> Result<Features, FrameError> {
         let recorded = self.tape.borrow().step().perception;
         match (&mut self.perception, frame.data.is_empty()) {

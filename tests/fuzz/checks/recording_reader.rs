@@ -209,15 +209,18 @@ fn valid(rec: &Recording, bytes: &[u8], ops: &[Op]) {
     };
     let mut out = Vec::new();
     let mut steps = 0;
+    let version = servo::record::chunk::file_version(path, bytes).expect("accepted");
     for c in &list {
         if c.kind == ChunkKind::Step {
-            let s = match StepRecord::decode(c.payload) {
+            let s = match StepRecord::decode_version(c.payload, version) {
                 Ok(s) => s,
                 Err(e) => panic!("accepted with a step record that does not decode: {e}"),
             };
+            out.clear();
             s.encode(&mut out);
-            assert_eq!(
-                out, c.payload,
+            // Version 1's records lack the effector's candidates: they encode to version 2's.
+            assert!(
+                version < 2 || out == c.payload,
                 "step {} decodes and encodes to other bytes (edits {ops:?})",
                 s.index
             );
