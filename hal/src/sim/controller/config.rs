@@ -65,6 +65,11 @@ pub struct ControllerConfig {
     /// source says whether the real controller holds `ER` until the move ends). Other commands
     /// still wait for the motion.
     pub er_answers_at_once: bool,
+    /// A busy controller: a motion command is taken on (and, with `er_answers_at_once`, its
+    /// `ER` answered) when it arrives, but the arm starts moving this long after, µs (0: at
+    /// once). The move, and an `ER` held until it ends, end that much later too. What the
+    /// image cannot show: a picture taken in this time is of an arm that has not moved yet.
+    pub motion_start_delay_us: u64,
     /// When replies reach the serial line: a latency, and replies split in two parts that
     /// arrive apart (so that the firmware reads a part on one frame and the rest later).
     pub reply_delivery: ReplyDelivery,
@@ -132,6 +137,7 @@ impl Default for ControllerConfig {
             reply_terminator: ReplyTerminator::Cr,
             origin_set_at_power_on: true,
             er_answers_at_once: false,
+            motion_start_delay_us: 0,
             reply_delivery: ReplyDelivery::default(),
             faults: ControllerFaults::default(),
         }
@@ -246,6 +252,12 @@ impl ControllerConfig {
         if s.settle_us > 10_000_000 {
             return err(
                 "controller.speed_model.settle_us",
+                "must be at most 10 s".into(),
+            );
+        }
+        if self.motion_start_delay_us > 10_000_000 {
+            return err(
+                "controller.motion_start_delay_us",
                 "must be at most 10 s".into(),
             );
         }

@@ -25,6 +25,8 @@
 //!   profile instead, and with `overshoot` + `settle_us` the arm passes the target and settles
 //!   back before the move (and its `ER`) ends.
 //!   `GO`/`GC` take `gripper_time_us` (default 300 ms); the gripper state is exposed.
+//!   A busy controller (`motion_start_delay_us`) takes a motion on when it arrives but starts
+//!   it that much later: the arm stands still meanwhile, and the move ends later by as much.
 //! - Error state (answered by `ER`, latched until `RS`): [`ER_CODE_COMMAND`] (2) for a line that
 //!   is not a valid command, a wrong MJ field count, a joint number the arm does not have, an
 //!   undefined position; [`ER_CODE_RANGE`] (also 2) for a move whose target leaves the joint ranges
