@@ -448,7 +448,8 @@ impl Serving {
         )
         .map_err(|e| io::Error::other(e.to_string()))?;
         let cam = self.renderer.scene().camera;
-        let header = FrameHeader::new(seq32, t_us, cam.width, cam.height, PixelFormat::Yuyv)
+        let stamp = self.options.faults.stamp_us(seq32, t_us);
+        let header = FrameHeader::new(seq32, stamp, cam.width, cam.height, PixelFormat::Yuyv)
             .with_flags(if flagged { FLAG_ERROR } else { 0 });
         if flagged {
             self.counters.frames_flagged.fetch_add(1, Ordering::SeqCst);

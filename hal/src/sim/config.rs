@@ -19,7 +19,8 @@
 //!                               # exposure_drift, white_balance_drift_k, distortion, gain, motion_blur_ms)
 //! [controller]                  # sim::controller::ControllerConfig (incl. controller.faults)
 //! [faults.camera]               # stall_at_frame, truncated_frame_at, [[occlude]], [[lighting]],
-//!                               # drop_probability, flag_probability, [[flagged]], [[half_rate]]
+//!                               # drop_probability, flag_probability, [[flagged]], [[half_rate]],
+//!                               # [[slow_frames]], timestamp_us_per_frame
 //! [faults.serial]               # unplug_at_command
 //! [[scene_events]]              # the cube moves: frame + cube (jump), or from_frame +
 //!                               # to_frame + to (slide); sim::scene_events
@@ -34,8 +35,8 @@ pub use crate::sim::invalid_field::InvalidField;
 use crate::sim::render::{Conditions, RenderSettings};
 use crate::sim::scene::{SceneConfig, SceneMarker};
 use crate::sim::scene_events::{self, SceneEvent};
-pub use crate::sim::webcam::FrameRange;
 use crate::sim::webcam::{validate_probability, StreamHabits};
+pub use crate::sim::webcam::{FrameRange, SlowFrame};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::{
@@ -146,6 +147,12 @@ pub struct CameraFaults {
     pub flagged: Vec<FrameRange>,
     /// Frame ranges taken at half the frame rate (two periods per frame; lockstep only).
     pub half_rate: Vec<FrameRange>,
+    /// Single frames that come late: each takes its own number of periods (lockstep only).
+    pub slow_frames: Vec<SlowFrame>,
+    /// The camera's own clock: a frame's timestamp is its sequence number times this (µs),
+    /// whatever simulated time did (`None`: the timestamp is simulated time). 1 = a clock
+    /// that crawls 1 µs per frame.
+    pub timestamp_us_per_frame: Option<u64>,
 }
 
 impl CameraFaults {
@@ -156,7 +163,17 @@ impl CameraFaults {
             flag_probability: self.flag_probability,
             flagged: &self.flagged,
             half_rate: &self.half_rate,
+            slow_frames: &self.slow_frames,
             seed,
+        }
+    }
+
+    /// The timestamp the camera puts on frame `seq` taken at simulated time `t_us` (see
+    /// `timestamp_us_per_frame`).
+    pub fn stamp_us(&self, seq: u32, t_us: u64) -> u64 {
+        match self.timestamp_us_per_frame {
+            Some(step) => u64::from(seq).saturating_mul(step),
+            None => t_us,
         }
     }
 
@@ -337,6 +354,20 @@ impl RigConfig {
                     ));
                 }
             }
+        }
+        for (k, f) in cf.slow_frames.iter().enumerate() {
+            if f.periods == 0 || f.periods > 10_000 {
+                return Err(ConfigError::invalid(
+                    format!("faults.camera.slow_frames[{k}].periods"),
+                    format!("must be 1..=10000 frame periods, got {}", f.periods),
+                ));
+            }
+        }
+        if cf.timestamp_us_per_frame == Some(0) {
+            return Err(ConfigError::invalid(
+                "faults.camera.timestamp_us_per_frame",
+                "must be at least 1 µs (timestamps must increase)",
+            ));
         }
         for (k, l) in self.faults.camera.lighting.iter().enumerate() {
             if !(l.factor.is_finite() && (0.0..=4.0).contains(&l.factor)) {
@@ -550,6 +581,29 @@ mod tests {
         assert_eq!(
             invalid_key("[[faults.camera.flagged]]\nfrom_frame = 5\nto_frame = 1"),
             "faults.camera.flagged[0].to_frame"
+        );
+        assert_eq!(
+            invalid_key("[[faults.camera.slow_frames]]\nframe = 2\nperiods = 0"),
+            "faults.camera.slow_frames[0].periods"
+        );
+        assert_eq!(
+            invalid_key("[faults.camera]\ntimestamp_us_per_frame = 0"),
+            "faults.camera.timestamp_us_per_frame"
+        );
+        assert_eq!(
+            invalid_key("[controller]\nmotion_start_delay_us = 20000000"),
+            "controller.motion_start_delay_us"
+        );
+        let slow = RigConfig::from_toml_str(
+            "[[faults.camera.slow_frames]]\nframe = 2\nperiods = 11\n[faults.camera]\n\
+             timestamp_us_per_frame = 1\n",
+        )
+        .unwrap();
+        assert_eq!(slow.faults.camera.habits(0).periods(2), 11);
+        assert_eq!(slow.faults.camera.stamp_us(7, 233_331), 7);
+        assert_eq!(
+            RigConfig::default().faults.camera.stamp_us(7, 233_331),
+            233_331
         );
         assert_eq!(
             invalid_key("[render]\nexposure_drift = 1.5"),

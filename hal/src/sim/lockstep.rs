@@ -252,7 +252,7 @@ impl FrameSource for LockstepCamera {
         };
         Ok(Frame {
             seq,
-            t_us,
+            t_us: self.faults.stamp_us(seq, t_us),
             width: cam.width,
             height: cam.height,
             format: PixelFormat::Yuyv,

@@ -35,6 +35,12 @@
 //!   delivered with the protocol's error flag (the runner skips it).
 //! - Half frame rate: inside a `half_rate` range each frame takes two periods (as a webcam
 //!   with `exposure_auto_priority` does in the dark); `seq` still counts one per frame.
+//! - Slow frames: a `slow_frames` entry makes one frame take that many periods (a webcam
+//!   settling its exposure and bandwidth after STREAMON: its second frame may come 367 ms
+//!   after the first); `seq` still counts one.
+//! - The camera's own clock: with `timestamp_us_per_frame`, a frame's timestamp is its `seq`
+//!   times that, whatever simulated time did (a clock that crawls, e.g. 1 µs per 33 ms
+//!   frame); the scene and the controller still follow simulated time.
 
 use std::{format, vec::Vec};
 
@@ -156,6 +162,17 @@ impl FrameRange {
     }
 }
 
+/// One frame that comes late: frame `frame` takes `periods` frame periods (≥ 1), i.e. comes
+/// that long after the frame before it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlowFrame {
+    /// The frame (sequence number).
+    pub frame: u32,
+    /// Frame periods it takes.
+    pub periods: u32,
+}
+
 /// The stream habits of `[faults.camera]` in one place (borrowed from `CameraFaults`).
 #[derive(Clone, Copy, Debug)]
 pub struct StreamHabits<'a> {
@@ -167,6 +184,8 @@ pub struct StreamHabits<'a> {
     pub flagged: &'a [FrameRange],
     /// Ranges of frames taken at half the frame rate.
     pub half_rate: &'a [FrameRange],
+    /// Single frames that take several periods (the first entry for a frame counts).
+    pub slow_frames: &'a [SlowFrame],
     /// The rig's seed.
     pub seed: u64,
 }
@@ -187,9 +206,12 @@ impl StreamHabits<'_> {
         }
     }
 
-    /// How many frame periods frame `frame` takes (2 inside a half-rate range, else 1).
+    /// How many frame periods frame `frame` takes (a slow frame's own count, 2 inside a
+    /// half-rate range, else 1).
     pub fn periods(&self, frame: u32) -> u64 {
-        if self.half_rate.iter().any(|r| r.contains(frame)) {
+        if let Some(s) = self.slow_frames.iter().find(|s| s.frame == frame) {
+            u64::from(s.periods.max(1))
+        } else if self.half_rate.iter().any(|r| r.contains(frame)) {
             2
         } else {
             1
@@ -343,6 +365,10 @@ mod tests {
                 from_frame: 10,
                 to_frame: Some(19),
             }],
+            slow_frames: &[SlowFrame {
+                frame: 2,
+                periods: 11,
+            }],
             seed: 1,
         };
         let fates: Vec<FrameFate> = (1..=10_000).map(|k| habits.fate(k)).collect();
@@ -355,9 +381,10 @@ mod tests {
             assert_ne!(habits.fate(k), FrameFate::Deliver, "frame {k}");
         }
         let s = habits.schedule(1000, 20);
-        assert_eq!(s[8].1, 9000);
-        assert_eq!(s[9].1, 11_000, "frame 10 takes two periods");
-        assert_eq!(s[19].1, 30_000);
+        assert_eq!(s[1].1, 12_000, "frame 2 takes eleven periods");
+        assert_eq!(s[8].1, 19_000);
+        assert_eq!(s[9].1, 21_000, "frame 10 takes two periods");
+        assert_eq!(s[19].1, 40_000);
         assert_eq!(s, habits.schedule(1000, 20));
     }
 
