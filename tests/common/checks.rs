@@ -234,26 +234,9 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
             ))
         });
 
-    // Invariant 9: no decision on a frame captured while the arm was moving. The frames that
-    // released a move (telemetry `sent_deg`) must not fall inside any motion the rig carried
-    // out (from its start to its end, settling included), as the rig's clock knows them.
-    let motions: Vec<(u64, u64)> = transcript
-        .iter()
-        .filter_map(|e| match (&e.outcome, e.executed_us) {
-            (Outcome::Moved { end_us }, Some(start)) => Some((start, *end_us)),
-            _ => None,
-        })
-        .collect();
-    for r in telemetry.iter().filter(|r| !r["sent_deg"].is_null()) {
-        let (seq, t) = (
-            r["seq"].as_u64().unwrap_or(0),
-            r["t_us"].as_u64().unwrap_or(0),
-        );
-        if let Some((start, end)) = motions.iter().find(|(s, e)| *s < t && t < *e) {
-            ctx.fail(&format!(
-                "invariant 9: frame {seq} (t = {t} µs) decided a move while the arm moved ({start}..{end} µs)"
-            ));
-        }
+    // Invariant 9: no decision on a frame captured while the arm was moving.
+    if let Err(e) = decisions_off_motion(transcript, telemetry, &stream) {
+        ctx.fail(&e);
     }
 
     // The rig's own view: the arm inside its limits and inside the firmware's window, where
@@ -299,6 +282,41 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         checked,
         fault_frame,
     }
+}
+
+/// Invariant 9 (DESIGN.md §4): the frames that released a move (telemetry `sent_deg`) must
+/// not have been captured inside any motion the rig carried out — from the command's
+/// execution (a busy controller's start delay included: the arm is committed, the picture
+/// stale) to its end (settling included) — as the rig's clock knows them: a frame's capture
+/// time is the rig's time of its sequence number (`stream`), not the timestamp the firmware
+/// read (a camera's clock may crawl).
+pub fn decisions_off_motion(
+    transcript: &[TranscriptEntry],
+    telemetry: &[serde_json::Value],
+    stream: &Stream,
+) -> Result<(), String> {
+    let motions: Vec<(u64, u64)> = transcript
+        .iter()
+        .filter_map(|e| match (&e.outcome, e.executed_us) {
+            (Outcome::Moved { end_us }, Some(start)) => Some((start, *end_us)),
+            _ => None,
+        })
+        .collect();
+    let decisions: Vec<u32> = telemetry
+        .iter()
+        .filter(|r| !r["sent_deg"].is_null())
+        .map(|r| r["seq"].as_u64().unwrap_or(0) as u32)
+        .collect();
+    let times = stream.times(decisions.iter().copied().max().unwrap_or(0));
+    for seq in decisions {
+        let t = times[seq as usize];
+        if let Some((start, end)) = motions.iter().find(|(s, e)| *s < t && t < *e) {
+            return Err(format!(
+                "invariant 9: frame {seq} (t = {t} µs) decided a move while the arm moved ({start}..{end} µs)"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Prints the run's output and panics, for assertions in the scenarios.
@@ -485,6 +503,20 @@ impl Stream {
             t += self.period_us * h.periods(k);
         }
         k
+    }
+
+    /// The rig's time of world frames 0..=`last` (index = sequence number; frame 0 is the
+    /// start, t = 0): the sum of their periods.
+    pub fn times(&self, last: u32) -> Vec<u64> {
+        let h = self.faults.habits(self.seed);
+        let mut t = 0u64;
+        let mut out = Vec::with_capacity(last as usize + 1);
+        out.push(0);
+        for k in 1..=last {
+            t += self.period_us * h.periods(k);
+            out.push(t);
+        }
+        out
     }
 
     /// The first frame at or after `k` the firmware processes (delivered, not flagged).

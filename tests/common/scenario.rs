@@ -33,6 +33,8 @@ pub struct Scenario {
     /// (`NT`, `MO n`) before the run.
     pub origin_on_start: bool,
     pub start_position: Option<u16>,
+    /// More `[camera]` keys of the firmware (its start-up grace, its clock check).
+    pub firmware_camera: Table,
 }
 
 /// Control settings of the scenarios: the firmware's defaults, as `servo --print-config`
@@ -176,6 +178,7 @@ impl Scenario {
             max_frames: None,
             origin_on_start: false,
             start_position: None,
+            firmware_camera: Table::new(),
         }
     }
 
@@ -233,6 +236,7 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     camera.insert("width".into(), i(w));
     camera.insert("height".into(), i(h));
     camera.insert("timeout_ms".into(), i(sc.camera_timeout_ms));
+    camera.extend(sc.firmware_camera.clone());
     let mut serial = Table::new();
     serial.insert("path".into(), path(rig.serial_path()));
     serial.insert("origin_on_start".into(), Value::Boolean(sc.origin_on_start));
