@@ -393,8 +393,12 @@ fn failure_text(parts: &Parts) -> String {
 }
 
 /// Sends `ER` and waits (wall clock: no frame has been pulled yet) for its reply, through the
-/// run's one reply intake.
+/// run's one reply intake. A reply already waiting before the `ER` goes out was asked by
+/// nobody (a stray or duplicated one): it is refused, not taken for this `ER`'s answer.
 fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
+    if parts.seams.poll_reply().is_err() {
+        return Err(reply_refused(parts));
+    }
     send(parts, &Command::ErrorRead)?;
     let deadline = std::time::Instant::now() + timeout;
     loop {
@@ -422,19 +426,21 @@ fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
         match parts.seams.wait_reply(wait_us) {
             Ok(Some(r)) => return Ok(r.code),
             Ok(None) => {}
-            // A reply that is not one (garbage, a wrong line, another device): before any
-            // motion, a config-class refusal naming the bytes; a port I/O error stays a
-            // runtime fault (exit 1).
-            Err(_) => {
-                let text = failure_text(parts);
-                return Err(match parts.seams.failure() {
-                    Some(servo::runner::Failure::Reply(_)) => StartError::Config(format!(
-                        "{text}, on {} at start; nothing was moved",
-                        parts.seams.link().path()
-                    )),
-                    _ => StartError::Runtime(text),
-                });
-            }
+            Err(_) => return Err(reply_refused(parts)),
         }
+    }
+}
+
+/// A reply that is not one (garbage, a wrong line, another device, one nobody asked for):
+/// before any motion, a config-class refusal naming the bytes; a port I/O error stays a
+/// runtime fault (exit 1).
+fn reply_refused(parts: &Parts) -> StartError {
+    let text = failure_text(parts);
+    match parts.seams.failure() {
+        Some(servo::runner::Failure::Reply(_)) => StartError::Config(format!(
+            "{text}, on {} at start; nothing was moved",
+            parts.seams.link().path()
+        )),
+        _ => StartError::Runtime(text),
     }
 }

@@ -37,6 +37,9 @@ pub enum ReplyTrouble {
     /// A second reply arrived in the same read as the first: only one request is ever
     /// outstanding, so the link is out of step.
     SecondReply { first: i32, second: i32 },
+    /// A reply (its code) read while no `ER` was outstanding: a stray or duplicated reply
+    /// (counted by the seams, one reply per `ER` written).
+    Unasked { code: i32 },
 }
 
 fn shown(line: &[u8]) -> ([u8; SHOWN], u8) {
@@ -105,7 +108,11 @@ impl fmt::Display for ReplyTrouble {
             ),
             ReplyTrouble::SecondReply { first, second } => write!(
                 f,
-                "reply not understood: two replies ({first}, then {second}) to one request"
+                "unexpected reply: two replies ({first}, then {second}) to one request"
+            ),
+            ReplyTrouble::Unasked { code } => write!(
+                f,
+                "unexpected reply: {code} with no ER outstanding (one reply per ER: a stray or duplicated reply)"
             ),
         }
     }

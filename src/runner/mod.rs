@@ -355,3 +355,5 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod timing_tests;

@@ -18,6 +18,12 @@
 //! the controller waits — but without the image's stop check (these frames are not passed to
 //! perception), so with a controller that answers `ER` before the move ends, the shortest
 //! move time (`control.motion_base_us` + `motion_us_per_degree`) is its margin.
+//! Replies are counted per request: every `ER` line written through the seams asks for one
+//! reply, and a reply beyond that count — a second one in the same read, a stray one read on
+//! a later frame, one that was waiting before the request went out — is
+//! `unexpected_reply`, whoever asked (the controller, the start-up handshake, `collect`),
+//! however the bytes were split across reads. [`Seams::request`] looks at the link before it
+//! writes, so a reply already waiting is not taken for the answer to what it sends.
 //! Never: allocates, blocks except in the camera call or an explicit `wait_reply`, or sends
 //! a byte it was not given (the guards decide what is sent; this only writes it).
 
@@ -27,7 +33,7 @@ use servo_hal::reply::{ErReply, WhReply};
 use crate::control::{Batch, Exchange, FaultReason, Phase, StopRule};
 
 use super::ending::Failure;
-use super::intake::ReplyIntake;
+use super::intake::{ReplyIntake, ReplyTrouble};
 
 /// Bytes of serial input read per call at most (replies are a few bytes).
 pub const RX_CHUNK: usize = 256;
@@ -138,6 +144,9 @@ pub struct Seams<F: FrameSource, L: ByteLink> {
     camera: F,
     link: L,
     intake: ReplyIntake,
+    /// `ER` requests written and not answered yet (one outstanding at most, by the
+    /// controller's and the hosts' rules; counted, not assumed).
+    asked: u32,
     rx: [u8; RX_CHUNK],
     frames: u64,
     last_t_us: Option<u64>,
@@ -157,6 +166,7 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             camera,
             link,
             intake: ReplyIntake::new(),
+            asked: 0,
             rx: [0; RX_CHUNK],
             frames: 0,
             last_t_us: None,
@@ -328,12 +338,21 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         self.intake.pending()
     }
 
-    /// Writes `bytes` (already released by the guards).
+    /// Writes `bytes` (already released by the guards); each `ER` line in them asks for one
+    /// reply.
     pub fn write(&mut self, bytes: &[u8]) -> Result<(), FaultReason> {
         match self.link.write_all(bytes) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.asked = self.asked.saturating_add(er_lines(bytes));
+                Ok(())
+            }
             Err(e) => Err(self.link_failed(e)),
         }
+    }
+
+    /// `ER` requests written and not answered yet.
+    pub fn replies_due(&self) -> u32 {
+        self.asked
     }
 
     /// A request outside the controller: writes `line` (a guarded command line, or empty for
@@ -357,6 +376,8 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         if batch.extend_from_slice(line).is_err() || batch.extend_from_slice(ER_LINE).is_err() {
             return Err(FaultReason::Guard);
         }
+        // A reply already waiting was asked by nobody: it must not pass for this one's.
+        self.poll_reply()?;
         self.write(&batch)?;
         let mut exchange = Exchange::new();
         let mut sent_at: Option<u64> = self.last_t_us;
@@ -402,12 +423,26 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
     }
 
+    /// The bytes of one read through the intake, and the reply they completed counted
+    /// against the requests written (see the module doc).
     fn intake_bytes(&mut self, n: usize) -> Result<Option<ErReply>, FaultReason> {
         match self.intake.take(&self.rx[..n.min(RX_CHUNK)]) {
-            Ok(r) => Ok(r),
+            Ok(Some(r)) if self.asked == 0 => {
+                self.record(Failure::Reply(ReplyTrouble::Unasked { code: r.code }));
+                Err(FaultReason::UnexpectedReply)
+            }
+            Ok(Some(r)) => {
+                self.asked -= 1;
+                Ok(Some(r))
+            }
+            Ok(None) => Ok(None),
             Err(trouble) => {
                 self.record(Failure::Reply(trouble));
-                Err(FaultReason::Link)
+                Err(match trouble {
+                    // One request outstanding at most: the second reply was asked by nobody.
+                    ReplyTrouble::SecondReply { .. } => FaultReason::UnexpectedReply,
+                    _ => FaultReason::Link,
+                })
             }
         }
     }
@@ -418,4 +453,11 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
         FaultReason::Link
     }
+}
+
+/// The `ER` lines in bytes written (whole lines, CR-terminated, as the guards and the
+/// start-up encode them).
+fn er_lines(bytes: &[u8]) -> u32 {
+    let lines = bytes.split(|&b| b == b'\r' || b == b'\n');
+    lines.filter(|l| l.trim_ascii() == b"ER").count() as u32
 }

@@ -15,13 +15,13 @@ use crate::control::{ApproachContext, ControlSettings, PlaneContext};
 use crate::perception::test_frames::{self, Canvas, BLUE_PAINT, GREEN_PAINT, GREY, RED_PAINT};
 use crate::perception::PerceptionSettings;
 
-const W: usize = 160;
-const H: usize = 120;
-const PERIOD_US: u64 = 33_333;
+pub(super) const W: usize = 160;
+pub(super) const H: usize = 120;
+pub(super) const PERIOD_US: u64 = 33_333;
 
 /// Plane: stay where you are; approach: no motion. A run on frames where the effector sits on
 /// the object converges without a move.
-struct Still;
+pub(super) struct Still;
 
 impl PlanePolicy for Still {
     fn theta1_target(&mut self, ctx: &PlaneContext) -> f32 {
@@ -30,7 +30,7 @@ impl PlanePolicy for Still {
 }
 
 /// Approach: 1° of shoulder per decision.
-struct Nudge;
+pub(super) struct Nudge;
 
 impl ApproachPolicy for Nudge {
     fn displacement_range(&self, _zone: usize) -> [(f32, f32); 2] {
@@ -49,7 +49,7 @@ fn settings() -> ControlSettings {
     }
 }
 
-fn perception() -> Box<Perception> {
+pub(super) fn perception() -> Box<Perception> {
     test_frames::perception(&PerceptionSettings {
         width: W as u16,
         height: H as u16,
@@ -58,7 +58,7 @@ fn perception() -> Box<Perception> {
 }
 
 /// All three markers; the effector `offset` px right of the object's centre (69.5, 49.5).
-fn scene(offset: f64) -> Vec<u8> {
+pub(super) fn scene(offset: f64) -> Vec<u8> {
     let mut c = Canvas::new(W, H, GREY);
     c.rect(60, 40, 80, 60, GREEN_PAINT);
     c.disc(69.5 + offset, 49.5, 5.0, RED_PAINT);
@@ -66,7 +66,7 @@ fn scene(offset: f64) -> Vec<u8> {
     c.yuyv()
 }
 
-fn frames(n: u32, data: &[u8]) -> Vec<CameraStep> {
+pub(super) fn frames(n: u32, data: &[u8]) -> Vec<CameraStep> {
     (1..=n)
         .map(|k| CameraStep::Frame {
             seq: k,
@@ -78,7 +78,7 @@ fn frames(n: u32, data: &[u8]) -> Vec<CameraStep> {
         .collect()
 }
 
-fn runner<'p, A: ApproachPolicy>(
+pub(super) fn runner<'p, A: ApproachPolicy>(
     camera: Vec<CameraStep>,
     link: Vec<LinkStep>,
     perception: &'p mut Perception,
@@ -95,7 +95,7 @@ fn runner<'p, A: ApproachPolicy>(
     )
 }
 
-fn runner_with<'p, A: ApproachPolicy>(
+pub(super) fn runner_with<'p, A: ApproachPolicy>(
     camera: Vec<CameraStep>,
     link: Vec<LinkStep>,
     perception: &'p mut Perception,
@@ -117,14 +117,14 @@ fn runner_with<'p, A: ApproachPolicy>(
 }
 
 /// Both scripts were used up exactly (panics with what was left or went wrong).
-fn used_up<A: ApproachPolicy>(r: Runner<'_, ScriptedCamera, ScriptedLink, A, Still>) {
+pub(super) fn used_up<A: ApproachPolicy>(r: Runner<'_, ScriptedCamera, ScriptedLink, A, Still>) {
     let (seams, _, _) = r.into_parts();
     let (camera, link) = seams.into_parts();
     camera.done();
     link.done();
 }
 
-fn nothing() -> LinkStep {
+pub(super) fn nothing() -> LinkStep {
     LinkStep::ReadNothing
 }
 
@@ -371,6 +371,7 @@ fn a_request_outside_the_controller_waits_for_its_reply_and_the_settle_frames() 
     // The first frame after the reply frame and 2 settle frames is the host's to measure on.
     let camera = frames(4, &[]);
     let link = std::vec![
+        nothing(), // nothing waiting before the request
         LinkStep::write("MJ 0,2,0,0,0\rER\r"),
         nothing(),
         LinkStep::read("0\r"),
@@ -387,7 +388,7 @@ fn a_request_outside_the_controller_waits_for_its_reply_and_the_settle_frames() 
 
 #[test]
 fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
-    let link = std::vec![LinkStep::write("ER\r"), LinkStep::read("2\r")];
+    let link = std::vec![nothing(), LinkStep::write("ER\r"), LinkStep::read("2\r")];
     let mut s = Seams::new(ScriptedCamera::new(frames(1, &[])), ScriptedLink::new(link));
     assert_eq!(
         s.request(b"", 1_000_000, 0, 0, 1000),
@@ -398,7 +399,7 @@ fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
         "the arm controller answers ER with 2 (error mode II: a command or position error (a line not understood, a move refused))"
     );
 
-    let mut link = std::vec![LinkStep::write("ER\r")];
+    let mut link = std::vec![nothing(), LinkStep::write("ER\r")];
     link.extend((0..4).map(|_| nothing()));
     let mut s = Seams::new(ScriptedCamera::new(frames(4, &[])), ScriptedLink::new(link));
     // Deadline 2 frame periods after the first frame: frame 4 is past it.
@@ -480,7 +481,7 @@ fn a_pause_before_the_write_is_not_a_camera_or_reply_fault() {
 }
 
 /// Frames `seqs` (all of the goal scene), at `seq · PERIOD_US`.
-fn frames_at(seqs: &[u32], data: &[u8]) -> Vec<CameraStep> {
+pub(super) fn frames_at(seqs: &[u32], data: &[u8]) -> Vec<CameraStep> {
     seqs.iter()
         .map(|&k| CameraStep::Frame {
             seq: k,
@@ -494,7 +495,7 @@ fn frames_at(seqs: &[u32], data: &[u8]) -> Vec<CameraStep> {
 
 /// The link of a run on the goal scene: the start handshake, its reply, then 3 frames of
 /// settle and done (5 frames in all).
-fn goal_link() -> Vec<LinkStep> {
+pub(super) fn goal_link() -> Vec<LinkStep> {
     std::vec![
         nothing(),
         LinkStep::write("SP 4\rER\r"),
