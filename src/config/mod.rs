@@ -122,6 +122,11 @@ pub struct CameraConfig {
     pub max_bad_frames: u16,
     /// Frames pulled (good and bad) the bad-frame count spans, 1..=256.
     pub bad_frame_window: u16,
+    /// The camera's start-up grace: its first this many frames may each take up to
+    /// `first_frame_timeout_ms`, and the frame watchdog (`control.frame_timeout_us`) does not
+    /// judge the gaps between them (a webcam settling after STREAMON); then the normal
+    /// watchdogs. 1..=100 (1: only the first frame).
+    pub startup_grace_frames: u16,
     /// V4L2 controls set when the camera opens (backend `v4l`).
     pub controls: CameraControlsConfig,
 }
@@ -143,7 +148,8 @@ impl CameraConfig {
         .map_err(|e| format!("camera.device {}: {e}", self.device))
     }
 
-    /// The runner's camera limits (bad frames, first-frame timeout) of this section.
+    /// The runner's camera limits (bad frames, first-frame timeout, start-up grace) of this
+    /// section.
     pub fn limits(&self) -> CameraLimits {
         CameraLimits {
             bad_frames: BadFrameLimit {
@@ -151,6 +157,7 @@ impl CameraConfig {
                 window: self.bad_frame_window,
             },
             first_frame_timeout_us: self.first_frame_timeout_ms.saturating_mul(1000),
+            startup_grace_frames: self.startup_grace_frames,
         }
     }
 }
@@ -170,10 +177,14 @@ impl Default for CameraConfig {
             first_frame_timeout_ms: 5000,
             max_bad_frames: BadFrameLimit::DEFAULT.max,
             bad_frame_window: BadFrameLimit::DEFAULT.window,
+            startup_grace_frames: CameraLimits::DEFAULT_STARTUP_GRACE_FRAMES,
             controls: CameraControlsConfig::default(),
         }
     }
 }
+
+/// The largest `camera.startup_grace_frames`.
+pub const MAX_STARTUP_GRACE_FRAMES: u16 = 100;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -378,6 +389,12 @@ impl Config {
             return Err(format!(
                 "camera.bad_frame_window: must be 1..={MAX_BAD_FRAME_WINDOW}, not {}",
                 self.camera.bad_frame_window
+            ));
+        }
+        if !(1..=MAX_STARTUP_GRACE_FRAMES).contains(&self.camera.startup_grace_frames) {
+            return Err(format!(
+                "camera.startup_grace_frames: must be 1..={MAX_STARTUP_GRACE_FRAMES} (1: only the first frame), not {}",
+                self.camera.startup_grace_frames
             ));
         }
         if self.camera.max_bad_frames >= self.camera.bad_frame_window {

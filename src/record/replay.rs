@@ -79,6 +79,10 @@ pub fn replay<A: ApproachPolicy>(
         .header
         .max_frames
         .map(|m| m.saturating_sub(rec.header.frames_before));
+    // The recording's seams start after the frames the start-up pulled: the loop has the
+    // start-up grace the recorded run had left.
+    let limits = cfg.camera.limits();
+    let before = u16::try_from(rec.header.frames_before).unwrap_or(u16::MAX);
     let mut runner = Runner::with_perceive(
         seams,
         &mut perceive,
@@ -88,7 +92,8 @@ pub fn replay<A: ApproachPolicy>(
             max_frames,
             camera: CameraLimits {
                 first_frame_timeout_us: 0,
-                ..cfg.camera.limits()
+                startup_grace_frames: limits.startup_grace_frames.saturating_sub(before),
+                ..limits
             },
         },
     );

@@ -265,6 +265,11 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
 
         // 1. The next frame (bad frames skipped and counted by the seams), 2. perception.
         let features = loop {
+            if self.seams.next_in_startup_grace() {
+                // The camera's start-up (see `CameraLimits`): the gap before this frame is
+                // its warm-up, bounded by the first-frame timeout of the wait.
+                self.controller.excuse_frame_gap();
+            }
             let frame = match self.seams.next_frame(self.options.camera_timeout_us) {
                 Ok(Some(f)) => f,
                 Ok(None) => continue,

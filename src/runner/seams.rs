@@ -10,8 +10,10 @@
 //! skipped and counted, and the run faults (`camera`) only when more than
 //! [`BadFrameLimit::max`] of the last [`BadFrameLimit::window`] pulls were bad; a sequence gap
 //! (`seq` jumping by more than one: frames the camera dropped) is counted, never a fault; the
-//! very first frame of the seams gets its own, longer timeout (a camera warming up). The
-//! counts are [`CameraCounts`].
+//! first [`CameraLimits::startup_grace_frames`] frames of the seams each get the longer
+//! first-frame timeout (a camera warming up, settling its exposure and bandwidth after
+//! STREAMON), and the runner has the controller's frame watchdog excuse the gaps between
+//! them. The counts are [`CameraCounts`].
 //! Also the frame-paced request of a host that moves the arm outside the controller
 //! ([`Seams::request`], used by `collect`): one guarded line + `ER`, frames pulled until the
 //! reply under the [`Exchange`] rules (deadline, settle frames, the move's shortest time), as
@@ -84,17 +86,27 @@ pub struct CameraCounts {
 pub struct CameraLimits {
     /// The sliding window of bad frames.
     pub bad_frames: BadFrameLimit,
-    /// Timeout of the first pull of the seams (µs); later pulls use the caller's timeout.
-    /// Taken only when it is longer than the caller's.
+    /// Timeout of each pull (µs) until `startup_grace_frames` frames have come; later pulls
+    /// use the caller's timeout. Taken only when it is longer than the caller's.
     pub first_frame_timeout_us: u32,
+    /// The camera's start-up: the first this many frames of the seams (≥ 1) may each take
+    /// up to `first_frame_timeout_us`, and the gaps between them are not judged by the frame
+    /// watchdog (`control.frame_timeout_us`); the normal watchdogs from the next frame on.
+    pub startup_grace_frames: u16,
 }
 
 impl CameraLimits {
-    /// No bad frame tolerated, no longer first-frame timeout.
+    /// No bad frame tolerated, no longer first-frame timeout, no start-up grace.
     pub const STRICT: CameraLimits = CameraLimits {
         bad_frames: BadFrameLimit::NONE,
         first_frame_timeout_us: 0,
+        startup_grace_frames: 1,
     };
+
+    /// The firmware's default start-up grace: 5 frames (a sixth of a second at 30 Hz once
+    /// the camera runs; a webcam settling after STREAMON delivers its first few frames late:
+    /// 367 ms between the first two was seen).
+    pub const DEFAULT_STARTUP_GRACE_FRAMES: u16 = 5;
 }
 
 /// The last [`MAX_BAD_FRAME_WINDOW`] pulls, one bit each (1 = bad).
@@ -153,7 +165,6 @@ pub struct Seams<F: FrameSource, L: ByteLink> {
     last_seq: Option<u32>,
     /// Bad frames pulled since the last good one (each had a sequence number of its own).
     bad_since_good: u32,
-    pulled_any: bool,
     limits: CameraLimits,
     window: PullWindow,
     counts: CameraCounts,
@@ -172,7 +183,6 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             last_t_us: None,
             last_seq: None,
             bad_since_good: 0,
-            pulled_any: false,
             limits: CameraLimits::STRICT,
             window: PullWindow::default(),
             counts: CameraCounts::default(),
@@ -223,6 +233,12 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         self.last_t_us
     }
 
+    /// The next frame is one of the camera's start-up frames after its first (the 2nd to
+    /// the `startup_grace_frames`-th): the gap before it is the camera's warm-up.
+    pub fn next_in_startup_grace(&self) -> bool {
+        self.frames >= 1 && self.frames < u64::from(self.limits.startup_grace_frames)
+    }
+
     /// The first failure seen (none while all went well).
     pub fn failure(&self) -> Option<&SeamFailure<F, L>> {
         self.failure.as_ref()
@@ -235,17 +251,16 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
     }
 
-    /// The next frame, waiting up to `timeout_us` (the camera watchdog; the first pull of
-    /// the seams waits up to the longer first-frame timeout). `Ok(None)`: the camera gave a
-    /// bad frame, skipped and counted (pull again); `Err`: the run must end (a timeout, a
-    /// broken camera, or more bad frames in the window than the limit allows).
+    /// The next frame, waiting up to `timeout_us` (the camera watchdog; until the start-up
+    /// grace's frames have come, up to the longer first-frame timeout). `Ok(None)`: the camera
+    /// gave a bad frame, skipped and counted (pull again); `Err`: the run must end (a timeout,
+    /// a broken camera, or more bad frames in the window than the limit allows).
     pub fn next_frame(&mut self, timeout_us: u32) -> Result<Option<Frame<'_>>, FaultReason> {
-        let timeout_us = if self.pulled_any {
-            timeout_us
-        } else {
+        let timeout_us = if self.frames < u64::from(self.limits.startup_grace_frames.max(1)) {
             timeout_us.max(self.limits.first_frame_timeout_us)
+        } else {
+            timeout_us
         };
-        self.pulled_any = true;
         let limit = self.limits.bad_frames;
         match self.camera.next_frame(timeout_us) {
             Ok(frame) => {

@@ -510,6 +510,7 @@ fn limits(max: u16, window: u16) -> CameraLimits {
     CameraLimits {
         bad_frames: BadFrameLimit { max, window },
         first_frame_timeout_us: 0,
+        startup_grace_frames: 1,
     }
 }
 
@@ -560,6 +561,7 @@ fn a_burst_of_bad_frames_beyond_the_limit_is_a_camera_fault_naming_the_count_and
     let limits = CameraLimits {
         bad_frames: BadFrameLimit { max: 2, window: 4 },
         first_frame_timeout_us: 0,
+        startup_grace_frames: 1,
     };
     let mut r = runner_with(camera, link, &mut p, Nudge, None, limits);
     assert!(matches!(r.step(), Step::Frame(_)));
@@ -635,6 +637,7 @@ fn the_first_frame_waits_the_longer_warm_up_timeout_and_later_frames_the_watchdo
     let limits = CameraLimits {
         bad_frames: BadFrameLimit::NONE,
         first_frame_timeout_us: 5_000_000,
+        startup_grace_frames: 1,
     };
     let mut r = runner_with(camera, link, &mut p, Nudge, None, limits);
     assert!(matches!(r.step(), Step::Frame(_)));
@@ -651,6 +654,7 @@ fn the_first_frame_waits_the_longer_warm_up_timeout_and_later_frames_the_watchdo
     let limits = CameraLimits {
         bad_frames: BadFrameLimit::NONE,
         first_frame_timeout_us: 10,
+        startup_grace_frames: 1,
     };
     let mut r = runner_with(
         camera,

@@ -1,5 +1,6 @@
-//! The runner's handshake against scripted seams (issue 24): one reply per `ER` however the
-//! bytes are split, and a reply waiting before a request.
+//! The runner's handshake and camera timing against scripted seams (issue 24): one reply per
+//! `ER` however the bytes are split, a reply waiting before a request, and the camera's
+//! start-up grace.
 
 extern crate std;
 
@@ -88,4 +89,125 @@ fn the_seams_count_each_er_written_and_each_reply() {
     assert_eq!(s.replies_due(), 0);
     assert_eq!(s.write(b"MJ 0,1,0,0,0\rER\r"), Ok(()));
     assert_eq!(s.replies_due(), 1);
+}
+
+/// Frames of the goal scene: the first at one period, the second `gap_us` after it, then one
+/// period apart.
+fn frames_with_late_second(n: u32, gap_us: u64) -> Vec<CameraStep> {
+    let goal = scene(0.0);
+    let mut t = PERIOD_US;
+    (1..=n)
+        .map(|k| {
+            if k == 2 {
+                t += gap_us;
+            } else if k > 2 {
+                t += PERIOD_US;
+            }
+            CameraStep::Frame {
+                seq: k,
+                t_us: t,
+                width: W as u16,
+                height: H as u16,
+                data: goal.clone(),
+            }
+        })
+        .collect()
+}
+
+fn grace(frames: u16) -> CameraLimits {
+    CameraLimits {
+        first_frame_timeout_us: 5_000_000,
+        startup_grace_frames: frames,
+        ..CameraLimits::STRICT
+    }
+}
+
+/// A webcam settling after STREAMON: its first two frames 367 ms apart (the frame watchdog
+/// is 250 ms). Within the start-up grace the gap is the camera's warm-up: the run goes on
+/// and converges, each grace frame having been waited for with the first-frame timeout.
+/// Without the grace (1 frame: the first only, as before) the second frame is a fault.
+#[test]
+fn a_slow_second_frame_is_the_cameras_start_up_not_a_fault() {
+    let mut p = perception();
+    let mut r = runner_with(
+        frames_with_late_second(5, 367_000),
+        goal_link(),
+        &mut p,
+        Nudge,
+        None,
+        grace(CameraLimits::DEFAULT_STARTUP_GRACE_FRAMES),
+    );
+    let mut timeouts = Vec::new();
+    let mut last = None;
+    while let Step::Frame(report) = r.step() {
+        last = Some(report.ending);
+        timeouts.push(r.seams().camera().last_timeout_us());
+    }
+    assert_eq!(last, Some(Some(Ending::Converged)));
+    assert_eq!(
+        timeouts,
+        [Some(5_000_000); 5].to_vec(),
+        "each of the first 5 frames waited with the warm-up timeout"
+    );
+    used_up(r);
+
+    let mut p = perception();
+    let mut r = runner_with(
+        frames_with_late_second(2, 367_000),
+        std::vec![nothing(), LinkStep::write("SP 4\rER\r"), nothing()],
+        &mut p,
+        Nudge,
+        None,
+        grace(1),
+    );
+    assert!(matches!(r.step(), Step::Frame(_)));
+    assert!(
+        matches!(r.step(), Step::Frame(f) if f.ending == Some(Ending::Fault(FaultReason::FrameTimeout)))
+    );
+    assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
+}
+
+/// After the grace, the normal watchdogs: the same 367 ms gap before the 6th frame is a
+/// fault, and the 6th frame was waited for with the normal camera timeout.
+#[test]
+fn after_the_start_up_grace_a_slow_frame_is_a_fault() {
+    let goal = scene(0.0);
+    let mut camera = frames_at(&[1, 2, 3, 4, 5], &goal);
+    camera.push(CameraStep::Frame {
+        seq: 6,
+        t_us: 5 * PERIOD_US + 367_000,
+        width: W as u16,
+        height: H as u16,
+        data: goal.clone(),
+    });
+    // The effector 30 px off the goal: the first decision (frame 4) sends a move, which is
+    // still awaited when the late 6th frame comes.
+    let mut p = perception();
+    // The start handshake, its reply and the settle frame (the goal run's first 5 steps),
+    // then the move, awaited on frame 5 and on frame 6, 367 ms late: the watchdog's.
+    let mut link = goal_link();
+    link.truncate(5);
+    link.extend([LinkStep::write("MJ 0,1,0,0,0\rER\r"), nothing(), nothing()]);
+    let camera: Vec<CameraStep> = camera
+        .into_iter()
+        .map(|mut s| {
+            if let CameraStep::Frame { data, .. } = &mut s {
+                *data = scene(30.0);
+            }
+            s
+        })
+        .collect();
+    let mut r = runner_with(
+        camera,
+        link,
+        &mut p,
+        Nudge,
+        None,
+        grace(CameraLimits::DEFAULT_STARTUP_GRACE_FRAMES),
+    );
+    while let Step::Frame(_) = r.step() {}
+    assert_eq!(r.ending(), Some(Ending::Fault(FaultReason::FrameTimeout)));
+    assert_eq!(r.result().frames, 6);
+    assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
+    used_up(r);
 }

@@ -262,7 +262,7 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
             // The rig's webcam habits may flag a buffer now and then: the firmware's default.
             camera: CameraLimits {
                 bad_frames: BadFrameLimit::DEFAULT,
-                first_frame_timeout_us: 0,
+                ..CameraLimits::STRICT
             },
         },
     );

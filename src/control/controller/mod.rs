@@ -12,7 +12,8 @@
 //! # One step
 //! 1. Fault or Done: nothing happens (telemetry only).
 //! 2. Frame watchdog: sequence and timestamp must increase; a timestamp gap above
-//!    `frame_timeout_us` → Fault(`frame_timeout`); non-increasing → Fault(`frame_order`).
+//!    `frame_timeout_us` → Fault(`frame_timeout`) (not judged before a frame the host
+//!    excuses: [`Controller::excuse_frame_gap`]); non-increasing → Fault(`frame_order`).
 //! 3. Reply: an ER reply while one is outstanding ends the wait (code 0), or → Fault
 //!    (`arm_error`); a reply while none is outstanding → Fault(`unexpected_reply`). No reply
 //!    and the deadline (`reply_timeout.base_us + per_degree_us × largest |increment|`, from the
@@ -150,6 +151,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     last_frame: Option<(u32, u64)>,
     /// The host blocked after the last decision ([`Controller::host_paused`]).
     paused: bool,
+    /// The gap before the next frame is the camera's start-up ([`Controller::excuse_frame_gap`]).
+    gap_excused: bool,
     done_count: u16,
     iteration: u32,
     /// Decisions in a row whose move the guards left nothing of (see the module doc).
@@ -242,6 +245,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             exchange: Exchange::new(),
             last_frame: None,
             paused: false,
+            gap_excused: false,
             done_count: 0,
             iteration: 0,
             stalled_decisions: 0,
@@ -302,6 +306,13 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
     pub fn host_paused(&mut self) {
         self.paused = true;
     }
+
+    /// The next frame is one of the camera's start-up frames (`camera.startup_grace_frames`,
+    /// a webcam settling after STREAMON): the frame watchdog does not judge the gap before it
+    /// (the order is still checked; the host bounds the wait for it). Nothing else changes.
+    pub fn excuse_frame_gap(&mut self) {
+        self.gap_excused = true;
+    }
     pub fn approach_policy(&self) -> &A {
         &self.approach
     }
@@ -360,11 +371,12 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             return;
         }
         // Frame watchdog.
+        let excused = core::mem::take(&mut self.gap_excused);
         if let Some((seq, t)) = self.last_frame {
             if f.seq <= seq || f.t_us <= t {
                 return self.fault(FaultReason::FrameOrder);
             }
-            if !self.paused && f.t_us - t > self.settings.frame_timeout_us {
+            if !self.paused && !excused && f.t_us - t > self.settings.frame_timeout_us {
                 return self.fault(FaultReason::FrameTimeout);
             }
         }
