@@ -59,8 +59,9 @@ pub struct ControlConfig {
     /// ... on this many frames in a row (0: trust ER alone).
     pub stop_still_frames: u16,
     /// Shortest move time: this (µs) plus `motion_us_per_degree` per degree of the largest
-    /// increment, at the configured speed (both 0 = not used).
-    pub motion_base_us: u64,
+    /// increment, at the configured speed. Unset: `ControlSettings::HARDWARE_MOTION_BASE_US`
+    /// with a real arm (also its floor there), 0 with the rig (`Config::motion_base_us`).
+    pub motion_base_us: Option<u64>,
     pub motion_us_per_degree: u64,
     /// `once` (Done ends the run) or `track` (keep servoing until SIGTERM; issue 14).
     pub mode: RunModeConfig,
@@ -134,7 +135,7 @@ impl Default for ControlConfig {
             max_iterations: d.max_iterations,
             stop_still_px: d.stop_still_px,
             stop_still_frames: d.stop_still_frames,
-            motion_base_us: d.motion_base_us,
+            motion_base_us: None,
             motion_us_per_degree: d.motion_us_per_degree,
             mode: RunModeConfig::Once,
             track_move_px: d.run.track_move_px,

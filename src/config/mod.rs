@@ -403,6 +403,13 @@ impl Config {
                 self.camera.bad_frame_window, self.camera.max_bad_frames
             ));
         }
+        let base = self.motion_base_us();
+        if hardware && base < ControlSettings::HARDWARE_MOTION_BASE_US {
+            return Err(format!(
+                "control.motion_base_us: must be at least {} µs with a real arm (camera.backend = \"v4l\"), not {base}: a controller that answers ER before its move has started would have the next decision taken on a picture of an arm that has not moved yet (no public source gives the controller's motion times; leave the key out for this floor, or measure the arm's start delay and set more)",
+                ControlSettings::HARDWARE_MOTION_BASE_US
+            ));
+        }
         if self.serial.handshake_timeout_ms == 0 {
             return Err("serial.handshake_timeout_ms: must be greater than zero".into());
         }
@@ -522,7 +529,7 @@ impl Config {
             max_iterations: c.max_iterations,
             stop_still_px: c.stop_still_px,
             stop_still_frames: c.stop_still_frames,
-            motion_base_us: c.motion_base_us,
+            motion_base_us: self.motion_base_us(),
             motion_us_per_degree: c.motion_us_per_degree,
             run: RunSettings {
                 mode: match c.mode {
@@ -569,9 +576,24 @@ impl Config {
         }
     }
 
-    /// The effective config as TOML (`--print-config`).
+    /// `control.motion_base_us`, or its default for the backend: the real arm's floor
+    /// ([`ControlSettings::HARDWARE_MOTION_BASE_US`]) with a V4L2 camera, the program's
+    /// default (0: the rig's controller says when it holds `ER`) with the rig.
+    pub fn motion_base_us(&self) -> u64 {
+        match (self.control.motion_base_us, self.camera.backend) {
+            (Some(us), _) => us,
+            (None, CameraBackend::V4l) => ControlSettings::HARDWARE_MOTION_BASE_US,
+            (None, _) => ControlSettings::PROGRAM.motion_base_us,
+        }
+    }
+
+    /// The effective config as TOML (`--print-config`): the defaults that depend on the
+    /// camera backend written out as they apply.
     pub fn to_toml(&self) -> Result<String, ConfigError> {
-        toml::to_string_pretty(self).map_err(|e| ConfigError(format!("cannot print config: {e}")))
+        let mut effective = self.clone();
+        effective.control.motion_base_us = Some(self.motion_base_us());
+        toml::to_string_pretty(&effective)
+            .map_err(|e| ConfigError(format!("cannot print config: {e}")))
     }
 }
 

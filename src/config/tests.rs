@@ -125,3 +125,52 @@ fn a_bad_rig_value_is_named_by_its_full_key() {
         "config t.toml: sim.rig.camera.fx: must be a finite number > 0, got -5"
     );
 }
+
+/// A hardware config's essentials (the checks that need a real arm pass with them).
+const HARDWARE: &str = "[camera]\nbackend = \"v4l\"\n[serial]\npath = \"/dev/ttyUSB0\"\n\
+    [safety]\nfault_latch = \"/tmp/latch\"\n[control]\njoint_limits_deg = [[-150.0, 150.0], \
+    [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]\n";
+
+/// With a real arm the shortest move time cannot be 0 (issue 24 item 2): unset it is the
+/// floor, below it the config is refused naming the key and the floor; the rig keeps 0.
+#[test]
+fn the_shortest_move_time_with_a_real_arm_has_a_floor_and_defaults_to_it() {
+    let floor = ControlSettings::HARDWARE_MOTION_BASE_US;
+    let cfg = parse(HARDWARE, "t.toml").expect("valid");
+    assert_eq!(cfg.control_settings().motion_base_us, floor);
+    let printed = cfg.to_toml().expect("prints");
+    assert!(
+        printed.contains(&format!("motion_base_us = {floor}")),
+        "{printed}"
+    );
+    for v in [0, floor - 1] {
+        let e = parse(&format!("{HARDWARE}motion_base_us = {v}\n"), "t.toml")
+            .unwrap_err()
+            .0;
+        assert!(
+            e.contains(&format!(
+                "control.motion_base_us: must be at least {floor} µs with a real arm"
+            )) && e.contains(&format!("not {v}")),
+            "{e}"
+        );
+    }
+    let more = parse(&format!("{HARDWARE}motion_base_us = 350000\n"), "t.toml").expect("valid");
+    assert_eq!(more.control_settings().motion_base_us, 350_000);
+    let rig = parse("", "t.toml").expect("valid");
+    assert_eq!(rig.control_settings().motion_base_us, 0);
+    let rig0 = parse("[control]\nmotion_base_us = 0\n", "t.toml").expect("valid");
+    assert_eq!(rig0.control_settings().motion_base_us, 0);
+}
+
+/// The lab config (tools/deploy/lab.toml) loads, and its shortest move time is not 0.
+#[test]
+fn the_lab_config_ships_a_shortest_move_time_of_at_least_the_floor() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/deploy/lab.toml");
+    let cfg = load(&path).unwrap_or_else(|e| std::panic!("{e}"));
+    assert!(
+        cfg.control_settings().motion_base_us >= ControlSettings::HARDWARE_MOTION_BASE_US,
+        "{:?}",
+        cfg.control.motion_base_us
+    );
+    assert!(cfg.camera.startup_grace_frames > 1);
+}

@@ -101,7 +101,8 @@ pub struct ControlSettings {
     /// Shortest time a move can take, `motion_base_us + motion_us_per_degree × its largest
     /// increment (°)`, at the configured speed: no decision before it has passed since the
     /// move went out (both 0 = off). The base covers what the image cannot see: the start
-    /// delay and acceleration out of rest, and a settling smaller than `stop_still_px`.
+    /// delay and acceleration out of rest, and a settling smaller than `stop_still_px`. With
+    /// a real arm the config's default and floor is [`ControlSettings::HARDWARE_MOTION_BASE_US`].
     pub motion_base_us: u64,
     pub motion_us_per_degree: u64,
     /// Once or track, the track mode's move detection, the Acquire timeout ([`RunSettings`]).
@@ -119,6 +120,23 @@ impl Default for ControlSettings {
 }
 
 impl ControlSettings {
+    /// The shortest move time's base with a real arm (`control.motion_base_us` with
+    /// `camera.backend = "v4l"`: its default, and the least the config loader accepts).
+    ///
+    /// Not derived from a speed table: no public source gives the Movemaster controllers'
+    /// motion times. The public command lists give speed levels only — the RV-E3J's `SP 1..30`
+    /// "sets the operating speed, acceleration or deceleration time" (laniszew/E3J,
+    /// `E3J/Resources/Commands.xml`), the RV-M1's `SP 0..9`, 0 the slowest
+    /// (Springwald/Movemaster-RV-M1-Library, `MovemasterRobotArm.cs`; max-hans/movemaster-lib)
+    /// — and the thesis only the arm's top speed (3500 mm/s resultant), which bounds nothing
+    /// from below. So this is a chosen floor: 200 ms = 6 frames at 30 Hz, twice the start
+    /// delay of the busy controller the rig rehearses (`controller.motion_start_delay_us` =
+    /// 100 ms, answering `ER` at once), so that a move started that late is under way, and
+    /// seen moving by the stop check, before the next decision; the MJ line alone takes
+    /// ~40 ms at 9600 baud 8E2 (12 bits a character) before the controller has it. A lab that
+    /// measures a longer start delay or acceleration sets more.
+    pub const HARDWARE_MOTION_BASE_US: u64 = 200_000;
+
     /// The program's defaults, read by every host (the `servo` binary's config defaults,
     /// `servo-tools sim`/`eval`/`collect`) and by the tests: safe values for the thesis rig,
     /// generous margins, watchdogs armed. The step bound is 10°: the thesis scenario needs
