@@ -3,7 +3,8 @@
 //! Owns: what only the Linux program adds to `servo::runner` — pacing the built-in rig's
 //! frames to their timestamps, the capture-to-write latency clock ([`super::latency`]), one
 //! telemetry record per frame pushed to the logger's wait-free queue, the systemd watchdog
-//! ping, the stop request (SIGINT/SIGTERM), the allocation counter around the loop, and the
+//! ping, the stop request (SIGINT/SIGTERM), the allocation counter around the loop, the
+//! camera clock check's forgiveness of an operator's pause ([`super::camera_clock`]), and the
 //! hand-over of frames to the recorder and to the console publisher after the step's write.
 //! Never: allocates on the per-frame path (measured by the counting allocator: see
 //! `alloc_count`), sends anything itself (the runner writes what the controller released), or
@@ -16,6 +17,7 @@ use servo::runner::{CameraCounts, Edges, Release, RunResult, Runner, Step};
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 
 use super::alloc_count;
+use super::camera_clock::ClockedCamera;
 use super::console_feed;
 use super::latency::{Latency, LatencySummary};
 use super::logger::{Record, QUEUE_LEN};
@@ -99,7 +101,7 @@ impl Edges for FirmwareEdges {
 
 /// Runs the loop until the runner's run ends (Done, Fault, a stop request, max-frames).
 pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
-    runner: &mut Runner<'_, TapCamera<F>, TapLink<L>>,
+    runner: &mut Runner<'_, TapCamera<ClockedCamera<F>>, TapLink<L>>,
     latency: Latency,
     outlets: Outlets<'_, '_, '_>,
     options: &LoopOptions,
@@ -148,9 +150,14 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
             Step::Ended(_) => (None, true),
         };
         let framed = features.is_some();
+        let release = edges.last_release.take();
+        if release == Some(Release::SendAfterPause) {
+            // The operator's pause: frames queued meanwhile are late by the host's doing.
+            runner.seams_mut().camera_mut().host_paused();
+        }
         // After the step's write: the recorder's copy costs the latency clock nothing.
         if let Some((rec, wake)) = recorder.as_mut() {
-            rec.after_step(runner, features, stop_asked, edges.last_release.take());
+            rec.after_step(runner, features, stop_asked, release);
             wake();
         }
         // The same frame for the console, also after the write; nobody connected costs one

@@ -6,6 +6,7 @@
 //! Never: sends a byte to the arm before every check has passed.
 pub mod alloc_count;
 pub mod camera;
+pub mod camera_clock;
 pub mod console_feed;
 pub mod episode;
 pub mod latch;

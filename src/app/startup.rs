@@ -21,6 +21,7 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
+use super::camera_clock::ClockedCamera;
 use super::latch::Latch;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
@@ -40,7 +41,9 @@ pub struct Parts {
     pub _rig: Option<Rig>,
     /// The camera and the serial link, with the reply intake the handshake started.
     /// Tapped for `--record` (the taps are transparent: `Deref` to the drivers).
-    pub seams: Seams<TapCamera<Camera>, TapLink<SerialLink>>,
+    /// The camera's frames pass the clock check (`camera.max_clock_lag_ms`) under the tap,
+    /// so a frame it refuses is recorded as that pull's camera error.
+    pub seams: Seams<TapCamera<ClockedCamera<Camera>>, TapLink<SerialLink>>,
     pub perception: Box<Perception>,
     pub controller: Controller,
     pub notifier: SystemdNotifier,
@@ -129,6 +132,7 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
     let mut parts = Parts {
         _rig: rig,
         seams: {
+            let camera = ClockedCamera::new(camera, cfg.camera.max_clock_lag_us());
             let mut seams = Seams::new(TapCamera::new(camera), TapLink::new(link));
             // The start moves pull the run's first frames: the warm-up timeout is theirs.
             seams.set_camera_limits(cfg.camera.limits());

@@ -127,6 +127,12 @@ pub struct CameraConfig {
     /// judge the gaps between them (a webcam settling after STREAMON); then the normal
     /// watchdogs. 1..=100 (1: only the first frame).
     pub startup_grace_frames: u16,
+    /// How far (ms) the camera's timestamps may fall behind the PC's monotonic clock, counted
+    /// from the last frame on which they were level or ahead, before Fault `camera` (a clock
+    /// that crawls would stretch every deadline kept on frame time). 1..=60000; unset: 500
+    /// with a V4L2 camera (always checked there), not checked with the rig (its lockstep
+    /// time is not a clock).
+    pub max_clock_lag_ms: Option<u32>,
     /// V4L2 controls set when the camera opens (backend `v4l`).
     pub controls: CameraControlsConfig,
 }
@@ -160,6 +166,16 @@ impl CameraConfig {
             startup_grace_frames: self.startup_grace_frames,
         }
     }
+
+    /// The clock check's bound in µs (`max_clock_lag_ms`, or its default for the backend);
+    /// `None`: not checked.
+    pub fn max_clock_lag_us(&self) -> Option<u64> {
+        match (self.max_clock_lag_ms, self.backend) {
+            (Some(ms), _) => Some(u64::from(ms) * 1000),
+            (None, CameraBackend::V4l) => Some(u64::from(DEFAULT_MAX_CLOCK_LAG_MS) * 1000),
+            (None, _) => None,
+        }
+    }
 }
 
 impl Default for CameraConfig {
@@ -178,10 +194,21 @@ impl Default for CameraConfig {
             max_bad_frames: BadFrameLimit::DEFAULT.max,
             bad_frame_window: BadFrameLimit::DEFAULT.window,
             startup_grace_frames: CameraLimits::DEFAULT_STARTUP_GRACE_FRAMES,
+            max_clock_lag_ms: None,
             controls: CameraControlsConfig::default(),
         }
     }
 }
+
+/// `camera.max_clock_lag_ms` with a V4L2 camera when unset: V4L2 stamps its buffers with
+/// the kernel's CLOCK_MONOTONIC (the driver refuses any other clock), which is the PC's
+/// monotonic clock, so a working camera's timestamps lag it only by the frames queued in the
+/// driver (a few frame periods); 500 ms is the lab config's camera watchdog. Every deadline
+/// kept on frame time is then reached within it (plus the camera watchdog) of PC time.
+pub const DEFAULT_MAX_CLOCK_LAG_MS: u32 = 500;
+
+/// The largest `camera.max_clock_lag_ms` (a minute).
+pub const MAX_CLOCK_LAG_MS: u32 = 60_000;
 
 /// The largest `camera.startup_grace_frames`.
 pub const MAX_STARTUP_GRACE_FRAMES: u16 = 100;
@@ -397,6 +424,13 @@ impl Config {
                 self.camera.startup_grace_frames
             ));
         }
+        if let Some(ms) = self.camera.max_clock_lag_ms {
+            if !(1..=MAX_CLOCK_LAG_MS).contains(&ms) {
+                return Err(format!(
+                    "camera.max_clock_lag_ms: must be 1..={MAX_CLOCK_LAG_MS} ms (with a V4L2 camera it is always checked; leave it out for the default, {DEFAULT_MAX_CLOCK_LAG_MS}), not {ms}"
+                ));
+            }
+        }
         if self.camera.max_bad_frames >= self.camera.bad_frame_window {
             return Err(format!(
                 "camera.max_bad_frames: must be less than camera.bad_frame_window ({}), not {}",
@@ -592,6 +626,13 @@ impl Config {
     pub fn to_toml(&self) -> Result<String, ConfigError> {
         let mut effective = self.clone();
         effective.control.motion_base_us = Some(self.motion_base_us());
+        if effective.camera.backend == CameraBackend::V4l {
+            effective.camera.max_clock_lag_ms = Some(
+                self.camera
+                    .max_clock_lag_ms
+                    .unwrap_or(DEFAULT_MAX_CLOCK_LAG_MS),
+            );
+        }
         toml::to_string_pretty(&effective)
             .map_err(|e| ConfigError(format!("cannot print config: {e}")))
     }

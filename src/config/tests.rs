@@ -172,5 +172,58 @@ fn the_lab_config_ships_a_shortest_move_time_of_at_least_the_floor() {
         "{:?}",
         cfg.control.motion_base_us
     );
+    assert_eq!(
+        cfg.camera.max_clock_lag_us(),
+        Some(u64::from(DEFAULT_MAX_CLOCK_LAG_MS) * 1000)
+    );
     assert!(cfg.camera.startup_grace_frames > 1);
+}
+
+/// `camera.startup_grace_frames` (issue 24 item 3) and `camera.max_clock_lag_ms` (item 4):
+/// their defaults, and bad values named.
+#[test]
+fn the_camera_start_up_grace_and_clock_bound_have_defaults_and_bad_values_are_named() {
+    let rig = parse("", "t.toml").expect("valid");
+    assert_eq!(rig.camera.limits().startup_grace_frames, 5);
+    assert_eq!(
+        rig.camera.max_clock_lag_us(),
+        None,
+        "the rig's time is not a clock"
+    );
+    let hw = parse(HARDWARE, "t.toml").expect("valid");
+    assert_eq!(hw.camera.max_clock_lag_us(), Some(500_000));
+    assert!(hw
+        .to_toml()
+        .expect("prints")
+        .contains("max_clock_lag_ms = 500"));
+    let set = parse(
+        "[camera]\nmax_clock_lag_ms = 40\nstartup_grace_frames = 1\n",
+        "t.toml",
+    )
+    .expect("valid");
+    assert_eq!(set.camera.max_clock_lag_us(), Some(40_000));
+    assert_eq!(set.camera.limits().startup_grace_frames, 1);
+    for (text, needle) in [
+        (
+            "startup_grace_frames = 0",
+            "camera.startup_grace_frames: must be 1..=100",
+        ),
+        (
+            "startup_grace_frames = 101",
+            "camera.startup_grace_frames: must be 1..=100",
+        ),
+        (
+            "max_clock_lag_ms = 0",
+            "camera.max_clock_lag_ms: must be 1..=60000 ms",
+        ),
+        (
+            "max_clock_lag_ms = 60001",
+            "camera.max_clock_lag_ms: must be 1..=60000 ms",
+        ),
+    ] {
+        let e = parse(&format!("[camera]\n{text}\n"), "t.toml")
+            .unwrap_err()
+            .0;
+        assert!(e.contains(needle), "{text}: {e}");
+    }
 }
