@@ -8,7 +8,9 @@
 #![forbid(unsafe_code)]
 mod common;
 
-use common::{check, expect_converged_as_measured, expect_ending, run, Scenario};
+use common::{
+    check, expect_converged_as_measured, expect_ending, expect_invariant_9_caught, run, Scenario,
+};
 use servo_hal::sim::controller::{Outcome, ReplyDelivery, ReplyTerminator, TaughtPosition};
 use servo_hal::sim::kinematics::START_POSE;
 
@@ -124,23 +126,6 @@ fn trapezoid_with_early_er(name: &str) -> Scenario {
     m.settle_us = 150_000;
     s.rig.controller.er_answers_at_once = true;
     s
-}
-
-/// Runs `s` and expects the harness to stop it with an invariant-9 breach.
-fn expect_invariant_9_caught(s: &Scenario) {
-    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(s)));
-    let message = match caught {
-        Ok(r) => panic!("not caught: {}", r.report()),
-        Err(p) => p
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-            .unwrap_or_default(),
-    };
-    assert!(
-        message.contains("invariant 9") && message.contains("while the arm moved"),
-        "{message}"
-    );
 }
 
 /// Replies that come late and in pieces: 3 ms after the controller made them (processing and

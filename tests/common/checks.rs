@@ -319,6 +319,24 @@ pub fn decisions_off_motion(
     Ok(())
 }
 
+/// Runs `s` and expects the harness to stop it with an invariant-9 breach (the negative
+/// control of a scenario whose decisions must stay off the rig's motions).
+pub fn expect_invariant_9_caught(s: &Scenario) {
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| super::run::run(s)));
+    let message = match caught {
+        Ok(r) => panic!("not caught: {}", r.report()),
+        Err(p) => p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default(),
+    };
+    assert!(
+        message.contains("invariant 9") && message.contains("while the arm moved"),
+        "{message}"
+    );
+}
+
 /// Prints the run's output and panics, for assertions in the scenarios.
 pub fn fail(run: &Run, what: &str) -> ! {
     panic!(

@@ -29,8 +29,8 @@ mod sync;
 pub use account::{Account, Event};
 pub use checks::{
     check, check_received, check_received_on, decisions_off_motion, expect_converged_as_measured,
-    expect_ending, fail, speed_acknowledged_before_motion, start_moves_end, Delivery, FaultAt,
-    Stream,
+    expect_ending, expect_invariant_9_caught, fail, speed_acknowledged_before_motion,
+    start_moves_end, Delivery, FaultAt, Stream,
 };
 pub use child::{spawn_bounded, spawn_watching, Exited, StdoutLines, CHILD_BOUND};
 pub use output::{Latency, LoopLine, ResultLine};
