@@ -24,6 +24,9 @@ pub struct ControllerFaults {
     /// Answer [`GARBAGE_REPLY`](super::GARBAGE_REPLY) instead of the reply of the first `ER` or `WH` whose command
     /// index is ≥ this.
     pub garbage_reply_at_command: Option<u32>,
+    /// Answer the first `ER` whose command index is ≥ this twice: its reply, then the same
+    /// line again at once (a stray, duplicated reply: one more than was asked).
+    pub duplicate_reply_at_command: Option<u32>,
 }
 
 /// Configuration of the fake controller (TOML-friendly: every field has a default).

@@ -76,6 +76,7 @@ pub struct FakeController {
     outbox: std::collections::VecDeque<(u64, Vec<u8>)>,
     transcript: Vec<TranscriptEntry>,
     garbage_fault_used: bool,
+    duplicate_fault_used: bool,
     error_fault_used: bool,
     rx_bytes: u64,
 }
@@ -103,6 +104,7 @@ impl FakeController {
             outbox: std::collections::VecDeque::new(),
             transcript: Vec::new(),
             garbage_fault_used: false,
+            duplicate_fault_used: false,
             error_fault_used: false,
             origin_set: cfg.origin_set_at_power_on,
             rx_bytes: 0,
@@ -491,7 +493,17 @@ impl FakeController {
                     return Outcome::NotAnswered;
                 }
                 let line = format!("{}", self.error_code);
-                self.reply(index, line, at)
+                let outcome = self.reply(index, line, at);
+                let duplicate = self.cfg.faults.duplicate_reply_at_command;
+                if !self.duplicate_fault_used && duplicate.is_some_and(|n| index >= n) {
+                    self.duplicate_fault_used = true;
+                    if let Outcome::Replied { reply } = &outcome {
+                        let mut bytes = reply.clone().into_bytes();
+                        bytes.extend_from_slice(self.cfg.reply_terminator.bytes());
+                        self.send_reply(bytes, at);
+                    }
+                }
+                outcome
             }
             Command::WhereRead => {
                 let line = wh_line(&self.joints, self.gripper_closed);

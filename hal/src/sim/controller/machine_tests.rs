@@ -335,6 +335,35 @@ fn fault_garbage_reply() {
     assert_eq!(c.transcript()[1].outcome, Outcome::GarbageReplied);
 }
 
+#[test]
+fn fault_duplicate_reply() {
+    let mut c = ctl(ControllerConfig {
+        faults: ControllerFaults {
+            duplicate_reply_at_command: Some(1),
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    let mut out = Vec::new();
+    c.receive(
+        b"ER
+ER
+ER
+",
+        0,
+        0,
+        &mut out,
+    );
+    assert_eq!(
+        out, b"0\r0\r0\r0\r",
+        "the second ER answered twice, once only"
+    );
+    assert_eq!(
+        c.transcript()[1].outcome,
+        Outcome::Replied { reply: "0".into() }
+    );
+}
+
 mod props {
     use super::super::*;
     use crate::sim::kinematics::JointLimits;
