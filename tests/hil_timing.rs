@@ -1,7 +1,7 @@
 //! HIL: the serial handshake and the clocks in a hostile world (issue 24, items 2–4): a busy
 //! controller that answers `ER` at once and starts its move 100 ms later, a camera whose
-//! second frame comes 367 ms after its first, and a camera whose clock crawls (1 µs a frame)
-//! while an `ER` is never answered. The real `servo` binary against the rig; every check of
+//! second frame comes 367 ms after its first, a camera whose clock crawls (1 µs a frame)
+//! while an `ER` is never answered, and an `ER` answered twice. The real `servo` binary against the rig; every check of
 //! the harness on every run (invariant 9 on the rig's own motion intervals, which run from
 //! the command's execution: a busy controller's start delay is inside them).
 #![forbid(unsafe_code)]
@@ -203,4 +203,27 @@ fn crawling_clock(name: &str, max_lag_ms: Option<i64>) -> Scenario {
             .insert("max_clock_lag_ms".into(), toml::Value::Integer(ms));
     }
     s
+}
+
+/// A stray reply: the controller answers the start batch's `ER` (transcript index 2, after
+/// the start-up's `ER` and `SP 4`) twice. One reply per `ER`: the second is
+/// `unexpected_reply` (exit 1; it was `link`, "two replies", when both came in one read),
+/// and nothing moves.
+#[test]
+fn a_duplicated_reply_is_unexpected_and_nothing_moves() {
+    let mut s = Scenario::thesis("ER answered twice");
+    s.rig.controller.faults.duplicate_reply_at_command = Some(2);
+    let r = run(&s);
+    eprintln!("{}", r.report());
+    expect_ending(&r, "unexpected_reply", 1);
+    check(
+        &r,
+        r.stderr.contains("unexpected reply"),
+        "the operator is told of the reply nobody asked for",
+    );
+    check(
+        &r,
+        r.transcript.iter().all(|e| !common::is_motion(&e.line)),
+        "nothing moved",
+    );
 }
