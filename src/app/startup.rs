@@ -21,6 +21,7 @@ use servo_hal::sim::config::ClockMode;
 use servo_hal::sim::rig::Rig;
 
 use super::camera::Camera;
+use super::camera_clock::ClockedCamera;
 use super::logger::{LoggerOptions, Sinks};
 use super::notify::SystemdNotifier;
 use super::recorder::{TapCamera, TapLink};
@@ -40,7 +41,9 @@ pub struct Parts {
     pub _rig: Option<Rig>,
     /// The camera and the serial link, with the reply intake the handshake started.
     /// Tapped for `--record` (the taps are transparent: `Deref` to the drivers).
-    pub seams: Seams<TapCamera<Camera>, TapLink<SerialLink>>,
+    /// The camera's frames pass the clock check (`camera.max_clock_lag_ms`) under the tap,
+    /// so a frame it refuses is recorded as that pull's camera error.
+    pub seams: Seams<TapCamera<ClockedCamera<Camera>>, TapLink<SerialLink>>,
     pub perception: Box<Perception>,
     pub controller: Controller,
     pub notifier: SystemdNotifier,
@@ -129,6 +132,7 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
     let mut parts = Parts {
         _rig: rig,
         seams: {
+            let camera = ClockedCamera::new(camera, cfg.camera.max_clock_lag_us());
             let mut seams = Seams::new(TapCamera::new(camera), TapLink::new(link));
             // The start moves pull the run's first frames: the warm-up timeout is theirs.
             seams.set_camera_limits(cfg.camera.limits());
@@ -399,8 +403,12 @@ fn failure_text(parts: &Parts) -> String {
 }
 
 /// Sends `ER` and waits (wall clock: no frame has been pulled yet) for its reply, through the
-/// run's one reply intake.
+/// run's one reply intake. A reply already waiting before the `ER` goes out was asked by
+/// nobody (a stray or duplicated one): it is refused, not taken for this `ER`'s answer.
 fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
+    if parts.seams.poll_reply().is_err() {
+        return Err(reply_refused(parts));
+    }
     send(parts, &Command::ErrorRead)?;
     let deadline = std::time::Instant::now() + timeout;
     loop {
@@ -428,19 +436,21 @@ fn ask_er(parts: &mut Parts, timeout: Duration) -> Result<i32, StartError> {
         match parts.seams.wait_reply(wait_us) {
             Ok(Some(r)) => return Ok(r.code),
             Ok(None) => {}
-            // A reply that is not one (garbage, a wrong line, another device): before any
-            // motion, a config-class refusal naming the bytes; a port I/O error stays a
-            // runtime fault (exit 1).
-            Err(_) => {
-                let text = failure_text(parts);
-                return Err(match parts.seams.failure() {
-                    Some(servo::runner::Failure::Reply(_)) => StartError::Config(format!(
-                        "{text}, on {} at start; nothing was moved",
-                        parts.seams.link().path()
-                    )),
-                    _ => StartError::Runtime(text),
-                });
-            }
+            Err(_) => return Err(reply_refused(parts)),
         }
+    }
+}
+
+/// A reply that is not one (garbage, a wrong line, another device, one nobody asked for):
+/// before any motion, a config-class refusal naming the bytes; a port I/O error stays a
+/// runtime fault (exit 1).
+fn reply_refused(parts: &Parts) -> StartError {
+    let text = failure_text(parts);
+    match parts.seams.failure() {
+        Some(servo::runner::Failure::Reply(_)) => StartError::Config(format!(
+            "{text}, on {} at start; nothing was moved",
+            parts.seams.link().path()
+        )),
+        _ => StartError::Runtime(text),
     }
 }

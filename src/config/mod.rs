@@ -122,6 +122,17 @@ pub struct CameraConfig {
     pub max_bad_frames: u16,
     /// Frames pulled (good and bad) the bad-frame count spans, 1..=256.
     pub bad_frame_window: u16,
+    /// The camera's start-up grace: its first this many frames may each take up to
+    /// `first_frame_timeout_ms`, and the frame watchdog (`control.frame_timeout_us`) does not
+    /// judge the gaps between them (a webcam settling after STREAMON); then the normal
+    /// watchdogs. 1..=100 (1: only the first frame).
+    pub startup_grace_frames: u16,
+    /// How far (ms) the camera's timestamps may fall behind the PC's monotonic clock, counted
+    /// from the last frame on which they were level or ahead, before Fault `camera` (a clock
+    /// that crawls would stretch every deadline kept on frame time). 1..=60000; unset: 500
+    /// with a V4L2 camera (always checked there), not checked with the rig (its lockstep
+    /// time is not a clock).
+    pub max_clock_lag_ms: Option<u32>,
     /// V4L2 controls set when the camera opens (backend `v4l`).
     pub controls: CameraControlsConfig,
 }
@@ -143,7 +154,8 @@ impl CameraConfig {
         .map_err(|e| format!("camera.device {}: {e}", self.device))
     }
 
-    /// The runner's camera limits (bad frames, first-frame timeout) of this section.
+    /// The runner's camera limits (bad frames, first-frame timeout, start-up grace) of this
+    /// section.
     pub fn limits(&self) -> CameraLimits {
         CameraLimits {
             bad_frames: BadFrameLimit {
@@ -151,6 +163,17 @@ impl CameraConfig {
                 window: self.bad_frame_window,
             },
             first_frame_timeout_us: self.first_frame_timeout_ms.saturating_mul(1000),
+            startup_grace_frames: self.startup_grace_frames,
+        }
+    }
+
+    /// The clock check's bound in µs (`max_clock_lag_ms`, or its default for the backend);
+    /// `None`: not checked.
+    pub fn max_clock_lag_us(&self) -> Option<u64> {
+        match (self.max_clock_lag_ms, self.backend) {
+            (Some(ms), _) => Some(u64::from(ms) * 1000),
+            (None, CameraBackend::V4l) => Some(u64::from(DEFAULT_MAX_CLOCK_LAG_MS) * 1000),
+            (None, _) => None,
         }
     }
 }
@@ -170,10 +193,25 @@ impl Default for CameraConfig {
             first_frame_timeout_ms: 5000,
             max_bad_frames: BadFrameLimit::DEFAULT.max,
             bad_frame_window: BadFrameLimit::DEFAULT.window,
+            startup_grace_frames: CameraLimits::DEFAULT_STARTUP_GRACE_FRAMES,
+            max_clock_lag_ms: None,
             controls: CameraControlsConfig::default(),
         }
     }
 }
+
+/// `camera.max_clock_lag_ms` with a V4L2 camera when unset: V4L2 stamps its buffers with
+/// the kernel's CLOCK_MONOTONIC (the driver refuses any other clock), which is the PC's
+/// monotonic clock, so a working camera's timestamps lag it only by the frames queued in the
+/// driver (a few frame periods); 500 ms is the lab config's camera watchdog. Every deadline
+/// kept on frame time is then reached within it (plus the camera watchdog) of PC time.
+pub const DEFAULT_MAX_CLOCK_LAG_MS: u32 = 500;
+
+/// The largest `camera.max_clock_lag_ms` (a minute).
+pub const MAX_CLOCK_LAG_MS: u32 = 60_000;
+
+/// The largest `camera.startup_grace_frames`.
+pub const MAX_STARTUP_GRACE_FRAMES: u16 = 100;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -381,10 +419,30 @@ impl Config {
                 self.camera.bad_frame_window
             ));
         }
+        if !(1..=MAX_STARTUP_GRACE_FRAMES).contains(&self.camera.startup_grace_frames) {
+            return Err(format!(
+                "camera.startup_grace_frames: must be 1..={MAX_STARTUP_GRACE_FRAMES} (1: only the first frame), not {}",
+                self.camera.startup_grace_frames
+            ));
+        }
+        if let Some(ms) = self.camera.max_clock_lag_ms {
+            if !(1..=MAX_CLOCK_LAG_MS).contains(&ms) {
+                return Err(format!(
+                    "camera.max_clock_lag_ms: must be 1..={MAX_CLOCK_LAG_MS} ms (with a V4L2 camera it is always checked; leave it out for the default, {DEFAULT_MAX_CLOCK_LAG_MS}), not {ms}"
+                ));
+            }
+        }
         if self.camera.max_bad_frames >= self.camera.bad_frame_window {
             return Err(format!(
                 "camera.max_bad_frames: must be less than camera.bad_frame_window ({}), not {}",
                 self.camera.bad_frame_window, self.camera.max_bad_frames
+            ));
+        }
+        let base = self.motion_base_us();
+        if hardware && base < ControlSettings::HARDWARE_MOTION_BASE_US {
+            return Err(format!(
+                "control.motion_base_us: must be at least {} µs with a real arm (camera.backend = \"v4l\"), not {base}: a controller that answers ER before its move has started would have the next decision taken on a picture of an arm that has not moved yet (no public source gives the controller's motion times; leave the key out for this floor, or measure the arm's start delay and set more)",
+                ControlSettings::HARDWARE_MOTION_BASE_US
             ));
         }
         if self.serial.handshake_timeout_ms == 0 {
@@ -512,7 +570,7 @@ impl Config {
             max_iterations: c.max_iterations,
             stop_still_px: c.stop_still_px,
             stop_still_frames: c.stop_still_frames,
-            motion_base_us: c.motion_base_us,
+            motion_base_us: self.motion_base_us(),
             motion_us_per_degree: c.motion_us_per_degree,
             run: RunSettings {
                 mode: match c.mode {
@@ -566,9 +624,31 @@ impl Config {
         }
     }
 
-    /// The effective config as TOML (`--print-config`).
+    /// `control.motion_base_us`, or its default for the backend: the real arm's floor
+    /// ([`ControlSettings::HARDWARE_MOTION_BASE_US`]) with a V4L2 camera, the program's
+    /// default (0: the rig's controller says when it holds `ER`) with the rig.
+    pub fn motion_base_us(&self) -> u64 {
+        match (self.control.motion_base_us, self.camera.backend) {
+            (Some(us), _) => us,
+            (None, CameraBackend::V4l) => ControlSettings::HARDWARE_MOTION_BASE_US,
+            (None, _) => ControlSettings::PROGRAM.motion_base_us,
+        }
+    }
+
+    /// The effective config as TOML (`--print-config`): the defaults that depend on the
+    /// camera backend written out as they apply.
     pub fn to_toml(&self) -> Result<String, ConfigError> {
-        toml::to_string_pretty(self).map_err(|e| ConfigError(format!("cannot print config: {e}")))
+        let mut effective = self.clone();
+        effective.control.motion_base_us = Some(self.motion_base_us());
+        if effective.camera.backend == CameraBackend::V4l {
+            effective.camera.max_clock_lag_ms = Some(
+                self.camera
+                    .max_clock_lag_ms
+                    .unwrap_or(DEFAULT_MAX_CLOCK_LAG_MS),
+            );
+        }
+        toml::to_string_pretty(&effective)
+            .map_err(|e| ConfigError(format!("cannot print config: {e}")))
     }
 }
 

@@ -10,14 +10,22 @@
 //! skipped and counted, and the run faults (`camera`) only when more than
 //! [`BadFrameLimit::max`] of the last [`BadFrameLimit::window`] pulls were bad; a sequence gap
 //! (`seq` jumping by more than one: frames the camera dropped) is counted, never a fault; the
-//! very first frame of the seams gets its own, longer timeout (a camera warming up). The
-//! counts are [`CameraCounts`].
+//! first [`CameraLimits::startup_grace_frames`] frames of the seams each get the longer
+//! first-frame timeout (a camera warming up, settling its exposure and bandwidth after
+//! STREAMON), and the runner has the controller's frame watchdog excuse the gaps between
+//! them. The counts are [`CameraCounts`].
 //! Also the frame-paced request of a host that moves the arm outside the controller
 //! ([`Seams::request`], used by `collect`): one guarded line + `ER`, frames pulled until the
 //! reply under the [`Exchange`] rules (deadline, settle frames, the move's shortest time), as
 //! the controller waits — but without the image's stop check (these frames are not passed to
 //! perception), so with a controller that answers `ER` before the move ends, the shortest
 //! move time (`control.motion_base_us` + `motion_us_per_degree`) is its margin.
+//! Replies are counted per request: every `ER` line written through the seams asks for one
+//! reply, and a reply beyond that count — a second one in the same read, a stray one read on
+//! a later frame, one that was waiting before the request went out — is
+//! `unexpected_reply`, whoever asked (the controller, the start-up handshake, `collect`),
+//! however the bytes were split across reads. [`Seams::request`] looks at the link before it
+//! writes, so a reply already waiting is not taken for the answer to what it sends.
 //! Never: allocates, blocks except in the camera call or an explicit `wait_reply`, or sends
 //! a byte it was not given (the guards decide what is sent; this only writes it).
 
@@ -27,7 +35,7 @@ use servo_hal::reply::{ErReply, WhReply};
 use crate::control::{Batch, Exchange, FaultReason, Phase, StopRule};
 
 use super::ending::Failure;
-use super::intake::ReplyIntake;
+use super::intake::{ReplyIntake, ReplyTrouble};
 
 /// Bytes of serial input read per call at most (replies are a few bytes).
 pub const RX_CHUNK: usize = 256;
@@ -78,17 +86,27 @@ pub struct CameraCounts {
 pub struct CameraLimits {
     /// The sliding window of bad frames.
     pub bad_frames: BadFrameLimit,
-    /// Timeout of the first pull of the seams (µs); later pulls use the caller's timeout.
-    /// Taken only when it is longer than the caller's.
+    /// Timeout of each pull (µs) until `startup_grace_frames` frames have come; later pulls
+    /// use the caller's timeout. Taken only when it is longer than the caller's.
     pub first_frame_timeout_us: u32,
+    /// The camera's start-up: the first this many frames of the seams (≥ 1) may each take
+    /// up to `first_frame_timeout_us`, and the gaps between them are not judged by the frame
+    /// watchdog (`control.frame_timeout_us`); the normal watchdogs from the next frame on.
+    pub startup_grace_frames: u16,
 }
 
 impl CameraLimits {
-    /// No bad frame tolerated, no longer first-frame timeout.
+    /// No bad frame tolerated, no longer first-frame timeout, no start-up grace.
     pub const STRICT: CameraLimits = CameraLimits {
         bad_frames: BadFrameLimit::NONE,
         first_frame_timeout_us: 0,
+        startup_grace_frames: 1,
     };
+
+    /// The firmware's default start-up grace: 5 frames (a sixth of a second at 30 Hz once
+    /// the camera runs; a webcam settling after STREAMON delivers its first few frames late:
+    /// 367 ms between the first two was seen).
+    pub const DEFAULT_STARTUP_GRACE_FRAMES: u16 = 5;
 }
 
 /// The last [`MAX_BAD_FRAME_WINDOW`] pulls, one bit each (1 = bad).
@@ -138,13 +156,15 @@ pub struct Seams<F: FrameSource, L: ByteLink> {
     camera: F,
     link: L,
     intake: ReplyIntake,
+    /// `ER` requests written and not answered yet (one outstanding at most, by the
+    /// controller's and the hosts' rules; counted, not assumed).
+    asked: u32,
     rx: [u8; RX_CHUNK],
     frames: u64,
     last_t_us: Option<u64>,
     last_seq: Option<u32>,
     /// Bad frames pulled since the last good one (each had a sequence number of its own).
     bad_since_good: u32,
-    pulled_any: bool,
     limits: CameraLimits,
     window: PullWindow,
     counts: CameraCounts,
@@ -157,12 +177,12 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             camera,
             link,
             intake: ReplyIntake::new(),
+            asked: 0,
             rx: [0; RX_CHUNK],
             frames: 0,
             last_t_us: None,
             last_seq: None,
             bad_since_good: 0,
-            pulled_any: false,
             limits: CameraLimits::STRICT,
             window: PullWindow::default(),
             counts: CameraCounts::default(),
@@ -213,6 +233,12 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         self.last_t_us
     }
 
+    /// The next frame is one of the camera's start-up frames after its first (the 2nd to
+    /// the `startup_grace_frames`-th): the gap before it is the camera's warm-up.
+    pub fn next_in_startup_grace(&self) -> bool {
+        self.frames >= 1 && self.frames < u64::from(self.limits.startup_grace_frames)
+    }
+
     /// The first failure seen (none while all went well).
     pub fn failure(&self) -> Option<&SeamFailure<F, L>> {
         self.failure.as_ref()
@@ -225,17 +251,16 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
     }
 
-    /// The next frame, waiting up to `timeout_us` (the camera watchdog; the first pull of
-    /// the seams waits up to the longer first-frame timeout). `Ok(None)`: the camera gave a
-    /// bad frame, skipped and counted (pull again); `Err`: the run must end (a timeout, a
-    /// broken camera, or more bad frames in the window than the limit allows).
+    /// The next frame, waiting up to `timeout_us` (the camera watchdog; until the start-up
+    /// grace's frames have come, up to the longer first-frame timeout). `Ok(None)`: the camera
+    /// gave a bad frame, skipped and counted (pull again); `Err`: the run must end (a timeout,
+    /// a broken camera, or more bad frames in the window than the limit allows).
     pub fn next_frame(&mut self, timeout_us: u32) -> Result<Option<Frame<'_>>, FaultReason> {
-        let timeout_us = if self.pulled_any {
-            timeout_us
-        } else {
+        let timeout_us = if self.frames < u64::from(self.limits.startup_grace_frames.max(1)) {
             timeout_us.max(self.limits.first_frame_timeout_us)
+        } else {
+            timeout_us
         };
-        self.pulled_any = true;
         let limit = self.limits.bad_frames;
         match self.camera.next_frame(timeout_us) {
             Ok(frame) => {
@@ -328,12 +353,21 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         self.intake.pending()
     }
 
-    /// Writes `bytes` (already released by the guards).
+    /// Writes `bytes` (already released by the guards); each `ER` line in them asks for one
+    /// reply.
     pub fn write(&mut self, bytes: &[u8]) -> Result<(), FaultReason> {
         match self.link.write_all(bytes) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.asked = self.asked.saturating_add(er_lines(bytes));
+                Ok(())
+            }
             Err(e) => Err(self.link_failed(e)),
         }
+    }
+
+    /// `ER` requests written and not answered yet.
+    pub fn replies_due(&self) -> u32 {
+        self.asked
     }
 
     /// A request outside the controller: writes `line` (a guarded command line, or empty for
@@ -357,6 +391,8 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         if batch.extend_from_slice(line).is_err() || batch.extend_from_slice(ER_LINE).is_err() {
             return Err(FaultReason::Guard);
         }
+        // A reply already waiting was asked by nobody: it must not pass for this one's.
+        self.poll_reply()?;
         self.write(&batch)?;
         let mut exchange = Exchange::new();
         let mut sent_at: Option<u64> = self.last_t_us;
@@ -402,12 +438,26 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
     }
 
+    /// The bytes of one read through the intake, and the reply they completed counted
+    /// against the requests written (see the module doc).
     fn intake_bytes(&mut self, n: usize) -> Result<Option<ErReply>, FaultReason> {
         match self.intake.take(&self.rx[..n.min(RX_CHUNK)]) {
-            Ok(r) => Ok(r),
+            Ok(Some(r)) if self.asked == 0 => {
+                self.record(Failure::Reply(ReplyTrouble::Unasked { code: r.code }));
+                Err(FaultReason::UnexpectedReply)
+            }
+            Ok(Some(r)) => {
+                self.asked -= 1;
+                Ok(Some(r))
+            }
+            Ok(None) => Ok(None),
             Err(trouble) => {
                 self.record(Failure::Reply(trouble));
-                Err(FaultReason::Link)
+                Err(match trouble {
+                    // One request outstanding at most: the second reply was asked by nobody.
+                    ReplyTrouble::SecondReply { .. } => FaultReason::UnexpectedReply,
+                    _ => FaultReason::Link,
+                })
             }
         }
     }
@@ -418,4 +468,11 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
         }
         FaultReason::Link
     }
+}
+
+/// The `ER` lines in bytes written (whole lines, CR-terminated, as the guards and the
+/// start-up encode them).
+fn er_lines(bytes: &[u8]) -> u32 {
+    let lines = bytes.split(|&b| b == b'\r' || b == b'\n');
+    lines.filter(|l| l.trim_ascii() == b"ER").count() as u32
 }

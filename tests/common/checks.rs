@@ -236,26 +236,9 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
             ))
         });
 
-    // Invariant 9: no decision on a frame captured while the arm was moving. The frames that
-    // released a move (telemetry `sent_deg`) must not fall inside any motion the rig carried
-    // out (from its start to its end, settling included), as the rig's clock knows them.
-    let motions: Vec<(u64, u64)> = transcript
-        .iter()
-        .filter_map(|e| match (&e.outcome, e.executed_us) {
-            (Outcome::Moved { end_us }, Some(start)) => Some((start, *end_us)),
-            _ => None,
-        })
-        .collect();
-    for r in telemetry.iter().filter(|r| !r["sent_deg"].is_null()) {
-        let (seq, t) = (
-            r["seq"].as_u64().unwrap_or(0),
-            r["t_us"].as_u64().unwrap_or(0),
-        );
-        if let Some((start, end)) = motions.iter().find(|(s, e)| *s < t && t < *e) {
-            ctx.fail(&format!(
-                "invariant 9: frame {seq} (t = {t} µs) decided a move while the arm moved ({start}..{end} µs)"
-            ));
-        }
+    // Invariant 9: no decision on a frame captured while the arm was moving.
+    if let Err(e) = decisions_off_motion(transcript, telemetry, &stream) {
+        ctx.fail(&e);
     }
 
     // Invariant 10: no further motion after two moves in a row whose effector image motion
@@ -307,6 +290,59 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         checked,
         fault_frame,
     }
+}
+
+/// Invariant 9 (DESIGN.md §4): the frames that released a move (telemetry `sent_deg`) must
+/// not have been captured inside any motion the rig carried out — from the command's
+/// execution (a busy controller's start delay included: the arm is committed, the picture
+/// stale) to its end (settling included) — as the rig's clock knows them: a frame's capture
+/// time is the rig's time of its sequence number (`stream`), not the timestamp the firmware
+/// read (a camera's clock may crawl).
+pub fn decisions_off_motion(
+    transcript: &[TranscriptEntry],
+    telemetry: &[serde_json::Value],
+    stream: &Stream,
+) -> Result<(), String> {
+    let motions: Vec<(u64, u64)> = transcript
+        .iter()
+        .filter_map(|e| match (&e.outcome, e.executed_us) {
+            (Outcome::Moved { end_us }, Some(start)) => Some((start, *end_us)),
+            _ => None,
+        })
+        .collect();
+    let decisions: Vec<u32> = telemetry
+        .iter()
+        .filter(|r| !r["sent_deg"].is_null())
+        .map(|r| r["seq"].as_u64().unwrap_or(0) as u32)
+        .collect();
+    let times = stream.times(decisions.iter().copied().max().unwrap_or(0));
+    for seq in decisions {
+        let t = times[seq as usize];
+        if let Some((start, end)) = motions.iter().find(|(s, e)| *s < t && t < *e) {
+            return Err(format!(
+                "invariant 9: frame {seq} (t = {t} µs) decided a move while the arm moved ({start}..{end} µs)"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Runs `s` and expects the harness to stop it with an invariant-9 breach (the negative
+/// control of a scenario whose decisions must stay off the rig's motions).
+pub fn expect_invariant_9_caught(s: &Scenario) {
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| super::run::run(s)));
+    let message = match caught {
+        Ok(r) => panic!("not caught: {}", r.report()),
+        Err(p) => p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default(),
+    };
+    assert!(
+        message.contains("invariant 9") && message.contains("while the arm moved"),
+        "{message}"
+    );
 }
 
 /// Prints the run's output and panics, for assertions in the scenarios.
@@ -493,6 +529,20 @@ impl Stream {
             t += self.period_us * h.periods(k);
         }
         k
+    }
+
+    /// The rig's time of world frames 0..=`last` (index = sequence number; frame 0 is the
+    /// start, t = 0): the sum of their periods.
+    pub fn times(&self, last: u32) -> Vec<u64> {
+        let h = self.faults.habits(self.seed);
+        let mut t = 0u64;
+        let mut out = Vec::with_capacity(last as usize + 1);
+        out.push(0);
+        for k in 1..=last {
+            t += self.period_us * h.periods(k);
+            out.push(t);
+        }
+        out
     }
 
     /// The first frame at or after `k` the firmware processes (delivered, not flagged).
