@@ -106,10 +106,13 @@ struct Pending {
     predicted: Option<Prediction>,
 }
 
-/// Where the effector's marker was last trusted.
+/// Where the effector's marker was last trusted, and its area when last seen whole.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Sighting {
     px: [f32; 2],
+    /// The area of the last sighting that did not touch the image border (a marker cut by
+    /// the border is smaller than it is: its area would make a bound that refuses the marker
+    /// back in view whole).
     area: u32,
 }
 
@@ -124,12 +127,22 @@ pub struct MotionEvidence {
 }
 
 impl MotionEvidence {
-    /// The effector was seen (through the gate) on a frame: it is where it is trusted now.
-    pub fn seen(&mut self, effector: &Blob) {
+    /// The effector was seen (through the gate) on a frame of `image_size_px`: it is where
+    /// it is trusted now.
+    pub fn seen(&mut self, effector: &Blob, image_size_px: [u32; 2]) {
         self.reacquire = false;
+        let [w, h] = image_size_px;
+        let cut = effector.x_min == 0
+            || effector.y_min == 0
+            || u32::from(effector.x_max) + 1 >= w
+            || u32::from(effector.y_max) + 1 >= h;
+        let area = match self.last {
+            Some(l) if cut => l.area.max(effector.area),
+            _ => effector.area,
+        };
         self.last = Some(Sighting {
             px: [effector.cx, effector.cy],
-            area: effector.area,
+            area,
         });
     }
 
@@ -238,12 +251,17 @@ mod tests {
 
     const S: EvidenceSettings = EvidenceSettings::PROGRAM;
 
+    const SIZE: [u32; 2] = [640, 480];
+
     fn blob(area: u32, cx: f32, cy: f32) -> Blob {
         Blob {
             area,
             cx,
             cy,
-            ..Blob::default()
+            x_min: 10,
+            y_min: 10,
+            x_max: 20,
+            y_max: 20,
         }
     }
 
@@ -294,7 +312,7 @@ mod tests {
     #[test]
     fn two_disagreeing_moves_in_a_row_exhaust_it_and_an_agreeing_one_resets() {
         let mut ev = MotionEvidence::default();
-        ev.seen(&blob(230, 100.0, 100.0));
+        ev.seen(&blob(230, 100.0, 100.0), SIZE);
         ev.sent([100.0, 100.0], p(30.0, 0.0));
         let j = ev.decide([100.2, 100.0], &S).unwrap();
         assert_eq!((j.verdict, j.in_a_row), (Verdict::Still, 1));
@@ -322,7 +340,7 @@ mod tests {
     fn the_gate_follows_the_prediction_and_the_area() {
         let mut ev = MotionEvidence::default();
         assert_eq!(ev.gate(&S), None, "no gate before the effector was trusted");
-        ev.seen(&blob(200, 100.0, 100.0));
+        ev.seen(&blob(200, 100.0, 100.0), SIZE);
         let g = ev.gate(&S).unwrap();
         assert_eq!((g.center_px, g.radius_px), ([100.0, 100.0], 40.0));
         assert_eq!((g.area_min, g.area_max), (0, 600));
@@ -348,9 +366,29 @@ mod tests {
     }
 
     #[test]
+    fn a_marker_cut_by_the_border_keeps_the_area_it_had_whole() {
+        let mut ev = MotionEvidence::default();
+        ev.seen(&blob(230, 100.0, 100.0), SIZE);
+        let sliver = Blob {
+            y_max: 479,
+            ..blob(20, 100.0, 476.0)
+        };
+        ev.seen(&sliver, SIZE);
+        let g = ev.gate(&S).unwrap();
+        assert_eq!(g.center_px, [100.0, 476.0]);
+        assert_eq!(
+            g.area_max, 690,
+            "3 × the whole marker's 230, not the sliver's 20"
+        );
+        // Seen whole again, smaller (further away): the bound follows it.
+        ev.seen(&blob(150, 100.0, 400.0), SIZE);
+        assert_eq!(ev.gate(&S).unwrap().area_max, 450);
+    }
+
+    #[test]
     fn everything_out_of_the_gate_after_a_move_is_a_disagreement_and_opens_the_gate() {
         let mut ev = MotionEvidence::default();
-        ev.seen(&blob(200, 100.0, 100.0));
+        ev.seen(&blob(200, 100.0, 100.0), SIZE);
         ev.sent([100.0, 100.0], p(10.0, 0.0));
         let j = ev.refused().unwrap();
         assert_eq!((j.verdict, j.in_a_row), (Verdict::OutOfGate, 1));
@@ -365,7 +403,7 @@ mod tests {
             "the area bound is kept"
         );
         // Seen again: the gate closes around it; the next move out of it ends the rule.
-        ev.seen(&blob(250, 600.0, 400.0));
+        ev.seen(&blob(250, 600.0, 400.0), SIZE);
         assert_eq!(ev.gate(&S).unwrap().radius_px, 40.0);
         ev.sent([600.0, 400.0], p(10.0, 0.0));
         assert_eq!(ev.refused().unwrap().in_a_row, 2);

@@ -417,7 +417,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let effector = usable(f.get(Marker::Effector)).map(|b| [b.cx, b.cy]);
         if let Some(g) = usable(f.get(Marker::Effector)) {
             self.reach.last_effector_px = effector;
-            self.evidence.seen(g);
+            self.evidence.seen(g, self.settings.reach.image_size_px);
         } else if f.effector.refused > 0 || f.effector.seen > 1 {
             self.hold_refused = true;
         }
