@@ -122,20 +122,13 @@ fn kind(t: fs::FileType) -> Option<&'static str> {
 
 /// The bytes of the regular file at `path`, at most `limit.bytes` of them.
 pub fn read(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
-    let file = open(path)?;
-    let meta = file.metadata().map_err(ReadError::Read)?;
-    if let Some(k) = kind(meta.file_type()) {
-        return Err(ReadError::NotRegular(k));
-    }
-    if meta.len() > limit.bytes {
-        return Err(ReadError::TooLarge {
-            len: meta.len(),
-            limit,
-        });
+    let (file, len) = open_regular(path)?;
+    if len > limit.bytes {
+        return Err(ReadError::TooLarge { len, limit });
     }
     // The size said it fits; one byte more than the limit tells a file that grew (or a
     // /proc-style file whose size says 0) that it does not.
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let mut bytes = Vec::with_capacity(len as usize);
     file.take(limit.bytes + 1)
         .read_to_end(&mut bytes)
         .map_err(ReadError::Read)?;
@@ -151,6 +144,18 @@ pub fn read(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
 /// [`read`], as UTF-8 text.
 pub fn read_text(path: &Path, limit: Limit) -> Result<String, ReadError> {
     String::from_utf8(read(path, limit)?).map_err(|_| ReadError::NotUtf8)
+}
+
+/// Opens `path` for reading without blocking (a FIFO, a terminal) and checks that what was
+/// opened is a regular file; returns it with its size (for readers that bound their reads
+/// themselves, e.g. the recording reader).
+pub fn open_regular(path: &Path) -> Result<(File, u64), ReadError> {
+    let file = open(path)?;
+    let meta = file.metadata().map_err(ReadError::Read)?;
+    if let Some(k) = kind(meta.file_type()) {
+        return Err(ReadError::NotRegular(k));
+    }
+    Ok((file, meta.len()))
 }
 
 /// Opens for reading without blocking: a FIFO with no writer, a terminal or a device opens at

@@ -68,7 +68,7 @@ pub fn judge(p: &Prediction, measured: [f32; 2], s: &EvidenceSettings) -> Option
     let [px, py] = p.motion_px;
     let whole = libm::hypotf(px, py);
     let released = whole * p.share;
-    if !(released >= s.evidence_min_px) || !whole.is_finite() {
+    if released.is_nan() || released < s.evidence_min_px || !whole.is_finite() {
         return None;
     }
     let m = libm::hypotf(measured[0], measured[1]);

@@ -11,40 +11,19 @@
 use std::format;
 use std::prelude::rust_2021::*;
 
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::Read;
-use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
 use std::path::Path;
 
-/// Opens `path` for reading if it is a regular file; returns it with its size.
+/// Opens `path` for reading if it is a regular file; returns it with its size (the one
+/// opener of both binaries: [`crate::files::open_regular`]).
 pub fn open_regular(path: &Path) -> Result<(File, u64), String> {
-    // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer. It changes
-    // nothing for a regular file's reads.
-    let f = OpenOptions::new()
-        .read(true)
-        .custom_flags(nix::libc::O_NONBLOCK)
-        .open(path)
-        .map_err(|e| format!("cannot read: {e}"))?;
-    // The open file's own metadata: what was checked is what is read.
-    let meta = f.metadata().map_err(|e| format!("cannot read: {e}"))?;
-    let t = meta.file_type();
-    if t.is_file() {
-        return Ok((f, meta.len()));
-    }
-    let what = if t.is_dir() {
-        "a directory"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "a special file"
-    };
-    Err(format!("{what}, not a regular file"))
+    crate::files::open_regular(path).map_err(|e| {
+        let m = e.to_string();
+        // The caller names the path; this says what it is ("a FIFO, not a regular file").
+        m.strip_prefix("cannot read: it is ")
+            .map_or(m.clone(), str::to_string)
+    })
 }
 
 /// The bytes of the regular file `path`, if it has at most `max`.

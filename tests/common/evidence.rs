@@ -50,7 +50,7 @@ fn effector(r: &Value) -> Option<[f64; 2]> {
 fn verdict(p: [f64; 2], share: f64, m: [f64; 2], s: &EvidenceSettings) -> Option<&'static str> {
     let whole = p[0].hypot(p[1]);
     let released = whole * share;
-    if !(released >= f64::from(s.evidence_min_px)) {
+    if released.is_nan() || released < f64::from(s.evidence_min_px) {
         return None;
     }
     let len = m[0].hypot(m[1]);

@@ -474,6 +474,7 @@ mod tests {
                 .map(String::from)
                 .collect(),
             violation,
+            evidence: Vec::new(),
         }
     }
 
