@@ -1,6 +1,7 @@
 //! Fuzz check of the rig's TOML configuration, `servo_hal::sim::config::RigConfig`.
 //!
-//! Owns: the invariants for one document: parsing (`toml::from_str`) and validation never
+//! Owns: the invariants for one document: parsing (`servo_hal::strict_toml::from_str`: fixed
+//! arrays of their exact length) and validation never
 //! panic and agree with `RigConfig::from_toml_str`; errors name something; a valid
 //! configuration is usable (the fake controller accepts its controller section, the frame
 //! period is at least 1 µs, the fault schedule answers every frame) and writes back as TOML
@@ -16,7 +17,7 @@ pub fn check(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let parsed: Result<RigConfig, toml::de::Error> = toml::from_str(text);
+    let parsed: Result<RigConfig, toml::de::Error> = servo_hal::strict_toml::from_str(text);
     let checked = match parsed {
         Ok(cfg) => cfg.validate().map(|()| cfg),
         Err(e) => Err(ConfigError::Parse {
@@ -26,7 +27,7 @@ pub fn check(data: &[u8]) {
     assert_eq!(
         RigConfig::from_toml_str(text),
         checked,
-        "from_toml_str disagrees with toml::from_str + validate"
+        "from_toml_str disagrees with strict_toml::from_str + validate"
     );
     let cfg = match checked {
         Ok(cfg) => cfg,
