@@ -117,6 +117,19 @@ pub struct ControlConfig {
     pub effector_area_band: f32,
 }
 
+impl ControlConfig {
+    /// The motion-evidence rule's keys as the core's settings.
+    pub fn evidence_settings(&self) -> crate::control::EvidenceSettings {
+        crate::control::EvidenceSettings {
+            evidence_min_px: self.evidence_min_px,
+            evidence_still_share: self.evidence_still_share,
+            evidence_jump_share: self.evidence_jump_share,
+            effector_gate_px: self.effector_gate_px,
+            effector_area_band: self.effector_area_band,
+        }
+    }
+}
+
 /// `control.mode`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]

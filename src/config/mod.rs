@@ -595,13 +595,7 @@ impl Config {
                 depth_probe_deg: c.depth_probe_deg,
                 depth_max_moves: c.depth_max_moves,
             },
-            evidence: crate::control::EvidenceSettings {
-                evidence_min_px: c.evidence_min_px,
-                evidence_still_share: c.evidence_still_share,
-                evidence_jump_share: c.evidence_jump_share,
-                effector_gate_px: c.effector_gate_px,
-                effector_area_band: c.effector_area_band,
-            },
+            evidence: c.evidence_settings(),
         }
     }
 

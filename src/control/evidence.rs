@@ -19,7 +19,7 @@
 //! faults (`marker_implausible`) before it moves again.
 
 use crate::control::settings::EvidenceSettings;
-use crate::perception::{Blob, Gate};
+use crate::perception::{Blob, Features, Gate, Marker};
 
 /// Moves in a row whose measured motion disagreed with the prediction that end the run.
 pub const DISAGREEING_MOVES: u8 = 2;
@@ -146,6 +146,17 @@ impl MotionEvidence {
         });
     }
 
+    /// A frame's features as the controller may use them: before the effector was first
+    /// trusted, more than one candidate of its colour is no effector (which is the arm's
+    /// marker cannot be told: wait for one).
+    pub fn trusted(&self, f: &Features) -> Features {
+        let mut f = *f;
+        if !self.tracking() && f.effector.seen > 1 {
+            f.markers[Marker::Effector as usize] = None;
+        }
+        f
+    }
+
     /// True once the effector was trusted at least once (the gate is on from then).
     pub fn tracking(&self) -> bool {
         self.last.is_some()
@@ -243,6 +254,20 @@ impl MotionEvidence {
             area_max,
         })
     }
+}
+
+/// The share of a move the guards let out: the smallest ratio sent/requested over the joints
+/// that were asked to move (1 when nothing was cut; a clamped joint shortens the move, and
+/// the image motion predicted for it with it).
+pub fn released_share(requested: &[f32; 5], sent: &[f32; 5]) -> f32 {
+    let mut share = 1.0f32;
+    for (&r, &s) in requested.iter().zip(sent.iter()) {
+        if libm::fabsf(r) > 1e-3 {
+            let k = s / r;
+            share = share.min(if k.is_finite() { k.max(0.0) } else { 0.0 });
+        }
+    }
+    share.min(1.0)
 }
 
 #[cfg(test)]

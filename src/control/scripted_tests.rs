@@ -155,6 +155,11 @@ impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
         self.last.unwrap()
     }
 
+    /// The invariant checker's end of transcript (a violation fails the test).
+    pub(super) fn finish_checker(&mut self) {
+        self.checker.finish().unwrap();
+    }
+
     pub(super) fn controller(&self) -> &Controller<A, P> {
         &self.ctl
     }
@@ -313,7 +318,7 @@ fn hold_in_plane_needs_object_fixed_mark_and_effector() {
 }
 
 /// The effector where the first approach move (d = (20, −10) px) takes it from G0.
-const G1: Px = Some((320.0, 190.0));
+pub(super) const G1: Px = Some((320.0, 190.0));
 
 #[test]
 fn marker_lost_too_long_faults_and_nothing_follows() {
@@ -454,21 +459,6 @@ fn unexpected_reply_faults() {
     k.frame(G0, OBJ, FIX, Some(0));
     assert_eq!(k.frame(G0, OBJ, FIX, Some(0)), "");
     assert_eq!(k.ctl.fault_reason(), Some(FaultReason::UnexpectedReply));
-}
-
-/// A policy that makes no prediction of its moves' image motion: for scripts whose frames do
-/// not follow the moves (the motion-evidence rule then judges none of the policy's moves).
-pub(super) struct Unpredicted<A>(pub(super) A);
-impl<A: ApproachPolicy> ApproachPolicy for Unpredicted<A> {
-    fn displacement_range(&self, zone: usize) -> [(f32, f32); 2] {
-        self.0.displacement_range(zone)
-    }
-    fn increments(&mut self, ctx: &ApproachContext) -> [f32; 3] {
-        self.0.increments(ctx)
-    }
-    fn expected_motion(&self, _ctx: &ApproachContext, _increments: &[f32; 3]) -> Option<[f32; 2]> {
-        None
-    }
 }
 
 /// An approach policy returning a scripted value (for NaN/∞/huge outputs).
@@ -697,43 +687,9 @@ fn iteration_limit_faults_instead_of_moving_forever() {
     k.checker.finish().unwrap();
 }
 
-/// DESIGN.md §4 invariant 10: a picture that does not follow the moves (the effector stays
-/// at G0 while the plane step with the first approach move and the approach move each were
-/// predicted to move it by (20, −10) px) is no evidence of the arm: after the second such move
-/// nothing moves again, Fault `marker_implausible`.
-#[test]
-fn a_picture_that_does_not_follow_the_moves_faults_implausible() {
-    let mut k = to_first_approach_move();
-    let judged: Vec<_> = [k.tel()]
-        .iter()
-        .chain(core::iter::empty())
-        .filter_map(|t| t.evidence)
-        .collect();
-    assert_eq!(
-        judged.len(),
-        1,
-        "the plane step's move was judged on frame 10"
-    );
-    assert_eq!(judged[0].verdict, crate::control::evidence::Verdict::Still);
-    k.frame(G0, OBJ, FIX, Some(0));
-    k.frame(G0, OBJ, FIX, None);
-    assert_eq!(
-        k.frame(G0, OBJ, FIX, None),
-        "",
-        "a third move on a still picture"
-    );
-    let t = k.tel();
-    assert_eq!(t.fault, Some(FaultReason::MarkerImplausible));
-    assert_eq!(t.evidence.map(|j| j.in_a_row), Some(2));
-    assert_eq!(
-        FaultReason::MarkerImplausible.as_str(),
-        "marker_implausible"
-    );
-    for _ in 0..5 {
-        assert_eq!(k.frame(G1, OBJ, FIX, Some(0)), "", "nothing after Fault");
-    }
-    k.checker.finish().unwrap();
-}
+#[path = "evidence_script_tests.rs"]
+mod evidence_script_tests;
+use evidence_script_tests::Unpredicted;
 
 #[path = "track_tests.rs"]
 mod track;

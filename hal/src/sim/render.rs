@@ -31,14 +31,14 @@
 
 use std::{format, vec::Vec};
 
-use crate::sim::config::MAX_DECOYS;
 use crate::sim::invalid_field::InvalidField;
 use crate::sim::kinematics::{tool_point, Joints};
-use crate::sim::scene::{
-    ExpectedBlob, Polygon, Scene, SceneMarker, Shape, DISC_VERTICES, MAX_SHAPES,
-};
+use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
+
+mod conditions;
 use crate::sim::scene_events::{self, SceneEvent};
 use crate::sim::webcam;
+pub use conditions::{Conditions, ImageDecoy};
 use heapless::Vec as FixedVec;
 use serde::{Deserialize, Serialize};
 
@@ -172,40 +172,6 @@ impl RenderSettings {
             range("distortion", k, -1.0, 1.0)?;
         }
         Ok(())
-    }
-}
-
-/// What changes from frame to frame (driven by the fault schedule and the webcam's drift).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Conditions {
-    /// Lighting factor multiplying the brightness (1 = normal), 0..=4.
-    pub lighting: f64,
-    /// Markers hidden on this frame, indexed by `SceneMarker as usize` (in addition to the
-    /// settings' occlusion).
-    pub hidden: [bool; 3],
-    /// RGB gains of the white balance's cast (1, 1, 1 = none).
-    pub white_balance: [f32; 3],
-    /// Decoys of a marker's colour drawn over everything on this frame.
-    pub decoys: [Option<ImageDecoy>; MAX_DECOYS],
-}
-
-/// One decoy on one frame: a disc in the image (px) of a marker's colour, or (radius ∞) the
-/// whole frame in it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ImageDecoy {
-    pub colour_of: SceneMarker,
-    pub centre_px: [f64; 2],
-    pub radius_px: f64,
-}
-
-impl Default for Conditions {
-    fn default() -> Self {
-        Conditions {
-            lighting: 1.0,
-            hidden: [false; 3],
-            white_balance: [1.0; 3],
-            decoys: [None; MAX_DECOYS],
-        }
     }
 }
 
@@ -568,53 +534,12 @@ impl Renderer {
             self.fill(shape, lighting, out);
         }
         for d in conditions.decoys.iter().flatten() {
-            if let Some(shape) = self.decoy_shape(d) {
+            if let Some(shape) = conditions::decoy_shape(&self.scene, d) {
                 self.fill(&shape, lighting, out);
             }
         }
         self.shapes = shapes;
         self.scene.config.object.centre = placed;
-    }
-
-    /// A decoy as a shape over everything: a disc in the image, or the whole frame.
-    fn decoy_shape(&self, d: &ImageDecoy) -> Option<Shape> {
-        let c = &self.scene.config;
-        let colour = match d.colour_of {
-            SceneMarker::Effector => c.effector.colour,
-            SceneMarker::Object => c.object.colour,
-            SceneMarker::Fixed => c.fixed_mark.colour,
-        };
-        let mut outline = Polygon::new();
-        if d.radius_px.is_infinite() {
-            let (w, h) = (
-                f64::from(self.scene.camera.width),
-                f64::from(self.scene.camera.height),
-            );
-            for p in [
-                [-1.0, -1.0],
-                [w + 1.0, -1.0],
-                [w + 1.0, h + 1.0],
-                [-1.0, h + 1.0],
-            ] {
-                outline.push(p).ok()?;
-            }
-        } else {
-            for k in 0..DISC_VERTICES {
-                let a = core::f64::consts::TAU * (k as f64) / (DISC_VERTICES as f64);
-                let (s, co) = libm::sincos(a);
-                let p = [
-                    d.centre_px[0] + d.radius_px * co,
-                    d.centre_px[1] + d.radius_px * s,
-                ];
-                outline.push(p).ok()?;
-            }
-        }
-        Some(Shape {
-            marker: d.colour_of,
-            depth: f64::NEG_INFINITY,
-            colour,
-            outline,
-        })
     }
 
     /// Lens distortion: each output pixel from its source pixel (the map), the background

@@ -107,7 +107,7 @@ use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
 use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 use crate::control::depth;
-use crate::control::evidence::{MotionEvidence, Prediction};
+use crate::control::evidence::{released_share, MotionEvidence, Prediction};
 use crate::control::exchange::{Exchange, Phase, StopRule};
 use crate::control::guards::{Guards, Refusal, Released};
 use crate::control::policy::{
@@ -351,7 +351,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let mut tel = Telemetry::new(features.seq, features.t_us, self.state, self.theta_deg());
         tel.reply_code = er.map(|r| r.code);
         tel.effector_candidates = features.effector;
-        let features = &self.trusted(features);
+        let features = &self.evidence.trusted(features);
         for (slot, b) in tel.markers.iter_mut().zip(features.markers.iter()) {
             *slot = usable(b.as_ref()).map(|b| BlobSummary {
                 cx: b.cx,
@@ -381,17 +381,6 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             batch,
             telemetry: tel,
         }
-    }
-
-    /// The frame's features as the controller may use them: before the effector was first
-    /// trusted, more than one candidate of its colour is no effector (which is the arm's
-    /// marker cannot be told: wait for one).
-    fn trusted(&self, f: &Features) -> Features {
-        let mut f = *f;
-        if !self.evidence.tracking() && f.effector.seen > 1 {
-            f.markers[Marker::Effector as usize] = None;
-        }
-        f
     }
 
     fn run(&mut self, f: &Features, er: Option<ErReply>, tel: &mut Telemetry, batch: &mut Batch) {
@@ -700,18 +689,4 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         let min_motion_us = self.settings.shortest_motion_us(released.max_centideg);
         self.exchange.sent(t_us, span, min_motion_us);
     }
-}
-
-/// The share of a move the guards let out: the smallest ratio sent/requested over the joints
-/// that were asked to move (1 when nothing was cut; a clamped joint shortens the move, and
-/// the image motion predicted for it with it).
-fn released_share(requested: &[f32; 5], sent: &[f32; 5]) -> f32 {
-    let mut share = 1.0f32;
-    for (&r, &s) in requested.iter().zip(sent.iter()) {
-        if libm::fabsf(r) > 1e-3 {
-            let k = s / r;
-            share = share.min(if k.is_finite() { k.max(0.0) } else { 0.0 });
-        }
-    }
-    share.min(1.0)
 }
