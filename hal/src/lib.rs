@@ -1,6 +1,7 @@
 //! The hardware seams of the servo firmware.
 //!
-//! Owns: the Movemaster command language (`command`, `reply`), the small fallible traits
+//! Owns: the Movemaster command language (`command`, `reply`), the arm's published geometry
+//! (`arm_geometry`: kinematics and gripper box, for the floor guard), the small fallible traits
 //! through which the firmware sees a camera and a serial link (`link`), the real Linux drivers
 //! (feature `std`, `v4l`), their simulated twins (feature `sim`) and scripted mocks of the two
 //! traits for tests (`mock`, feature `std`).
@@ -10,6 +11,7 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod arm_geometry;
 pub mod command;
 pub mod link;
 pub mod reply;

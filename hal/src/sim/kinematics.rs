@@ -1,67 +1,13 @@
-//! Forward kinematics of the Mitsubishi Movemaster RV-E3J, for the simulator only.
-//!
-//! Owns: the joint vector type in the controller's convention (W, S, E, P, R in degrees), the
-//! standard Denavit–Hartenberg table of the thesis (DIGEST.md, annexes B/C), the tool point and
-//! tool pose in the arm base frame (mm), the thesis joint ranges and the thesis start pose.
-//! Never: used by the control core (the controller must learn without kinematics), never does
-//! I/O, never panics (non-finite input gives non-finite output).
-//!
-//! DH convention: `A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)`, tool = A1·A2·A3·A4·A5.
-//! Controller angles map to DH angles as θ1 = W, θ2 = S − 90, θ3 = E − 4.1, θ4 = P − 85.9,
-//! θ5 = R.
+//! The simulator's view of the RV-E3J's kinematics: the published geometry
+//! (`crate::arm_geometry`, re-exported here), the thesis joint ranges and the thesis start
+//! pose, and the closed form of annex C that cross-checks the matrix product.
+//! Never: used by the control law (the controller must learn without kinematics; the firmware
+//! takes only the floor guard's geometry from `arm_geometry`), does I/O, or panics.
 
-/// Joint angles W, S, E, P, R in degrees, in the controller's convention.
-pub type Joints = [f64; 5];
-
-/// The thesis start pose W,S,E,P,R = 0,30,90,0,0.
-pub const START_POSE: Joints = [0.0, 30.0, 90.0, 0.0, 0.0];
-
-/// One row of the standard DH table.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DhLink {
-    /// Link twist α, degrees.
-    pub alpha_deg: f64,
-    /// Link length a, mm.
-    pub a_mm: f64,
-    /// Link offset d, mm.
-    pub d_mm: f64,
-    /// DH θ = controller angle + this offset, degrees.
-    pub theta_offset_deg: f64,
-}
-
-/// The RV-E3J DH table (DIGEST.md).
-pub const DH_TABLE: [DhLink; 5] = [
-    DhLink {
-        alpha_deg: -90.0,
-        a_mm: 100.0,
-        d_mm: 350.0,
-        theta_offset_deg: 0.0,
-    },
-    DhLink {
-        alpha_deg: 0.0,
-        a_mm: 250.0,
-        d_mm: 0.0,
-        theta_offset_deg: -90.0,
-    },
-    DhLink {
-        alpha_deg: 0.0,
-        a_mm: 280.0,
-        d_mm: 0.0,
-        theta_offset_deg: -4.1,
-    },
-    DhLink {
-        alpha_deg: -90.0,
-        a_mm: 0.0,
-        d_mm: 0.0,
-        theta_offset_deg: -85.9,
-    },
-    DhLink {
-        alpha_deg: 0.0,
-        a_mm: 0.0,
-        d_mm: 208.0,
-        theta_offset_deg: 0.0,
-    },
-];
+pub use crate::arm_geometry::{
+    tool_point, tool_pose, wrist_centre, DhLink, GripperGeometry, Joints, ToolPose, DH_TABLE,
+    START_POSE,
+};
 
 /// Per-joint ranges in degrees (inclusive).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -94,72 +40,6 @@ impl JointLimits {
 impl Default for JointLimits {
     fn default() -> Self {
         JointLimits::THESIS
-    }
-}
-
-/// Position (mm, base frame) and orientation (rotation matrix, rows × columns; columns are the
-/// tool frame's x, y, z axes expressed in the base frame) of the tool frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ToolPose {
-    /// Tool point, mm, base frame.
-    pub position: [f64; 3],
-    /// Rotation of the tool frame relative to the base frame.
-    pub rotation: [[f64; 3]; 3],
-}
-
-type Mat4 = [[f64; 4]; 4];
-
-fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
-    let mut c = [[0.0; 4]; 4];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, cell) in row.iter_mut().enumerate() {
-            *cell = (0..4).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
-}
-
-/// `Rz(θ)·Tz(d)·Tx(a)·Rx(α)` with angles in degrees.
-fn dh_matrix(theta_deg: f64, link: &DhLink) -> Mat4 {
-    let (st, ct) = libm::sincos(theta_deg.to_radians());
-    let (sa, ca) = libm::sincos(link.alpha_deg.to_radians());
-    [
-        [ct, -st * ca, st * sa, link.a_mm * ct],
-        [st, ct * ca, -ct * sa, link.a_mm * st],
-        [0.0, sa, ca, link.d_mm],
-        [0.0, 0.0, 0.0, 1.0],
-    ]
-}
-
-/// The homogeneous transform base → tool for controller joint angles `j`.
-fn tool_transform(j: &Joints) -> Mat4 {
-    let mut t: Mat4 = [
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ];
-    for (angle, link) in j.iter().zip(DH_TABLE.iter()) {
-        t = mat_mul(&t, &dh_matrix(angle + link.theta_offset_deg, link));
-    }
-    t
-}
-
-/// Tool point (mm, arm base frame) for controller joint angles `j` (degrees).
-pub fn tool_point(j: &Joints) -> [f64; 3] {
-    tool_pose(j).position
-}
-
-/// Full tool pose (position and rotation) for controller joint angles `j` (degrees).
-pub fn tool_pose(j: &Joints) -> ToolPose {
-    let t = tool_transform(j);
-    ToolPose {
-        position: [t[0][3], t[1][3], t[2][3]],
-        rotation: [
-            [t[0][0], t[0][1], t[0][2]],
-            [t[1][0], t[1][1], t[1][2]],
-            [t[2][0], t[2][1], t[2][2]],
-        ],
     }
 }
 
