@@ -115,6 +115,27 @@ pub struct ControlConfig {
     /// ... with an area at most this factor of its last one.
     #[serde(serialize_with = "as_written")]
     pub effector_area_band: f32,
+    // The floor guard (issue 23): `FloorSettings` key for key.
+    /// The table's height (mm, arm base frame, z up) as taught with `servo-tools arm jog`
+    /// (step `floor`). Required with a real arm; unset with the rig: its table, z = −146.
+    #[serde(serialize_with = "as_written")]
+    pub floor_mm: Option<f32>,
+    /// The gripper's lowest point stays this far (mm) above the floor.
+    #[serde(serialize_with = "as_written")]
+    pub floor_margin_mm: f32,
+    /// The gripper's box around the tool axis (mm): fingertips beyond the tool point, ...
+    #[serde(serialize_with = "as_written")]
+    pub gripper_tip_beyond_tool_mm: f32,
+    /// ... half the width across the fingers, half the thickness, tool point to flange, ...
+    #[serde(serialize_with = "as_written")]
+    pub gripper_half_width_mm: f32,
+    #[serde(serialize_with = "as_written")]
+    pub gripper_half_thickness_mm: f32,
+    #[serde(serialize_with = "as_written")]
+    pub gripper_length_mm: f32,
+    /// ... and the forearm's end around the wrist centre (radius).
+    #[serde(serialize_with = "as_written")]
+    pub gripper_wrist_radius_mm: f32,
 }
 
 impl ControlConfig {
@@ -126,6 +147,22 @@ impl ControlConfig {
             evidence_jump_share: self.evidence_jump_share,
             effector_gate_px: self.effector_gate_px,
             effector_area_band: self.effector_area_band,
+        }
+    }
+
+    /// The floor guard's keys as the core's settings (`floor_mm` unset: the rig's table).
+    pub fn floor_settings(&self) -> crate::control::FloorSettings {
+        let d = crate::control::FloorSettings::PROGRAM;
+        crate::control::FloorSettings {
+            floor_mm: self.floor_mm.unwrap_or(d.floor_mm),
+            floor_margin_mm: self.floor_margin_mm,
+            gripper: servo_hal::arm_geometry::GripperGeometry {
+                tip_beyond_tool_mm: f64::from(self.gripper_tip_beyond_tool_mm),
+                half_width_mm: f64::from(self.gripper_half_width_mm),
+                half_thickness_mm: f64::from(self.gripper_half_thickness_mm),
+                length_mm: f64::from(self.gripper_length_mm),
+                wrist_radius_mm: f64::from(self.gripper_wrist_radius_mm),
+            },
         }
     }
 }
@@ -187,6 +224,13 @@ impl Default for ControlConfig {
             evidence_jump_share: d.evidence.evidence_jump_share,
             effector_gate_px: d.evidence.effector_gate_px,
             effector_area_band: d.evidence.effector_area_band,
+            floor_mm: None,
+            floor_margin_mm: d.floor.floor_margin_mm,
+            gripper_tip_beyond_tool_mm: d.floor.gripper.tip_beyond_tool_mm as f32,
+            gripper_half_width_mm: d.floor.gripper.half_width_mm as f32,
+            gripper_half_thickness_mm: d.floor.gripper.half_thickness_mm as f32,
+            gripper_length_mm: d.floor.gripper.length_mm as f32,
+            gripper_wrist_radius_mm: d.floor.gripper.wrist_radius_mm as f32,
         }
     }
 }

@@ -373,6 +373,9 @@ impl Config {
         if hardware && self.control.joint_limits_deg.is_none() {
             return Err("control.joint_limits_deg: required with a real arm (camera.backend = \"v4l\"): write the installation's own limits".into());
         }
+        if hardware && self.control.floor_mm.is_none() {
+            return Err("control.floor_mm: required with a real arm (camera.backend = \"v4l\"): teach the table's height with `servo-tools arm jog` (step `floor`), which writes it".into());
+        }
         match self.camera.backend {
             CameraBackend::Builtin => {
                 if self.serial.path.is_some() {
@@ -596,6 +599,7 @@ impl Config {
                 depth_max_moves: c.depth_max_moves,
             },
             evidence: c.evidence_settings(),
+            floor: c.floor_settings(),
         }
     }
 

@@ -129,7 +129,7 @@ fn a_bad_rig_value_is_named_by_its_full_key() {
 /// A hardware config's essentials (the checks that need a real arm pass with them).
 const HARDWARE: &str = "[camera]\nbackend = \"v4l\"\n[serial]\npath = \"/dev/ttyUSB0\"\n\
     [safety]\nfault_latch = \"/tmp/latch\"\n[control]\njoint_limits_deg = [[-150.0, 150.0], \
-    [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]\n";
+    [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]\nfloor_mm = -146.0\n";
 
 /// With a real arm the shortest move time cannot be 0 (issue 24 item 2): unset it is the
 /// floor, below it the config is refused naming the key and the floor; the rig keeps 0.

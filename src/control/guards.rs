@@ -15,16 +15,20 @@
 //!    resolution and applied first, so the wire value never exceeds it);
 //! 4. clamp so that θ_j + increment stays in `[min+margin, max−margin]` (reported:
 //!    `JOINT_LIMIT` and the joint), towards zero to a multiple of the resolution;
-//! 5. all zero → nothing to send (an increment below half the resolution rounds to zero; the
+//! 5. the floor (invariant 11, [`FloorGuard`]): a move whose end or way puts the gripper below
+//!    the floor plus margin is shrunk to the largest eighth of itself that clears it (reported:
+//!    `FLOOR`), or to nothing;
+//! 6. all zero → nothing to send (an increment below half the resolution rounds to zero; the
 //!    controller decides what a move that rounds to nothing means); else encode `MJ` with
 //!    `mj_decimals` fraction digits at most, re-parse it, and check field count, finite,
-//!    resolution, bound, window and agreement with step 4 again; any disagreement → refused
-//!    (`REPARSE`).
+//!    resolution, bound, window, floor and agreement with steps 4–5 again; any disagreement →
+//!    refused (`REPARSE`).
 
 use servo_hal::command::{
     fraction_digits, Command, CommandLine, EncodeError, ParseError, MJ_MAX_FIELDS,
 };
 
+use super::floor::FloorGuard;
 use super::settings::ControlSettings;
 use super::telemetry::GuardReport;
 
@@ -70,6 +74,7 @@ pub struct Guards {
     mj_decimals: u8,
     /// The MJ resolution in centidegrees (100, 10 or 1).
     res_cd: i32,
+    floor: FloorGuard,
     theta_cd: [i32; 5],
 }
 
@@ -94,6 +99,7 @@ impl Guards {
             mj_fields: settings.mj_fields,
             mj_decimals: settings.mj_decimals,
             res_cd: settings.mj_resolution_centideg(),
+            floor: FloorGuard::new(&settings.floor),
             theta_cd: settings
                 .start_pose_deg
                 .map(super::settings::deg_to_centideg_round),
@@ -108,6 +114,11 @@ impl Guards {
     /// The dead-reckoned joint vector in degrees.
     pub fn theta_deg(&self) -> [f32; 5] {
         self.theta_cd.map(centideg_to_deg)
+    }
+
+    /// The gripper's lowest point (mm, base frame) at the dead-reckoned pose.
+    pub fn lowest_mm(&self) -> f64 {
+        self.floor.lowest_mm(&self.theta_cd)
     }
 
     /// The allowed window of joint `j` (0-based), in centidegrees.
@@ -150,6 +161,13 @@ impl Guards {
         }
         if inc_cd.iter().all(|&c| c == 0) {
             return Ok(None);
+        }
+        if !self.floor.clears(&self.theta_cd, &inc_cd) {
+            report.flags |= GuardReport::FLOOR;
+            match self.floor.fit(&self.theta_cd, &inc_cd, self.res_cd) {
+                Some(part) => inc_cd = part,
+                None => return Ok(None),
+            }
         }
         let mut deltas = [0.0f32; MJ_MAX_FIELDS];
         for (d, &c) in deltas.iter_mut().zip(inc_cd.iter()) {
@@ -207,6 +225,9 @@ impl Guards {
             }
             sent[j] = cd;
             max_cd = max_cd.max(cd.unsigned_abs());
+        }
+        if !self.floor.clears(&self.theta_cd, &sent) {
+            return Err(Refusal::Mismatch);
         }
         Ok(Released {
             line,

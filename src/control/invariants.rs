@@ -15,9 +15,15 @@
 //! 3. every line parses with `Command::parse` (so numbers are finite and well formed);
 //! 4. (strict form) after a motion command the next line is ER, and after any ER nothing is
 //!    sent until an ER reply has arrived: one request outstanding, ever;
-//! 5. (strict form) after Fault nothing at all is sent.
+//! 5. (strict form) after Fault nothing at all is sent;
+//! 11. after every MJ/DJ the gripper's lowest point at the dead-reckoned pose is at or above
+//!    `floor_mm + floor_margin_mm`. Computed here from the closed form of the DIGEST's annex C
+//!    (tool point and approach axis) and the box's extent along z derived by hand, not with
+//!    `arm_geometry`'s matrix product that the guard uses ([`lowest_point_mm`]).
 
 use servo_hal::command::{Command, ParseError};
+
+use servo_hal::arm_geometry::GripperGeometry;
 
 use super::settings::{ControlSettings, SettingsError};
 
@@ -54,6 +60,9 @@ pub enum ViolationKind {
     CommandWhileAwaitingReply,
     /// A command after Fault (invariant 5).
     CommandAfterFault,
+    /// The move's end pose puts the gripper's lowest point at `lowest_mm`, below the floor
+    /// plus margin (invariant 11).
+    BelowFloor { lowest_mm: f32 },
 }
 
 /// A violation at command line `line` (0-based, counted over the whole transcript).
@@ -97,6 +106,8 @@ pub struct InvariantChecker {
     window_deg: [(f64, f64); 5],
     mj_fields: u8,
     mj_decimals: u8,
+    lowest_allowed_mm: f64,
+    gripper: GripperGeometry,
     theta_cd: [i64; 5],
     expect: Expect,
     faulted: bool,
@@ -125,6 +136,8 @@ impl InvariantChecker {
             window_deg,
             mj_fields: settings.mj_fields,
             mj_decimals: settings.mj_decimals,
+            lowest_allowed_mm: settings.floor.lowest_allowed_mm(),
+            gripper: settings.floor.gripper,
             theta_cd: settings
                 .start_pose_deg
                 .map(|p| libm::round(f64::from(p) * 100.0) as i64),
@@ -292,8 +305,46 @@ impl InvariantChecker {
                 });
             }
         }
+        let lowest = lowest_point_mm(&self.gripper, &self.theta_deg());
+        if !(lowest >= self.lowest_allowed_mm - EPS_MM) {
+            return Err(ViolationKind::BelowFloor {
+                lowest_mm: lowest as f32,
+            });
+        }
         Ok(())
     }
+}
+
+/// Tolerance of the floor comparison, mm (the guard's own arithmetic differs in rounding).
+const EPS_MM: f64 = 1e-6;
+
+/// The lowest point (mm, base frame z) of the gripper box and the forearm's end at controller
+/// angles `j` (degrees), by the closed form: with s234 = sin(θ2+θ3+θ4), c234 = cos(…), the
+/// tool point's height is `d1 − a2·S2 − a3·S23 − d5·c234` (annex C), the approach axis's z
+/// component is `−c234` and the tool frame's x and y axes have z components `|s234|·cos R`
+/// and `−|s234|·sin R` (frame 4's y axis is horizontal: joints 2–4 turn about parallel
+/// axes). So the box's lowest corner is `min(−L·a_z, tip·a_z) − |s234|·(t·|cos R| +
+/// w·|sin R|)` from the tool point's height, and the wrist centre `d5·c234` above it.
+pub fn lowest_point_mm(g: &GripperGeometry, j: &[f64; 5]) -> f64 {
+    let t2 = (j[1] - 90.0).to_radians();
+    let t3 = (j[2] - 4.1).to_radians();
+    let t4 = (j[3] - 85.9).to_radians();
+    let r = j[4].to_radians();
+    let (a2, a3, d1, d5) = (250.0, 280.0, 350.0, 208.0);
+    let s234 = libm::sin(t2 + t3 + t4);
+    let c234 = libm::cos(t2 + t3 + t4);
+    let tool_z = d1 - a2 * libm::sin(t2) - a3 * libm::sin(t2 + t3) - d5 * c234;
+    let a_z = -c234;
+    let along = (-g.length_mm * a_z).min(g.tip_beyond_tool_mm * a_z);
+    let across = libm::fabs(s234)
+        * (g.half_thickness_mm * libm::fabs(libm::cos(r))
+            + g.half_width_mm * libm::fabs(libm::sin(r)));
+    let box_low = tool_z + along - across;
+    let wrist_low = tool_z + d5 * c234 - g.wrist_radius_mm;
+    if j.iter().any(|v| !v.is_finite()) {
+        return f64::NAN;
+    }
+    box_low.min(wrist_low)
 }
 
 /// What a clean transcript contained.
@@ -438,6 +489,55 @@ mod tests {
             kind(check(&[Sent(&[b'W'; 70]), Sent(b"\r")])),
             ViolationKind::LineTooLong
         );
+    }
+
+    #[test]
+    fn the_closed_form_lowest_point_agrees_with_the_matrix_product() {
+        let g = GripperGeometry::DEFAULT;
+        for j in [
+            [0.0, 30.0, 90.0, 0.0, 0.0],
+            [0.0, 30.0, 90.0, 60.0, 0.0],
+            [12.0, 55.0, 70.0, -20.0, 33.0],
+            [-40.0, 87.7, 89.0, 1.9, -120.0],
+            [5.0, -10.0, 120.0, 100.0, 90.0],
+        ] {
+            let a = lowest_point_mm(&g, &j);
+            let b = g.lowest_z(&j);
+            assert!((a - b).abs() < 1e-6, "{j:?}: closed form {a}, matrix {b}");
+        }
+        assert!(lowest_point_mm(&g, &[f64::NAN, 0.0, 0.0, 0.0, 0.0]).is_nan());
+    }
+
+    #[test]
+    fn a_move_below_the_floor_is_caught() {
+        // Pointing straight down (P = 60) with the floor 3 mm below the gripper's lowest
+        // point: a shoulder step forward sinks the tool by more.
+        let g = GripperGeometry::DEFAULT;
+        let down = [0.0, 30.0, 90.0, 60.0, 0.0];
+        let s = ControlSettings {
+            start_pose_deg: [0.0, 30.0, 90.0, 60.0, 0.0],
+            floor: crate::control::FloorSettings {
+                floor_mm: (g.lowest_z(&down) - 3.0) as f32,
+                floor_margin_mm: 0.0,
+                gripper: g,
+            },
+            ..settings()
+        };
+        assert!(check_transcript(&s, &[Sent(b"MJ 0,-5,0,0,0
+ER
+"), Reply]).is_ok());
+        assert!(matches!(
+            kind(check_transcript(&s, &[Sent(b"MJ 0,5,0,0,0
+ER
+"), Reply])),
+            ViolationKind::BelowFloor { .. }
+        ));
+        assert!(matches!(
+            kind(check_transcript(&s, &[Sent(b"DJ 2,5
+ER
+"), Reply])),
+            ViolationKind::BelowFloor { .. }
+        ));
     }
 
     #[test]

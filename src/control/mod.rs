@@ -17,6 +17,7 @@ pub mod depth;
 pub mod evidence;
 pub mod exchange;
 pub mod finish;
+pub mod floor;
 pub mod guards;
 pub mod invariants;
 pub mod mlp;
@@ -38,8 +39,8 @@ pub use policy::{
     ApproachContext, ApproachPolicy, LearnedApproach, LearnedPlane, PlaneContext, PlanePolicy,
 };
 pub use settings::{
-    ControlSettings, EvidenceSettings, PlaneNetVariant, Problem, ReachSettings, ReplyTimeout,
-    SettingsError,
+    ControlSettings, EvidenceSettings, FloorSettings, PlaneNetVariant, Problem, ReachSettings,
+    ReplyTimeout, SettingsError,
 };
 pub use settings::{RunMode, RunSettings};
 pub use telemetry::TrackTelemetry;

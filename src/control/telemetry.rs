@@ -89,7 +89,14 @@ pub enum FaultReason {
     /// longer than `marker_loss_timeout_us`, only blobs of its colour were seen where it cannot
     /// be (outside its gate, or more than one at the start).
     MarkerImplausible,
+    /// The floor guard (DESIGN.md §4 invariant 11, issue 23) left nothing of the controller's
+    /// move on [`FLOOR_BLOCKED_DECISIONS`] decisions in a row: the way on goes below the
+    /// taught floor plus margin (the goal is too low for the gripper as it is held).
+    FloorBlocked,
 }
+
+/// Decisions in a row whose move the floor guard dropped before Fault `floor_blocked`.
+pub const FLOOR_BLOCKED_DECISIONS: u8 = 3;
 
 impl FaultReason {
     pub fn as_str(&self) -> &'static str {
@@ -110,6 +117,7 @@ impl FaultReason {
             FaultReason::AcquireTimeout { .. } => "acquire_timeout",
             FaultReason::MarkerLeftImage => "marker_left_image",
             FaultReason::MarkerImplausible => "marker_implausible",
+            FaultReason::FloorBlocked => "floor_blocked",
         }
     }
 }
@@ -134,6 +142,8 @@ impl GuardReport {
     pub const NON_FINITE: u8 = 1 << 2;
     /// Encoding failed or the re-parsed line failed the checks: refused, nothing sent.
     pub const REPARSE: u8 = 1 << 3;
+    /// The move would have put the gripper below the floor plus margin: shrunk or dropped.
+    pub const FLOOR: u8 = 1 << 4;
 
     pub fn fired(&self, flag: u8) -> bool {
         self.flags & flag != 0
@@ -315,6 +325,7 @@ impl Telemetry {
             (GuardReport::JOINT_LIMIT, "joint_limit"),
             (GuardReport::NON_FINITE, "non_finite"),
             (GuardReport::REPARSE, "reparse"),
+            (GuardReport::FLOOR, "floor"),
         ] {
             if self.guards.fired(bit) {
                 if !first {

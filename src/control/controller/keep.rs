@@ -81,6 +81,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
         self.keep.episode_start = self.iteration;
         self.keep.waiting_since_us = None;
         self.stalled_decisions = 0;
+        self.floor_blocked = 0;
         self.done_count = 0;
         self.state = State::Plane;
         true

@@ -105,7 +105,9 @@ use servo_models::{GoalFit, ServoModel};
 
 use super::settings::RunMode;
 use super::settings::{ControlSettings, Problem, SettingsError};
-use super::telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
+use super::telemetry::{
+    BlobSummary, FaultReason, GuardReport, State, Telemetry, FLOOR_BLOCKED_DECISIONS,
+};
 use crate::control::depth;
 use crate::control::evidence::{released_share, MotionEvidence, Prediction};
 use crate::control::exchange::{Exchange, Phase, StopRule};
@@ -158,6 +160,8 @@ pub struct Controller<A = LearnedApproach, P = LearnedPlane> {
     iteration: u32,
     /// Decisions in a row whose move the guards left nothing of (see the module doc).
     stalled_decisions: u32,
+    /// Decisions in a row whose move the floor guard dropped.
+    floor_blocked: u8,
     fault: Option<FaultReason>,
     stop_requested: bool,
     last_sent_approach: Option<[f32; 3]>,
@@ -254,6 +258,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             done_count: 0,
             iteration: 0,
             stalled_decisions: 0,
+            floor_blocked: 0,
             fault: None,
             stop_requested: false,
             last_sent_approach: None,
@@ -655,7 +660,14 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             Ok(Some(r)) => r,
             Ok(None) => {
                 self.stalled_decisions = self.stalled_decisions.saturating_add(1);
-                if self.stalled_decisions >= self.settings.max_iterations {
+                self.floor_blocked = if tel.guards.fired(GuardReport::FLOOR) {
+                    self.floor_blocked.saturating_add(1)
+                } else {
+                    0
+                };
+                if self.floor_blocked >= FLOOR_BLOCKED_DECISIONS {
+                    self.fault(FaultReason::FloorBlocked);
+                } else if self.stalled_decisions >= self.settings.max_iterations {
                     self.fault(FaultReason::IterationLimit);
                 }
                 return;
@@ -670,6 +682,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
             return self.fault(FaultReason::Guard);
         }
         self.stalled_decisions = 0;
+        self.floor_blocked = 0;
         let sent = released.sent_deg();
         tel.sent_deg = Some(sent);
         if let Some(from) = self.reach.last_effector_px {

@@ -13,8 +13,10 @@ use super::mlp::MlpBuildError;
 mod run;
 pub use run::{RunMode, RunSettings, ACQUIRE_TIMEOUT_MAX_MS};
 mod evidence;
+mod floor;
 mod reach;
 pub use evidence::EvidenceSettings;
+pub use floor::{FloorSettings, FLOOR_MAX_ABS_MM};
 pub use reach::ReachSettings;
 
 /// Which joint-1 ("plane") network the controller uses.
@@ -115,6 +117,9 @@ pub struct ControlSettings {
     /// The motion-evidence rule and the effector's gate (issue 24; keys flat under
     /// `[control]`).
     pub evidence: EvidenceSettings,
+    /// The floor guard: the taught table height, the margin, the gripper's box (issue 23;
+    /// keys flat under `[control]`).
+    pub floor: FloorSettings,
 }
 
 impl Default for ControlSettings {
@@ -183,6 +188,7 @@ impl ControlSettings {
         run: RunSettings::PROGRAM,
         reach: ReachSettings::PROGRAM,
         evidence: EvidenceSettings::PROGRAM,
+        floor: FloorSettings::PROGRAM,
     };
 }
 
@@ -211,6 +217,8 @@ pub enum Problem {
     /// The shortest move time it implies is not below the reply deadline (`reply_timeout`)
     /// for some move the step bounds allow: every such move would end in `no_stop`.
     NotBelowReplyDeadline,
+    /// The pose puts the gripper's lowest point below `floor_mm` + `floor_margin_mm`.
+    BelowFloor,
 }
 
 impl core::fmt::Display for Problem {
@@ -232,6 +240,10 @@ impl core::fmt::Display for Problem {
                 "is below the MJ resolution (control.mj_decimals): such a move rounds to nothing",
             ),
             Self::Model(e) => write!(f, "{e}"),
+            Self::BelowFloor => f.write_str(
+                "puts the gripper's lowest point below the floor (control.floor_mm + \
+                 control.floor_margin_mm)",
+            ),
             Self::NotBelowReplyDeadline => f.write_str(
                 "makes the shortest move time reach the reply deadline (reply_timeout) for the \
                  largest allowed step: every such move would end in no_stop",
@@ -397,6 +409,11 @@ impl ControlSettings {
         self.run.validate()?;
         self.reach.validate()?;
         self.evidence.validate()?;
+        self.floor.validate()?;
+        let start = self.start_pose_deg.map(f64::from);
+        if !(self.floor.gripper.lowest_z(&start) >= self.floor.lowest_allowed_mm()) {
+            return Err(err("start_pose_deg", Problem::BelowFloor));
+        }
         let res_deg = self.mj_resolution_centideg() as f32 / 100.0;
         if self.reach.plane_first_step_deg < res_deg {
             return Err(err("plane_first_step_deg", Problem::BelowResolution));
