@@ -109,6 +109,30 @@ fn harness_checker_catches_violations() {
         kind(&rows, None),
         Some(ViolationKind::StepBound { joint: 1, .. })
     ));
+    rows.pop();
+    // Invariant 11: the floor raised to just under the gripper at the start pose; a shoulder
+    // step forward (the tool goes down and out) puts it below.
+    let start: [f64; 5] = settings.start_pose_deg.map(f64::from);
+    let low = settings.floor.gripper.lowest_z(&start);
+    let mut high_floor = settings;
+    high_floor.floor.floor_mm = (low - 2.0 - f64::from(settings.floor.floor_margin_mm)) as f32;
+    let forward = (
+        5,
+        "MJ 0,5,0,0,0",
+        Some(5 * P),
+        Outcome::Moved { end_us: 200_000 },
+    );
+    rows.push(forward);
+    assert_eq!(kind(&rows, None), None, "the default floor is far below");
+    let with = |s: &ControlSettings| match check_received(s, &transcript(&rows), P, None) {
+        Err(CheckError::Violation(v)) => Some(v.kind),
+        Err(e) => panic!("{e:?}"),
+        Ok(_) => None,
+    };
+    assert!(matches!(
+        with(&high_floor),
+        Some(ViolationKind::BelowFloor { .. })
+    ));
 }
 
 /// The harness's invariant-7 check and its cut of the start moves can fail: a motion before an

@@ -523,19 +523,44 @@ mod tests {
             },
             ..settings()
         };
-        assert!(check_transcript(&s, &[Sent(b"MJ 0,-5,0,0,0
+        assert!(check_transcript(
+            &s,
+            &[
+                Sent(
+                    b"MJ 0,-5,0,0,0
 ER
-"), Reply]).is_ok());
+"
+                ),
+                Reply
+            ]
+        )
+        .is_ok());
         assert!(matches!(
-            kind(check_transcript(&s, &[Sent(b"MJ 0,5,0,0,0
+            kind(check_transcript(
+                &s,
+                &[
+                    Sent(
+                        b"MJ 0,5,0,0,0
 ER
-"), Reply])),
+"
+                    ),
+                    Reply
+                ]
+            )),
             ViolationKind::BelowFloor { .. }
         ));
         assert!(matches!(
-            kind(check_transcript(&s, &[Sent(b"DJ 2,5
+            kind(check_transcript(
+                &s,
+                &[
+                    Sent(
+                        b"DJ 2,5
 ER
-"), Reply])),
+"
+                    ),
+                    Reply
+                ]
+            )),
             ViolationKind::BelowFloor { .. }
         ));
     }

@@ -156,6 +156,14 @@ fn firmware_defaults() -> ControlSettings {
             "evidence_jump_share" => c.evidence.evidence_jump_share = num(v) as f32,
             "effector_gate_px" => c.evidence.effector_gate_px = num(v) as f32,
             "effector_area_band" => c.evidence.effector_area_band = num(v) as f32,
+            // Issue 23 (the floor guard): `FloorSettings`.
+            "floor_mm" => c.floor.floor_mm = num(v) as f32,
+            "floor_margin_mm" => c.floor.floor_margin_mm = num(v) as f32,
+            "gripper_tip_beyond_tool_mm" => c.floor.gripper.tip_beyond_tool_mm = num(v),
+            "gripper_half_width_mm" => c.floor.gripper.half_width_mm = num(v),
+            "gripper_half_thickness_mm" => c.floor.gripper.half_thickness_mm = num(v),
+            "gripper_length_mm" => c.floor.gripper.length_mm = num(v),
+            "gripper_wrist_radius_mm" => c.floor.gripper.wrist_radius_mm = num(v),
             other => panic!("servo --print-config: control.{other} is unknown to the HIL harness"),
         }
     }
@@ -315,6 +323,20 @@ pub fn config_toml(sc: &Scenario, rig: &Rig, paths: &Paths) -> String {
     control.insert("evidence_jump_share".into(), f(e.evidence_jump_share));
     control.insert("effector_gate_px".into(), f(e.effector_gate_px));
     control.insert("effector_area_band".into(), f(e.effector_area_band));
+    // Issue 23 (the floor guard).
+    let fl = &c.floor;
+    control.insert("floor_mm".into(), f(fl.floor_mm));
+    control.insert("floor_margin_mm".into(), f(fl.floor_margin_mm));
+    let g = &fl.gripper;
+    let mm = |v: f64| f(v as f32);
+    control.insert(
+        "gripper_tip_beyond_tool_mm".into(),
+        mm(g.tip_beyond_tool_mm),
+    );
+    control.insert("gripper_half_width_mm".into(), mm(g.half_width_mm));
+    control.insert("gripper_half_thickness_mm".into(), mm(g.half_thickness_mm));
+    control.insert("gripper_length_mm".into(), mm(g.length_mm));
+    control.insert("gripper_wrist_radius_mm".into(), mm(g.wrist_radius_mm));
     control.insert(
         "marker_loss_timeout_us".into(),
         us(c.marker_loss_timeout_us),
