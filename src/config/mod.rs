@@ -332,6 +332,25 @@ pub fn load(path: &Path) -> Result<Config, ConfigError> {
     parse(&text, &path.display().to_string())
 }
 
+/// Like [`load`], for `servo-tools arm jog`, which is how the floor is taught: with
+/// `control.floor_mm` unset with a real arm the file is checked as if the floor lay out of the
+/// arm's reach (`-FLOOR_MAX_ABS_MM`: the floor guard off) and `false` says so; the caller says
+/// it aloud. (With the rig an unset floor is the rig's table, as everywhere.)
+pub fn load_to_teach_floor(path: &Path) -> Result<(Config, bool), ConfigError> {
+    let text = crate::files::read_text(path, crate::files::CONFIG)
+        .map_err(|e| ConfigError(format!("config {}: {e}", path.display())))?;
+    let origin = path.display().to_string();
+    let mut cfg: Config =
+        servo_hal::strict_toml::from_str(&text).map_err(|e| toml_error(&text, &origin, &e))?;
+    let taught = cfg.control.floor_mm.is_some() || cfg.camera.backend != CameraBackend::V4l;
+    if !taught {
+        cfg.control.floor_mm = Some(-crate::control::FLOOR_MAX_ABS_MM);
+    }
+    cfg.check()
+        .map_err(|e| ConfigError(format!("config {origin}: {e}")))?;
+    Ok((cfg, taught))
+}
+
 /// Parses config text; `origin` names it in errors.
 pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
     let cfg: Config =

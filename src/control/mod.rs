@@ -40,7 +40,7 @@ pub use policy::{
 };
 pub use settings::{
     ControlSettings, EvidenceSettings, FloorSettings, PlaneNetVariant, Problem, ReachSettings,
-    ReplyTimeout, SettingsError,
+    ReplyTimeout, SettingsError, FLOOR_MAX_ABS_MM,
 };
 pub use settings::{RunMode, RunSettings};
 pub use telemetry::TrackTelemetry;

@@ -184,6 +184,10 @@ pub struct PlaneSample {
     pub effector: Option<EffectorSighting>,
 }
 
+/// The first words of the line that marks a data file `collect` has not finished (a
+/// checkpoint of a stopped run): [`parse`] refuses such a file.
+pub const INCOMPLETE_MARK: &str = "# incomplete:";
+
 /// The effector's blob in the sweep's effector pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EffectorSighting {
@@ -264,6 +268,19 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DataError> {
     };
     if text.is_empty() {
         return Err(err(None, None, "empty file (no header row)".into()));
+    }
+    if let Some((_, n)) = text
+        .lines()
+        .zip(1..)
+        .find(|(l, _)| l.starts_with(INCOMPLETE_MARK))
+    {
+        return Err(err(
+            Some(n),
+            None,
+            "incomplete: `servo-tools collect` stopped before the end of its plan; finish it \
+             with `servo-tools collect --resume` (same --config and --out)"
+                .into(),
+        ));
     }
     let mut reader = csv::ReaderBuilder::new()
         // The header is checked below, naming the column that is wrong.

@@ -418,3 +418,63 @@ fn a_jog_that_fails_mid_move_leaves_the_fault_latch_set() {
     assert!(held.starts_with("jog: the arm was moved by hand"), "{held}");
     assert_start_refused(&rig, &cfg, &latch);
 }
+
+/// Issue 23 item 3: `floor` teaches the table's height where the jog brought the gripper
+/// (WH's Z minus the gripper's reach below the tool point) and writes `control.floor_mm`
+/// into the config, keeping the rest of the file; with a floor above, a step down is refused.
+#[test]
+fn jog_floor_teaches_the_table_height_and_writes_it_and_the_guard_refuses_a_step_below() {
+    use servo_hal::arm_geometry::GripperGeometry;
+    let start = [0.0, 80.0, 90.0, 0.0, 0.0];
+    let rig = start_rig(|c| c.controller.start_pose = start);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(
+        dir.path(),
+        &rig.serial_path().display().to_string(),
+        rig.camera_path(),
+        "[control]\n# the installation's start pose\nstart_pose_deg = [0.0, 80.0, 90.0, 0.0, 0.0]\n",
+    );
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "2 +\ny\n2 +\ny\n2 +\ny\nfloor\ny\nq\n",
+    );
+    let stdout = text(&out.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(stdout.contains("control.floor_mm = "), "{stdout}");
+    let written = std::fs::read_to_string(&cfg).expect("config");
+    assert!(
+        written.contains("# the installation's start pose"),
+        "{written}"
+    );
+    let loaded = servo::config::load(&cfg).expect("the written config loads");
+    let taught = f64::from(loaded.control.floor_mm.expect("floor_mm written"));
+    let want = GripperGeometry::DEFAULT.lowest_z(&[0.0, 86.0, 90.0, 0.0, 0.0]);
+    assert!((taught - want).abs() < 0.1, "taught {taught}, want {want}");
+
+    // The floor just below the gripper at the start: a shoulder step forward (down) is
+    // refused by name, nothing sent.
+    let low = GripperGeometry::DEFAULT.lowest_z(&start);
+    let high = start_rig(|c| c.controller.start_pose = start);
+    let cfg = config(
+        dir.path(),
+        &high.serial_path().display().to_string(),
+        high.camera_path(),
+        &format!(
+            "[control]\nstart_pose_deg = [0.0, 80.0, 90.0, 0.0, 0.0]\nfloor_mm = {:.1}\nfloor_margin_mm = 1.0\n",
+            low - 2.0
+        ),
+    );
+    let out = arm(
+        &["jog", "--config", cfg.to_str().expect("utf-8")],
+        "2 +\ny\nq\n",
+    );
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(stdout.contains("below the floor"), "{stdout}");
+    assert_eq!(
+        received(&high),
+        ["ER", "WH", "SP 2", "ER"],
+        "no motion sent"
+    );
+}

@@ -68,12 +68,17 @@ impl Drop for RigProcess {
 }
 
 fn collect(config: &Path, out: &Path, sim: bool) -> std::process::Output {
+    collect_with(config, out, sim, &[])
+}
+
+fn collect_with(config: &Path, out: &Path, sim: bool, more: &[&str]) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_servo-tools"));
     c.arg("collect");
     if sim {
         c.arg("--sim");
     }
     c.arg("--config").arg(config).arg("--out").arg(out);
+    c.args(more);
     c.output().unwrap()
 }
 
@@ -120,6 +125,8 @@ fn collect_against_the_standalone_rig_over_pty_and_socket() {
         &cfg,
         format!(
             "{SMALL_PROTOCOL}
+[motion]
+floor_mm = -146.0
 [link.serial]
 path = \"{}\"
 [link.camera]
@@ -256,4 +263,75 @@ fn bad_configurations_are_refused_with_exit_code_2() {
     let o = collect(&cfg, &dir.path().join("x.csv"), false);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no [link] section"));
+}
+
+/// Issue 23 item 4: an arm error in the middle of a collect keeps what was gathered (the data
+/// file marked incomplete, which `train` refuses, and its checkpoint), the message says at
+/// which pose, and `--resume` (the fault cleared) completes the same rows, byte for byte, as a
+/// run that was never stopped. The rig's camera noise is off: it follows the frame count,
+/// which a resumed run (a new rig, the arm back at the start) does not share with one run.
+#[test]
+fn a_stopped_collect_keeps_its_rows_and_resume_completes_them_as_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole.csv");
+    let cfg = dir.path().join("collect.toml");
+    let base = format!("{SMALL_PROTOCOL}\n[rig.render]\nnoise = 0\n");
+    std::fs::write(&cfg, &base).unwrap();
+    let o = collect(&cfg, &whole, true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // The same protocol with the controller's servo alarm (ER 1) latched at its 30th command:
+    // in the second approach pose.
+    let faulty = dir.path().join("faulty.toml");
+    std::fs::write(
+        &faulty,
+        format!("{base}[rig.controller.faults]\ner_error_code_at_command = [30, 1]\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("data.csv");
+    let o = collect(&faulty, &out, true);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("approach pose 2 of"),
+        "which pose: {stderr}"
+    );
+    assert!(stderr.contains("--resume"), "{stderr}");
+    let kept = std::fs::read_to_string(&out).expect("the rows so far are kept");
+    assert!(kept.contains("# incomplete:"), "{kept}");
+    let kept_rows = kept.lines().filter(|l| l.starts_with("approach")).count();
+    assert_eq!(kept_rows, 3, "the first pose's three samples");
+    let mut state = out.as_os_str().to_owned();
+    state.push(".resume.json");
+    assert!(Path::new(&state).exists());
+
+    // The trainer refuses the incomplete file, naming the way out.
+    let t = Command::new(env!("CARGO_BIN_EXE_servo-tools"))
+        .args(["train", "--data"])
+        .arg(&out)
+        .arg("--out")
+        .arg(dir.path().join("models"))
+        .output()
+        .unwrap();
+    assert_eq!(t.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&t.stderr).contains("--resume"));
+
+    // Without --resume a stopped run's checkpoint is not overwritten.
+    let o = collect(&cfg, &out, true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), kept);
+
+    // The fault cleared (the config without it: [rig] is not part of the plan), resumed.
+    let o = collect_with(&cfg, &out, true, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        std::fs::read_to_string(&whole).unwrap(),
+        "the resumed file is the uninterrupted one"
+    );
+    assert!(!Path::new(&state).exists(), "the checkpoint is gone");
+    // Nothing is left to resume.
+    let o = collect_with(&cfg, &out, true, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
 }

@@ -17,11 +17,14 @@
 //! `control.start_pose_deg`, as the firmware's does: put the arm there first (probe's WH).
 //!
 //! Stdin, one command a line: `J +` or `J -` (J = joint 1..5: W, S, E, P, R) moves joint J
-//! by ±step; `wh` reads the pose; `q` (or end of input) ends. After a move line comes the
-//! confirmation: `y` sends, anything else does not.
+//! by ±step; `wh` reads the pose; `floor` teaches the table's height with the gripper resting
+//! on it (`super::floor`: WH, the gripper's reach below the tool point, then `control.floor_mm`
+//! written into the config after a `y`); `q` (or end of input) ends. After a move line comes
+//! the confirmation: `y` sends, anything else does not. With `control.floor_mm` unset (not
+//! taught yet) the floor guard is off for the jog, and it says so.
 
 use super::ticker::Ticker;
-use super::{ask, finish, load, open, pose_text, ConfigArg, Failure};
+use super::{ask, finish, load_to_teach_floor, open, pose_text, ConfigArg, Failure};
 use servo::config::Config;
 use servo::control::guards::centideg_to_deg;
 use servo::control::{ControlSettings, GuardReport, Guards};
@@ -38,6 +41,7 @@ use std::time::{Duration, Instant};
     J +   move joint J (1..5 = W,S,E,P,R) by +step\n  \
     J -   move joint J by -step\n  \
     wh    read the pose\n  \
+    floor teach the table's height: the gripper resting on the table, writes control.floor_mm\n  \
     q     quit (end of input too)\n\
     Each move is shown (\"joint 2 +2.00°: MJ 0,2,0,0,0 — send? [y/N]\") and sent only after y.")]
 pub struct Args {
@@ -57,8 +61,14 @@ pub fn run(args: Args) -> ExitCode {
 }
 
 fn jog(args: &Args) -> Result<(), Failure> {
-    let (cfg, settings) = load(&args.config.config)?;
+    let (cfg, settings, floor_taught) = load_to_teach_floor(&args.config.config)?;
     let control = cfg.control_settings();
+    if !floor_taught {
+        println!(
+            "floor: control.floor_mm is not set: the floor guard is OFF for this jog; jog the \
+             gripper down onto the table and type `floor` to teach it"
+        );
+    }
     let speed = check_flags(args, &control)?;
     let mut guards = Guards::new(&control);
     let timeout = Duration::from_millis(u64::from(cfg.serial.handshake_timeout_ms));
@@ -105,7 +115,7 @@ fn jog(args: &Args) -> Result<(), Failure> {
     // The fault latch is set before the first move goes out (see `set_latch`).
     let mut latched = false;
     loop {
-        println!("jog> (J + | J - | wh | q)");
+        println!("jog> (J + | J - | wh | floor | q)");
         let Some(Ok(line)) = lines.next() else {
             println!("end of input: done");
             return Ok(());
@@ -118,6 +128,11 @@ fn jog(args: &Args) -> Result<(), Failure> {
             }
             Ok(Parsed::Where) => {
                 arm.print_pose()?;
+                continue;
+            }
+            Ok(Parsed::Floor) => {
+                let wh = arm.print_pose()?;
+                teach_floor(&args.config.config, &wh, &guards, &control, &mut lines)?;
                 continue;
             }
             Ok(Parsed::Move { joint, sign }) => (joint, sign),
@@ -233,18 +248,66 @@ fn check_flags(args: &Args, control: &ControlSettings) -> Result<u8, Failure> {
 enum Parsed {
     Move { joint: usize, sign: f32 },
     Where,
+    Floor,
     Quit,
+}
+
+/// The `floor` step: the table's height from `wh` at the dead-reckoned pose, shown, and
+/// written as `control.floor_mm` after a `y`.
+fn teach_floor(
+    path: &std::path::Path,
+    wh: &servo_hal::reply::WhReply,
+    guards: &Guards,
+    control: &ControlSettings,
+    lines: &mut impl Iterator<Item = std::io::Result<String>>,
+) -> Result<(), Failure> {
+    let xyz = match wh.values.get(..3) {
+        Some(&[x, y, z]) => [x, y, z].map(f64::from),
+        _ => return Err(Failure::runtime("WH: fewer than 3 values")),
+    };
+    let joints = guards.theta_deg().map(f64::from);
+    let taught = match super::floor::teach(&joints, xyz, &control.floor) {
+        Ok(t) => t,
+        Err(why) => {
+            println!("floor: {why}");
+            return Ok(());
+        }
+    };
+    println!(
+        "floor: WH Z = {:.1} mm; at this pose the gripper reaches {:.1} mm below the tool point \
+         → control.floor_mm = {:.1} — write it into {}? [y/N]",
+        xyz[2],
+        taught.below_tool_mm,
+        taught.floor_mm,
+        path.display()
+    );
+    match lines.next() {
+        Some(Ok(answer)) if answer.trim() == "y" => {}
+        _ => {
+            println!("floor: not written");
+            return Ok(());
+        }
+    }
+    super::floor::write_floor(path, taught.floor_mm).map_err(Failure::input)?;
+    println!(
+        "floor: control.floor_mm = {:.1} written to {} (servo and the next jog use it; this \
+         jog keeps the floor it started with)",
+        taught.floor_mm,
+        path.display()
+    );
+    Ok(())
 }
 
 fn parse_command(line: &str) -> Result<Parsed, &'static str> {
     match line {
         "q" => return Ok(Parsed::Quit),
         "wh" => return Ok(Parsed::Where),
+        "floor" => return Ok(Parsed::Floor),
         _ => {}
     }
     let mut parts = line.split_whitespace();
     let (Some(j), Some(s), None) = (parts.next(), parts.next(), parts.next()) else {
-        return Err("expected `J +`, `J -` (J = 1..5), `wh` or `q`");
+        return Err("expected `J +`, `J -` (J = 1..5), `wh`, `floor` or `q`");
     };
     let joint = match j.parse::<usize>() {
         Ok(n @ 1..=5) => n - 1,
@@ -268,6 +331,12 @@ fn refusal_text(report: &GuardReport, guards: &Guards, joint: usize) -> String {
             centideg_to_deg(lo),
             centideg_to_deg(hi),
             guards.theta_deg()[joint]
+        )
+    } else if report.fired(GuardReport::FLOOR) {
+        format!(
+            "would put the gripper's lowest point below the floor (control.floor_mm + \
+             control.floor_margin_mm; now {:.1} mm)",
+            guards.lowest_mm()
         )
     } else if report.fired(GuardReport::STEP_BOUND) {
         "is larger than control.step_bound_deg".into()
@@ -313,7 +382,7 @@ impl Jog {
             })
     }
 
-    fn print_pose(&mut self) -> Result<(), Failure> {
+    fn print_pose(&mut self) -> Result<servo_hal::reply::WhReply, Failure> {
         self.seams
             .write(b"WH\r")
             .map_err(|_| Failure::runtime(self.failure_text("WH")))?;
@@ -330,7 +399,7 @@ impl Jog {
             match self.seams.wait_wh(wait_us) {
                 Ok(Some(wh)) => {
                     println!("pose: {}", pose_text(&wh));
-                    return Ok(());
+                    return Ok(wh);
                 }
                 Ok(None) => {}
                 Err(_) => return Err(Failure::runtime(self.failure_text("WH"))),

@@ -13,6 +13,7 @@
 //! answering during a move; 2 bad usage, bad config, or a port that answers nothing, garbage
 //! or without a line end (one stderr line naming what was received and what was expected).
 
+pub mod floor;
 pub mod jog;
 pub mod probe;
 pub mod ticker;
@@ -58,6 +59,21 @@ pub fn finish(what: &str, r: Result<(), Failure>) -> ExitCode {
 /// The firmware's config file and the serial port it names.
 pub fn load(path: &std::path::Path) -> Result<(Config, SerialSettings), Failure> {
     let cfg = servo::config::load(path).map_err(|e| Failure::input(e.to_string()))?;
+    with_port(cfg, path)
+}
+
+/// [`load`] for the jog, which teaches the floor: `control.floor_mm` may be unset (`false`:
+/// the floor guard is off for this jog).
+pub fn load_to_teach_floor(
+    path: &std::path::Path,
+) -> Result<(Config, SerialSettings, bool), Failure> {
+    let (cfg, taught) =
+        servo::config::load_to_teach_floor(path).map_err(|e| Failure::input(e.to_string()))?;
+    let (cfg, settings) = with_port(cfg, path)?;
+    Ok((cfg, settings, taught))
+}
+
+fn with_port(cfg: Config, path: &std::path::Path) -> Result<(Config, SerialSettings), Failure> {
     let Some(port) = cfg.serial.path.clone() else {
         return Err(Failure::input(format!(
             "config {}: serial.path: required here (with camera.backend = \"builtin\" the \

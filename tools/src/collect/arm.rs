@@ -2,8 +2,9 @@
 //! travel between poses, and the real one on a byte link ([`LinkArm`]).
 //!
 //! Owns: what one measurement saw ([`Observation`]), the split of a travel into steps no
-//! larger than the step bound ([`travel_to`]), and [`LinkArm`]: every move through the core's
-//! guards (step bound, joint limits minus margin, re-parse), then the runner's request
+//! larger than the step bound and its route clear of the floor ([`travel_to`]: straight, or
+//! up through the start pose, or not at all), and [`LinkArm`]: every move through the core's
+//! guards (step bound, joint limits minus margin, floor, re-parse), then the runner's request
 //! (`Seams::request`: `ER`, its reply awaited frame by frame under the runner's deadline,
 //! then the settle frames); image positions measured by the core's perception.
 //! Never: sends a motion the guards did not release or changed, or anything after a
@@ -11,6 +12,7 @@
 
 use super::config::MotionConfig;
 use super::CollectError;
+use servo::control::floor::FloorGuard;
 use servo::control::{ControlSettings, GuardReport, Guards};
 use servo::perception::{Blob, Features, Marker, Perception, PerceptionSettings};
 use servo::runner::Seams;
@@ -53,6 +55,11 @@ pub trait Arm {
     fn step_bound_centideg(&self) -> i32;
     /// The MJ resolution, centidegrees: 100, 10 or 1 (`mj_decimals` 0, 1, 2).
     fn resolution_centideg(&self) -> i32;
+    /// True when the move `inc` from `from` (centidegrees) keeps the gripper above the floor
+    /// plus margin (the guards' own floor check, asked before anything is sent).
+    fn clears_floor(&self, from: [i32; 5], inc: [i32; 5]) -> bool;
+    /// The start pose (centidegrees): the way up when a straight travel would cross the floor.
+    fn home_centideg(&self) -> [i32; 5];
 }
 
 pub(super) fn to_centideg(v: f64) -> i32 {
@@ -65,31 +72,82 @@ pub(super) fn on_grid(cd: i32, res: i32) -> i32 {
     ((f64::from(cd) / f64::from(res)).round() as i32) * res
 }
 
-/// Moves to W,S,E,P = `target` (R unchanged) in steps no larger than the step bound, on the
-/// arm's MJ resolution: the travel is rounded to it (the arm ends at the reachable point
-/// nearest the target), and every intermediate target is rounded to it from the start, so
-/// the arm ends exactly there. Counted in units of the resolution, each step is at most the
-/// bound (rounded down to the resolution).
-pub fn travel_to(arm: &mut impl Arm, target: [f64; 4]) -> Result<(), CollectError> {
+/// The steps of a straight travel from `start` to W,S,E,P = `target` (R unchanged), in
+/// steps no larger than the step bound, on the arm's MJ resolution: the travel is rounded to
+/// it (the arm ends at the reachable point nearest the target), and every intermediate target
+/// is rounded to it from the start, so the arm ends exactly there. Counted in units of the
+/// resolution, each step is at most the bound (rounded down to the resolution).
+fn straight_steps(arm: &impl Arm, start: [i32; 5], target: [f64; 4]) -> Vec<[i32; 5]> {
     let res = arm.resolution_centideg().max(1);
-    let start = arm.joints_centideg();
     let travel_u: Vec<i32> = (0..4)
         .map(|j| on_grid(to_centideg(target[j]) - start[j], res) / res)
         .collect();
     let span_u = travel_u.iter().map(|t| t.abs()).max().unwrap_or(0);
     let bound_u = (arm.step_bound_centideg() / res).max(1);
     let steps = (span_u + bound_u - 1) / bound_u;
+    let mut now = start;
+    let mut out = Vec::new();
     for k in 1..=steps {
-        let now = arm.joints_centideg();
         let mut inc = [0i32; 5];
         for j in 0..4 {
             let at_k_u =
                 ((i64::from(travel_u[j]) * i64::from(k)) as f64 / f64::from(steps)).round() as i32;
             inc[j] = start[j] + at_k_u * res - now[j];
+            now[j] += inc[j];
         }
+        out.push(inc);
+    }
+    out
+}
+
+/// True when every step of `steps` from `start` clears the floor.
+fn clear_way(arm: &impl Arm, start: [i32; 5], steps: &[[i32; 5]]) -> bool {
+    let mut at = start;
+    steps.iter().all(|inc| {
+        let ok = arm.clears_floor(at, *inc);
+        for (a, i) in at.iter_mut().zip(inc) {
+            *a += i;
+        }
+        ok
+    })
+}
+
+/// The steps of a travel to W,S,E,P = `target` that keep the gripper above the floor: the
+/// straight way when it clears, else up to the start pose and from there; `None` when
+/// neither clears (the target itself may be below the floor).
+pub fn route_to(arm: &impl Arm, target: [f64; 4]) -> Option<Vec<[i32; 5]>> {
+    let start = arm.joints_centideg();
+    let direct = straight_steps(arm, start, target);
+    if clear_way(arm, start, &direct) {
+        return Some(direct);
+    }
+    let home = arm.home_centideg();
+    let home_deg = [0, 1, 2, 3].map(|j| f64::from(home[j]) / 100.0);
+    let mut up = straight_steps(arm, start, home_deg);
+    let mut at_home = start;
+    for inc in &up {
+        for (a, i) in at_home.iter_mut().zip(inc) {
+            *a += i;
+        }
+    }
+    let down = straight_steps(arm, at_home, target);
+    if clear_way(arm, start, &up) && clear_way(arm, at_home, &down) {
+        up.extend(down);
+        return Some(up);
+    }
+    None
+}
+
+/// Moves to W,S,E,P = `target` (R unchanged) along [`route_to`]'s way. `Ok(false)`: no way
+/// clears the floor, nothing was sent.
+pub fn travel_to(arm: &mut impl Arm, target: [f64; 4]) -> Result<bool, CollectError> {
+    let Some(steps) = route_to(arm, target) else {
+        return Ok(false);
+    };
+    for inc in steps {
         arm.move_by(inc)?;
     }
-    Ok(())
+    Ok(true)
 }
 
 /// The real path: an arm controller on a byte link, a camera, the core's perception and
@@ -100,6 +158,7 @@ pub struct LinkArm<L: ByteLink, F: FrameSource> {
     seams: Seams<F, L>,
     perception: Box<Perception>,
     guards: Guards,
+    floor: FloorGuard,
     settings: ControlSettings,
     step_bound_cd: i32,
     frame_timeout_us: u32,
@@ -120,6 +179,7 @@ impl<L: ByteLink, F: FrameSource> LinkArm<L, F> {
             seams: Seams::new(frames, link),
             perception,
             guards: Guards::new(control),
+            floor: FloorGuard::new(&control.floor),
             settings: *control,
             step_bound_cd: control.step_bound_centideg()[0],
             frame_timeout_us: motion.frame_timeout_ms.saturating_mul(1000),
@@ -249,6 +309,16 @@ impl<L: ByteLink, F: FrameSource> Arm for LinkArm<L, F> {
     fn resolution_centideg(&self) -> i32 {
         self.settings.mj_resolution_centideg()
     }
+
+    fn clears_floor(&self, from: [i32; 5], inc: [i32; 5]) -> bool {
+        self.floor.clears(&from, &inc)
+    }
+
+    fn home_centideg(&self) -> [i32; 5] {
+        self.settings
+            .start_pose_deg
+            .map(|d| (f64::from(d) * 100.0).round() as i32)
+    }
 }
 
 #[cfg(test)]
@@ -259,7 +329,7 @@ mod tests {
     #[test]
     fn travel_reaches_the_target_exactly_in_bounded_steps() {
         let mut arm = GeometryArm::new();
-        travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap();
+        assert!(travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap());
         assert_eq!(arm.joints_cd, [-1234, 6500, 9550, 777, 0]);
         assert_eq!(arm.moves, 4); // 35° of shoulder in steps of at most 10°
     }
@@ -272,8 +342,35 @@ mod tests {
         ] {
             let mut arm = GeometryArm::new();
             arm.resolution_cd = res;
-            travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap();
+            assert!(travel_to(&mut arm, [-12.34, 65.0, 95.5, 7.77]).unwrap());
             assert_eq!(arm.joints_cd, want, "resolution {res} cd");
         }
+    }
+
+    /// The default collect grid's lowest pose (S 96°, E 96°: the tool point below the
+    /// table, issue 23) is never travelled to; a travel that would dip on the straight way
+    /// goes up through the start pose; every step sent clears the floor.
+    #[test]
+    fn travel_never_crosses_the_floor() {
+        let mut arm = GeometryArm::new();
+        let low = [0.0, 96.0, 96.0, 0.0];
+        assert!(route_to(&arm, low).is_none(), "below the floor");
+        assert!(!travel_to(&mut arm, low).unwrap());
+        assert_eq!(arm.moves, 0, "nothing sent");
+        // Two poses clear of the floor (gripper 118 and 124 mm below the base, the floor at
+        // 146) whose straight way dips to 169 mm below: the travel goes up through the start.
+        let a = [0.0, 90.0, 80.0, -20.0];
+        let b = [0.0, 100.0, 90.0, 40.0];
+        assert!(travel_to(&mut arm, a).unwrap());
+        let before = arm.moves;
+        let start = arm.joints_cd;
+        assert!(!clear_way(&arm, start, &straight_steps(&arm, start, b)));
+        assert!(travel_to(&mut arm, b).unwrap());
+        assert_eq!(arm.joints_cd, [0, 10000, 9000, 4000, 0]);
+        assert!(
+            arm.moves - before > 6,
+            "the way round through the start pose"
+        );
+        assert!(arm.all_moves_cleared, "every move sent cleared the floor");
     }
 }

@@ -11,8 +11,9 @@
 use super::CollectError;
 use crate::babble::{ProtocolConfig, Windows};
 use serde::Deserialize;
-use servo::control::{ControlSettings, ReplyTimeout};
+use servo::control::{ControlSettings, FloorSettings, ReplyTimeout};
 use servo::perception::PerceptionSettings;
+use servo_hal::arm_geometry::GripperGeometry;
 use servo_hal::serial::SerialSettings;
 use servo_hal::sim::kinematics::{JointLimits, START_POSE};
 use std::path::{Path, PathBuf};
@@ -56,6 +57,18 @@ pub struct MotionConfig {
     pub reply_timeout_ms: u64,
     /// Travel back to the start pose at the end (so the next run's dead reckoning holds).
     pub return_to_start: bool,
+    /// The table's height (mm, arm base frame) as taught (`servo-tools arm jog`, step
+    /// `floor`), as the firmware's `control.floor_mm`. Required with a real arm; unset with
+    /// `--sim`: the rig's table (z = −146). No pose or travel puts the gripper below it plus
+    /// `floor_margin_mm`: such a pose is skipped and counted.
+    pub floor_mm: Option<f64>,
+    pub floor_margin_mm: f64,
+    /// The gripper's box (mm), as the firmware's `control.gripper_*` keys.
+    pub gripper_tip_beyond_tool_mm: f64,
+    pub gripper_half_width_mm: f64,
+    pub gripper_half_thickness_mm: f64,
+    pub gripper_length_mm: f64,
+    pub gripper_wrist_radius_mm: f64,
 }
 
 /// Joint limits in the configuration.
@@ -83,6 +96,13 @@ impl Default for MotionConfig {
             frame_timeout_ms: 2000,
             reply_timeout_ms: 20_000,
             return_to_start: true,
+            floor_mm: None,
+            floor_margin_mm: f64::from(FloorSettings::PROGRAM.floor_margin_mm),
+            gripper_tip_beyond_tool_mm: GripperGeometry::DEFAULT.tip_beyond_tool_mm,
+            gripper_half_width_mm: GripperGeometry::DEFAULT.half_width_mm,
+            gripper_half_thickness_mm: GripperGeometry::DEFAULT.half_thickness_mm,
+            gripper_length_mm: GripperGeometry::DEFAULT.length_mm,
+            gripper_wrist_radius_mm: GripperGeometry::DEFAULT.wrist_radius_mm,
         }
     }
 }
@@ -169,6 +189,19 @@ pub fn guard_settings(m: &MotionConfig) -> Result<ControlSettings, CollectError>
         reply_timeout: ReplyTimeout {
             base_us: m.reply_timeout_ms.saturating_mul(1000),
             ..ControlSettings::PROGRAM.reply_timeout
+        },
+        floor: FloorSettings {
+            floor_mm: m
+                .floor_mm
+                .unwrap_or(f64::from(FloorSettings::PROGRAM.floor_mm)) as f32,
+            floor_margin_mm: m.floor_margin_mm as f32,
+            gripper: GripperGeometry {
+                tip_beyond_tool_mm: m.gripper_tip_beyond_tool_mm,
+                half_width_mm: m.gripper_half_width_mm,
+                half_thickness_mm: m.gripper_half_thickness_mm,
+                length_mm: m.gripper_length_mm,
+                wrist_radius_mm: m.gripper_wrist_radius_mm,
+            },
         },
         ..ControlSettings::PROGRAM
     };

@@ -11,6 +11,7 @@
 //! rig draws the cube in the closed gripper for the joint-1 sweep).
 
 mod arm;
+mod checkpoint;
 mod config;
 mod data_file;
 mod execution;
@@ -21,15 +22,17 @@ mod test_arm;
 // Used by the learned nets' babbling (the same arm and plan execution as the command).
 pub use arm::LinkArm;
 pub use config::{guard_settings, CollectConfig, MotionConfig};
-pub use execution::{execute, Counts};
+pub use execution::{execute, Counts, Progress};
 
 use crate::babble;
+use crate::dataset;
 use crate::output::Staged;
+use checkpoint::Checkpoint;
 use config::{perception_settings, read_config, windows};
 use data_file::data_file_text;
 use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
 use servo_hal::serial::SerialLink;
-use source::{run_on_link, sim, v4l};
+use source::{run_on_link, sim, v4l, Start};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -43,9 +46,16 @@ pub struct Args {
     /// without --sim, [rig] with --sim.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Data file to write (CSV, see `servo-tools train`).
+    /// Data file to write (CSV, see `servo-tools train`). Written at every checkpoint (each
+    /// approach pose, the effector pass, each held sweep) with an `# incomplete:` line until
+    /// the run is complete; `OUT.resume.json` beside it says how far it got.
     #[arg(long)]
     pub out: PathBuf,
+    /// Continue a stopped run (a fault, an arm error, Ctrl-C) from its last checkpoint in
+    /// --out, with the same --config: the arm must be back at motion.start_pose_deg (clear
+    /// the controller's error with RS first). The rows already written are kept as they are.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Why collect stopped.
@@ -122,7 +132,7 @@ pub fn sim_data_text(cfg: &CollectConfig) -> Result<(String, Counts), CollectErr
             "[link]: the simulated rig is in-process".into(),
         ));
     }
-    let (source, (samples, counts)) = sim::run(cfg, &plan)?;
+    let (source, (samples, counts)) = sim::run(cfg, &plan, Start::fresh())?;
     Ok((data_file_text(&source, cfg, &samples), counts))
 }
 
@@ -130,59 +140,53 @@ pub fn sim_data_text(cfg: &CollectConfig) -> Result<(String, Counts), CollectErr
 pub fn collect(args: &Args) -> Result<(), CollectError> {
     let cfg = read_config(args.config.as_deref())?;
     let plan = checked_plan(&cfg)?;
-    let (source, (samples, counts)) = if args.sim {
-        if cfg.link.is_some() {
-            return Err(CollectError::Config(
-                "--sim uses the in-process rig: remove [link] from the configuration (or drop --sim)"
-                    .into(),
-            ));
-        }
-        sim::run(&cfg, &plan)?
+    if !args.sim && cfg.motion.floor_mm.is_none() && cfg.link.is_some() {
+        return Err(CollectError::Config(
+            "motion.floor_mm: required with a real arm: teach the table's height with \
+             `servo-tools arm jog` (step `floor`) and write it here"
+                .into(),
+        ));
+    }
+    let checkpoint = Checkpoint::new(&args.out, &cfg, plan.steps());
+    let (progress, samples) = if args.resume {
+        checkpoint.load()?
     } else {
-        let Some(link) = &cfg.link else {
-            return Err(CollectError::Config(match &args.config {
-                None => {
-                    "give --sim, or --config FILE with a [link] section (serial + camera)".into()
-                }
-                Some(p) => format!(
-                    "{}: no [link] section (serial + camera); or use --sim",
-                    p.display()
-                ),
-            }));
-        };
-        if cfg.rig.is_some() {
-            return Err(CollectError::Config("[rig] is only used with --sim".into()));
-        }
-        if !matches!(link.camera.kind.as_str(), "sim-link" | "v4l") {
+        if checkpoint.state_path().exists() {
             return Err(CollectError::Config(format!(
-                "link.camera.kind: unknown kind `{}` (known: sim-link, v4l)",
-                link.camera.kind
+                "{}: a stopped run's checkpoint is there: continue it with --resume, or remove \
+                 it (and {}) to start again",
+                checkpoint.state_path().display(),
+                args.out.display()
             )));
         }
-        let serial = SerialLink::open(&link.serial)
-            .map_err(|e| CollectError::Config(format!("link.serial: {e}")))?;
-        let serial_path = link.serial.path.clone();
-        match link.camera.kind.as_str() {
-            "sim-link" => {
-                let Some(path) = &link.camera.path else {
-                    return Err(CollectError::Config(
-                        "link.camera.path: missing (the rig's camera socket)".into(),
-                    ));
-                };
-                let camera = CameraLinkClient::connect_with(
-                    path,
-                    ClientOptions {
-                        tx_counter: Some(serial.tx_counter()),
-                        ..ClientOptions::default()
-                    },
-                )
-                .map_err(|e| CollectError::Run(format!("link.camera: {e}")))?;
-                let source = format!("serial {serial_path} + camera socket {}", path.display());
-                (source, run_on_link(serial, camera, &cfg, &plan)?)
-            }
-            _ => v4l::run(serial, &link.camera, &cfg, &plan)?,
-        }
+        (Progress::default(), Vec::new())
     };
+    if args.resume {
+        eprintln!(
+            "resuming {}: {} rows kept, {} of {} steps done",
+            args.out.display(),
+            samples.len(),
+            progress.steps_done,
+            plan.steps()
+        );
+    }
+    let save =
+        |source: &str, p: &Progress, s: &[dataset::Sample]| checkpoint.save(source, &cfg, p, s);
+    let start = Start {
+        progress,
+        samples,
+        save: &save,
+    };
+    let result = gather(args, &cfg, &plan, start);
+    let (source, (samples, counts)) = result.map_err(|e| match e {
+        CollectError::Run(m) if checkpoint.state_path().exists() => CollectError::Run(format!(
+            "{m}\nthe rows gathered so far are kept in {} (marked incomplete); clear the \
+             controller's error (RS), bring the arm back to motion.start_pose_deg and run the \
+             same command with --resume",
+            args.out.display()
+        )),
+        other => other,
+    })?;
     let text = data_file_text(&source, &cfg, &samples);
     let mut staged = Staged::new();
     staged
@@ -191,13 +195,76 @@ pub fn collect(args: &Args) -> Result<(), CollectError> {
     staged
         .commit()
         .map_err(|e| CollectError::run(e.to_string()))?;
+    checkpoint.finish()?;
     eprintln!(
-        "wrote {}: {} approach and {} plane samples ({} and {} skipped: a marker not seen)",
+        "wrote {}: {} approach and {} plane samples ({} and {} skipped: a marker not seen; {} \
+         skipped: below the floor)",
         args.out.display(),
         counts.approach,
         counts.plane,
         counts.skipped_approach,
-        counts.skipped_plane
+        counts.skipped_plane,
+        counts.skipped_floor
     );
     Ok(())
+}
+
+/// Runs the plan on the source the arguments and the configuration name.
+fn gather(
+    args: &Args,
+    cfg: &CollectConfig,
+    plan: &babble::Plan,
+    start: Start<'_>,
+) -> Result<(String, (Vec<dataset::Sample>, Counts)), CollectError> {
+    if args.sim {
+        if cfg.link.is_some() {
+            return Err(CollectError::Config(
+                "--sim uses the in-process rig: remove [link] from the configuration (or drop --sim)"
+                    .into(),
+            ));
+        }
+        return sim::run(cfg, plan, start);
+    }
+    let Some(link) = &cfg.link else {
+        return Err(CollectError::Config(match &args.config {
+            None => "give --sim, or --config FILE with a [link] section (serial + camera)".into(),
+            Some(p) => format!(
+                "{}: no [link] section (serial + camera); or use --sim",
+                p.display()
+            ),
+        }));
+    };
+    if cfg.rig.is_some() {
+        return Err(CollectError::Config("[rig] is only used with --sim".into()));
+    }
+    if !matches!(link.camera.kind.as_str(), "sim-link" | "v4l") {
+        return Err(CollectError::Config(format!(
+            "link.camera.kind: unknown kind `{}` (known: sim-link, v4l)",
+            link.camera.kind
+        )));
+    }
+    let serial = SerialLink::open(&link.serial)
+        .map_err(|e| CollectError::Config(format!("link.serial: {e}")))?;
+    let serial_path = link.serial.path.clone();
+    match link.camera.kind.as_str() {
+        "sim-link" => {
+            let Some(path) = &link.camera.path else {
+                return Err(CollectError::Config(
+                    "link.camera.path: missing (the rig's camera socket)".into(),
+                ));
+            };
+            let camera = CameraLinkClient::connect_with(
+                path,
+                ClientOptions {
+                    tx_counter: Some(serial.tx_counter()),
+                    ..ClientOptions::default()
+                },
+            )
+            .map_err(|e| CollectError::Run(format!("link.camera: {e}")))?;
+            let source = format!("serial {serial_path} + camera socket {}", path.display());
+            let out = run_on_link(serial, camera, cfg, plan, &source, start)?;
+            Ok((source, out))
+        }
+        _ => v4l::run(serial, &link.camera, cfg, plan, start),
+    }
 }

@@ -9,7 +9,7 @@
 
 use super::arm::{travel_to, LinkArm};
 use super::config::{guard_settings, perception_settings, CameraConfig, CollectConfig};
-use super::execution::{execute, Counts};
+use super::execution::{execute_from, Counts, Progress};
 use super::CollectError;
 use crate::babble::Plan;
 use crate::dataset::Sample;
@@ -18,11 +18,40 @@ use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
 use servo_hal::link::{ByteLink, FrameSource};
 use servo_hal::serial::{SerialLink, SerialSettings};
 
-fn progress(total: u64) -> ProgressBar {
+/// Where a run starts (a fresh run, or a stopped one's checkpoint) and how it saves its
+/// checkpoints (`save(source, progress, samples so far)`).
+pub(super) struct Start<'a> {
+    pub progress: Progress,
+    pub samples: Vec<Sample>,
+    pub save: &'a dyn Fn(&str, &Progress, &[Sample]) -> Result<(), CollectError>,
+}
+
+impl Start<'_> {
+    /// From the beginning, keeping nothing on the way (eval's re-collections).
+    pub fn fresh() -> Start<'static> {
+        Start {
+            progress: Progress::default(),
+            samples: Vec::new(),
+            save: &|_, _, _| Ok(()),
+        }
+    }
+}
+
+fn counts_message(c: &Counts) -> String {
+    format!(
+        "{} samples, skipped: {} floor, {} unseen",
+        c.approach + c.plane,
+        c.skipped_floor,
+        c.skipped_approach + c.skipped_plane
+    )
+}
+
+fn progress(total: u64, done: u64) -> ProgressBar {
     let bar = ProgressBar::new(total);
+    bar.set_position(done);
     bar.set_style(
         ProgressStyle::with_template(
-            "collect [{bar:30}] {pos}/{len} samples ({elapsed}, eta {eta})",
+            "collect [{bar:30}] {pos}/{len} steps, {msg} ({elapsed}, left {eta})",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
@@ -30,24 +59,44 @@ fn progress(total: u64) -> ProgressBar {
     bar
 }
 
-/// Runs the plan on a link + camera and returns the samples.
+/// Runs the plan on a link + camera from `start` and returns the samples (`source` names
+/// them in the checkpoints).
 pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
     link: L,
     frames: F,
     cfg: &CollectConfig,
     plan: &Plan,
+    source: &str,
+    start: Start<'_>,
 ) -> Result<(Vec<Sample>, Counts), CollectError> {
     let control = guard_settings(&cfg.motion)?;
     let perception = perception_settings(&cfg.perception)?;
     let mut arm = LinkArm::new(link, frames, &perception, &control, &cfg.motion)?;
-    let bar = progress(plan.steps());
-    let result = execute(&mut arm, plan, || bar.inc(1));
-    let result = result.and_then(|r| {
+    let bar = progress(plan.steps(), start.progress.steps_done);
+    bar.set_message(counts_message(&start.progress.counts));
+    let mut samples = start.samples;
+    let save = start.save;
+    let result = execute_from(
+        &mut arm,
+        plan,
+        start.progress,
+        &mut samples,
+        |c| {
+            bar.set_message(counts_message(c));
+            bar.inc(1);
+        },
+        |p, s| save(source, p, s),
+    );
+    let result = result.and_then(|p| {
         if cfg.motion.return_to_start {
             let s = cfg.motion.start_pose_deg;
-            travel_to(&mut arm, [s[0], s[1], s[2], s[3]])?;
+            if !travel_to(&mut arm, [s[0], s[1], s[2], s[3]])? {
+                return Err(CollectError::run(
+                    "no way back to the start pose clears the floor: jog the arm there",
+                ));
+            }
         }
-        Ok(r)
+        Ok((samples, p.counts))
     });
     match &result {
         Ok(_) => bar.finish_and_clear(),
@@ -66,6 +115,7 @@ pub(super) mod v4l {
         camera: &CameraConfig,
         cfg: &CollectConfig,
         plan: &Plan,
+        start: Start<'_>,
     ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
         use servo_hal::v4l_camera::{V4lCamera, V4lSettings};
         let settings: V4lSettings = camera
@@ -81,7 +131,8 @@ pub(super) mod v4l {
             serial.path(),
             settings.device.display()
         );
-        Ok((source, run_on_link(serial, device, cfg, plan)?))
+        let out = run_on_link(serial, device, cfg, plan, &source, start)?;
+        Ok((source, out))
     }
 
     #[cfg(not(feature = "v4l"))]
@@ -90,6 +141,7 @@ pub(super) mod v4l {
         _camera: &CameraConfig,
         _cfg: &CollectConfig,
         _plan: &Plan,
+        _start: Start<'_>,
     ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
         Err(CollectError::Config(
             "link.camera.kind = \"v4l\": this servo-tools was built without the `v4l` \
@@ -108,6 +160,7 @@ pub(super) mod sim {
     pub fn run(
         cfg: &CollectConfig,
         plan: &Plan,
+        start: Start<'_>,
     ) -> Result<(String, (Vec<Sample>, Counts)), CollectError> {
         let mut rig_cfg: RigConfig = cfg.rig.clone().unwrap_or_default();
         // The joint-1 sweep closes the gripper on the cube: the rig draws it there.
@@ -126,15 +179,13 @@ pub(super) mod sim {
             },
         )
         .map_err(|e| CollectError::run(format!("rig camera: {e}")))?;
-        let out = run_on_link(serial, camera, cfg, plan);
+        let source = format!(
+            "simulated rig in-process ({:?} clock, seed {}) through its PTY and camera \
+             socket; plane rows: the rig draws the cube in the closed gripper",
+            rig_cfg.clock, rig_cfg.seed
+        );
+        let out = run_on_link(serial, camera, cfg, plan, &source, start);
         rig.shutdown();
-        Ok((
-            format!(
-                "simulated rig in-process ({:?} clock, seed {}) through its PTY and camera \
-                 socket; plane rows: the rig draws the cube in the closed gripper",
-                rig_cfg.clock, rig_cfg.seed
-            ),
-            out?,
-        ))
+        Ok((source, out?))
     }
 }

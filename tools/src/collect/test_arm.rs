@@ -19,6 +19,9 @@ pub(super) struct GeometryArm {
     pub(super) moves: usize,
     /// MJ resolution (cd); every move must be on it.
     pub(super) resolution_cd: i32,
+    floor: servo::control::floor::FloorGuard,
+    /// False once a move was made that does not clear the floor.
+    pub(super) all_moves_cleared: bool,
 }
 
 impl GeometryArm {
@@ -29,6 +32,8 @@ impl GeometryArm {
             scene: Scene::new(Camera::thesis(), SceneConfig::default()).unwrap(),
             moves: 0,
             resolution_cd: 1,
+            floor: servo::control::floor::FloorGuard::new(&servo::control::FloorSettings::PROGRAM),
+            all_moves_cleared: true,
         }
     }
     fn joints(&self) -> [f64; 5] {
@@ -50,6 +55,7 @@ impl Arm for GeometryArm {
         assert!(centideg
             .iter()
             .all(|c| c.abs() <= self.step_bound_centideg() && c % self.resolution_cd == 0));
+        self.all_moves_cleared &= self.floor.clears(&self.joints_cd, &centideg);
         for (j, c) in self.joints_cd.iter_mut().zip(centideg) {
             *j += c;
         }
@@ -80,5 +86,11 @@ impl Arm for GeometryArm {
     }
     fn resolution_centideg(&self) -> i32 {
         self.resolution_cd
+    }
+    fn clears_floor(&self, from: [i32; 5], inc: [i32; 5]) -> bool {
+        self.floor.clears(&from, &inc)
+    }
+    fn home_centideg(&self) -> [i32; 5] {
+        START_POSE.map(to_centideg)
     }
 }

@@ -28,7 +28,7 @@ mod page;
 mod picture;
 mod propose;
 mod run_view;
-mod save;
+pub(crate) mod save;
 mod source;
 mod tuning;
 

@@ -227,7 +227,9 @@ pub fn save(path: &Path, settings: &PerceptionSettings) -> Result<Saved, SaveErr
     })
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+/// Replaces the file at `path` with `bytes`: a temporary file in the same directory (same
+/// permissions), synced, renamed over it, and the directory synced. Also `arm jog`'s `floor`.
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -239,7 +241,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .unwrap_or_default();
     let mut tmp = tempfile::Builder::new()
         .prefix(&format!(".{name}."))
-        .suffix(".console-save")
+        .suffix(".save")
         .tempfile_in(dir)?;
     tmp.write_all(bytes)?;
     tmp.as_file().set_permissions(permissions)?;
