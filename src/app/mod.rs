@@ -379,11 +379,16 @@ fn report(s: &Summary) -> ExitCode {
     if let Some(f) = &s.failure {
         eprintln!("servo: {f}");
     }
-    if let Ending::Fault(servo::control::FaultReason::AcquireTimeout { missing }) = s.result.ending
+    if let Ending::Fault(servo::control::FaultReason::AcquireTimeout {
+        missing,
+        effector_candidates,
+    }) = s.result.ending
     {
-        eprintln!(
-            "servo: acquire_timeout: marker(s) {missing} never seen within control.acquire_timeout_ms (0 waits forever)"
-        );
+        let advice = servo::control::AcquireAdvice {
+            missing,
+            effector_candidates,
+        };
+        eprintln!("servo: {advice}");
     }
     let l = &s.latency;
     let c = &s.camera;

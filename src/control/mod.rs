@@ -45,7 +45,7 @@ pub use settings::{RunMode, RunSettings};
 pub use telemetry::TrackTelemetry;
 pub use telemetry::{BlobSummary, FaultReason, GuardReport, State, Telemetry};
 pub use track::MoveWatch;
-pub use waiting::{MarkerSet, Waiting};
+pub use waiting::{AcquireAdvice, MarkerSet, Waiting};
 
 #[cfg(test)]
 mod reach_tests;

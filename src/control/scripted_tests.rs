@@ -11,7 +11,7 @@ use servo_models::{ApproachNet, MlpWeights, PlaneNet, ServoModel};
 
 use super::invariants::InvariantChecker;
 use super::*;
-use crate::perception::{Blob, Features};
+use crate::perception::{Blob, EffectorCandidates, Features};
 
 const PERIOD_US: u64 = 40_000;
 
@@ -102,6 +102,8 @@ pub(super) struct Fake<A: ApproachPolicy = LearnedApproach, P: PlanePolicy = Lea
     wire: Vec<u8>,
     checker: InvariantChecker,
     last: Option<Telemetry>,
+    /// What every frame says of the effector's colour (default: nothing beyond its blob).
+    pub(super) effector_candidates: EffectorCandidates,
 }
 
 impl Fake {
@@ -119,6 +121,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
             wire: Vec::new(),
             checker: InvariantChecker::new(s).unwrap(),
             last: None,
+            effector_candidates: EffectorCandidates::default(),
         }
     }
 
@@ -133,6 +136,7 @@ impl<A: ApproachPolicy, P: PlanePolicy> Fake<A, P> {
             seq,
             t_us,
             markers: [blob(g, 80), blob(o, 500), blob(m, 400)],
+            effector: self.effector_candidates,
             ..Features::default()
         };
         self.seq = seq + 1;

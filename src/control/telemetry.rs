@@ -79,7 +79,13 @@ pub enum FaultReason {
     /// moving) within the move's reply deadline.
     NoStop,
     /// Acquire never saw these markers within `acquire_timeout_ms` (once mode).
-    AcquireTimeout { missing: MarkerSet },
+    /// `effector_candidates`: on the frame that timed out, how many blobs of the effector's
+    /// colour were seen although the effector was not (several at once, or outside its
+    /// gate: "seen, but not as one marker"); 0 = its colour was not seen at all.
+    AcquireTimeout {
+        missing: MarkerSet,
+        effector_candidates: u8,
+    },
     /// A commanded move took a needed marker out of the image, and the bounded undo of that
     /// move (`undo_limit`) did not bring it back within `marker_loss_timeout_us` (issue 14).
     MarkerLeftImage,

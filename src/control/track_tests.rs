@@ -159,9 +159,50 @@ fn acquire_says_what_it_waits_for_and_times_out_in_once_mode() {
     assert_eq!(k.tel().state, State::Acquire);
     assert_eq!(k.frame(G0, NONE, FIX, None), "");
     let missing = MarkerSet::EMPTY.with(crate::perception::Marker::Object);
-    assert_eq!(k.tel().fault, Some(FaultReason::AcquireTimeout { missing }));
+    assert_eq!(
+        k.tel().fault,
+        Some(FaultReason::AcquireTimeout {
+            missing,
+            effector_candidates: 0
+        })
+    );
     assert_eq!(k.tel().state, State::Fault);
     assert_eq!(k.frame(G0, OBJ, FIX, None), "");
+}
+
+/// An effector never seen because two blobs of its colour were (a decoy, a reflection): the
+/// fault says how many, so the message can tell it from a marker whose colour is not seen.
+#[test]
+fn an_acquire_timeout_tells_an_effector_seen_twice_from_one_never_seen() {
+    let s = ControlSettings {
+        run: RunSettings {
+            acquire_timeout_ms: 200,
+            ..RunSettings::PROGRAM
+        },
+        ..settings()
+    };
+    for (candidates, expected) in [(0u8, 0u8), (2, 2)] {
+        let mut k = fake(&s);
+        k.effector_candidates = crate::perception::EffectorCandidates {
+            seen: candidates,
+            refused: 0,
+        };
+        assert_eq!(k.frame(NONE, OBJ, FIX, None), "SP 4\rER\r");
+        assert_eq!(k.frame(NONE, OBJ, FIX, Some(0)), "");
+        // 200 ms at 40 ms a frame: the fault comes within a few frames, never a move.
+        for _ in 0..10 {
+            assert_eq!(k.frame(NONE, OBJ, FIX, None), "");
+        }
+        assert_eq!(k.tel().state, State::Fault);
+        let missing = MarkerSet::EMPTY.with(crate::perception::Marker::Effector);
+        assert_eq!(
+            k.tel().fault,
+            Some(FaultReason::AcquireTimeout {
+                missing,
+                effector_candidates: expected
+            })
+        );
+    }
 }
 
 #[test]

@@ -151,7 +151,7 @@ impl fmt::Display for RunResult {
             ),
             other => {
                 write!(f, "result: failed reason={} ", other.word(),)?;
-                if let Ending::Fault(FaultReason::AcquireTimeout { missing }) = other {
+                if let Ending::Fault(FaultReason::AcquireTimeout { missing, .. }) = other {
                     write!(f, "missing={missing} ")?;
                 }
                 write!(f, "iterations={} error_px={e} error_uv=", self.iterations)?;
@@ -232,7 +232,10 @@ mod tests {
         );
         let missing = MarkerSet::EMPTY.with(Marker::Object);
         let r = RunResult {
-            ending: Ending::Fault(FaultReason::AcquireTimeout { missing }),
+            ending: Ending::Fault(FaultReason::AcquireTimeout {
+                missing,
+                effector_candidates: 0,
+            }),
             iterations: 0,
             frames: 302,
             error_px: None,

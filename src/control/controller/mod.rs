@@ -471,7 +471,15 @@ impl<A: ApproachPolicy, P: PlanePolicy> Controller<A, P> {
                     if let Some(timeout) = self.settings.run.acquire_timeout_us() {
                         let since = self.keep.waiting_since_us.unwrap_or(f.t_us);
                         if f.t_us.saturating_sub(since) > timeout {
-                            self.fault(FaultReason::AcquireTimeout { missing });
+                            let effector_candidates = if effector.is_none() {
+                                f.effector.seen
+                            } else {
+                                0
+                            };
+                            self.fault(FaultReason::AcquireTimeout {
+                                missing,
+                                effector_candidates,
+                            });
                         }
                     }
                     return;
