@@ -1,7 +1,8 @@
 //! `servo --console SOCKET` (issue 13, the firmware's half): a console client reads a live
 //! built-in episode to its result; a client that never reads changes nothing written to the
-//! port; a bad socket path is refused (exit 2, naming `console.socket`); the socket file is
-//! gone after every exit.
+//! port; a bad socket path is refused (exit 2, naming `console.socket`; a missing directory
+//! only in a systemd unit, outside one it turns the feed off); the socket file is gone after
+//! every exit.
 mod cli;
 mod feed_client;
 
@@ -136,7 +137,23 @@ fn a_bad_console_socket_is_refused_naming_the_key_and_a_stale_one_replaced() {
         let out = cli::servo(&["--console", path.to_str().unwrap(), "--max-frames", "3"]);
         cli::assert_bad_input(&out, &["console.socket", what]);
     };
-    bad(&dir.path().join("missing/console.sock"), "does not exist");
+    // A missing directory: outside the service (the workbench's runs, /run/servo not made
+    // yet) the feed is off with a warning and the run goes on; in the unit it is refused.
+    let missing = dir.path().join("missing/console.sock");
+    let args = ["--console", missing.to_str().unwrap(), "--max-frames", "3"];
+    let out = cli::servo(&args);
+    let err = cli::stderr_of(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("servo: warning: console.socket: ")
+            && err.contains("the console feed is off for this run")
+            && !err.contains("console: feed on"),
+        "{err}"
+    );
+    cli::assert_bad_input(
+        &cli::servo_in_a_unit(&args),
+        &["console.socket", "does not exist"],
+    );
     let file = dir.path().join("file");
     std::fs::write(&file, "not a socket").unwrap();
     bad(&file, "not a socket");

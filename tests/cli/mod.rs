@@ -29,6 +29,19 @@ pub fn servo(args: &[&str]) -> Output {
         .env_remove("NOTIFY_SOCKET")
         .env_remove("WATCHDOG_USEC")
         .env_remove("WATCHDOG_PID")
+        .env_remove("INVOCATION_ID")
+        .output()
+        .expect("spawn servo")
+}
+
+/// [`servo`] as a systemd unit's process runs it (`INVOCATION_ID` set, no notify socket).
+pub fn servo_in_a_unit(args: &[&str]) -> Output {
+    Command::new(SERVO)
+        .args(args)
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .env_remove("WATCHDOG_PID")
+        .env("INVOCATION_ID", "0123456789abcdef0123456789abcdef")
         .output()
         .expect("spawn servo")
 }
@@ -198,3 +211,8 @@ pub fn path_str(p: &Path) -> &str {
 }
 
 pub const LAB_LIMITS: &str = "joint_limits_deg = [[-150.0, 150.0], [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]";
+
+/// With [`LAB_LIMITS`], the other values a real arm's config must write (`[control]`, then
+/// `[serial]`): the start pose and what `WH` answers there.
+pub const LAB_START_POSE: &str = "start_pose_deg = [0.0, 30.0, 90.0, 0.0, 0.0]";
+pub const LAB_EXPECTED_WH: &str = "expected_wh = [657.01, 0.0, 340.2]";

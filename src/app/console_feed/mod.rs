@@ -1,7 +1,9 @@
 //! `[console]` / `servo --console SOCKET`: the run published on a local Unix socket for the
 //! operator's console (`servo-tools console`), in `servo::feed`'s wire format.
 //!
-//! Owns: the plan from the config ([`Plan`]), and its three parts, one concept each:
+//! Owns: the plan from the config ([`Plan`]; a socket whose directory is missing outside
+//! the service turns the feed off with a warning, see [`Plan::for_this_run`]), and its three
+//! parts, one concept each:
 //! - `socket`: the socket file (bound at start-up, every refusal exit 2 naming
 //!   `console.socket`; removed at exit);
 //! - `handoff`: the loop's end (after the step's serial write, a due frame copied into one of
@@ -49,4 +51,38 @@ impl Plan {
             frame_len: usize::from(cfg.camera.width) * usize::from(cfg.camera.height) * 2,
         })
     }
+
+    /// The plan of this run. The lab's socket directory, /run/servo, is the unit's
+    /// RuntimeDirectory: it exists only while the service runs. A run outside the service
+    /// (the workbench's `--dry-run`, `--step`, a first run by hand) whose socket directory is
+    /// missing runs without the feed, saying so (`warn`); under systemd (`INVOCATION_ID`
+    /// set, as for every unit's process) a missing directory is the unit's mistake and
+    /// `socket::bind` refuses it (exit 2).
+    pub fn for_this_run(
+        cfg: &servo::config::Config,
+        under_systemd: bool,
+        warn: impl FnOnce(String),
+    ) -> Option<Plan> {
+        let plan = Plan::from_config(cfg)?;
+        match socket::missing_directory(&plan.socket) {
+            Some(dir) if !under_systemd => {
+                warn(format!(
+                    "console.socket: {}: the directory {} does not exist (the unit's \
+                     RuntimeDirectory=servo makes /run/servo while the service runs): the \
+                     console feed is off for this run; to watch it outside the service: \
+                     sudo install -d -o servo -g servo {}",
+                    plan.socket.display(),
+                    dir.display(),
+                    dir.display()
+                ));
+                None
+            }
+            _ => Some(plan),
+        }
+    }
+}
+
+/// Whether this process is one of a systemd unit's (systemd sets `INVOCATION_ID` for them).
+pub fn under_systemd() -> bool {
+    std::env::var_os("INVOCATION_ID").is_some()
 }

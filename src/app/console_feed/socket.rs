@@ -36,19 +36,23 @@ impl Drop for SocketFile {
     }
 }
 
+/// The socket's directory, when it does not exist.
+pub fn missing_directory(path: &Path) -> Option<&Path> {
+    path.parent()
+        .filter(|d| !d.as_os_str().is_empty() && !d.is_dir())
+}
+
 /// Binds a non-blocking Unix stream listener at `path` (see the module doc); the socket is
 /// made group-writable (0660) so that a console run by a member of servo's group may connect.
 pub fn bind(path: &Path) -> Result<(UnixListener, SocketFile), String> {
     let shown = path.display();
     let named = |what: String| format!("console.socket: {shown}: {what}");
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(named(format!(
-                "the directory {} does not exist (servo does not create it; systemd's \
-                 RuntimeDirectory=servo makes /run/servo)",
-                dir.display()
-            )));
-        }
+    if let Some(dir) = missing_directory(path) {
+        return Err(named(format!(
+            "the directory {} does not exist (servo does not create it; systemd's \
+             RuntimeDirectory=servo makes /run/servo)",
+            dir.display()
+        )));
     }
     match std::fs::symlink_metadata(path) {
         Ok(m) if !m.file_type().is_socket() => {
