@@ -21,7 +21,7 @@ use std::prelude::rust_2021::*;
 use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
 
 use crate::files;
 
@@ -39,10 +39,10 @@ pub struct Latch {
     path: PathBuf,
 }
 
-fn now_unix_s() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs())
+/// The time now as a person reads it in a log: UTC, to the second (`Tue, 22 Dec 2026
+/// 12:43:22 GMT`, HTTP's date format).
+fn now_utc() -> String {
+    httpdate::fmt_http_date(SystemTime::now())
 }
 
 impl Latch {
@@ -97,9 +97,9 @@ impl Latch {
     /// Sets the latch before the first byte goes to the arm: if this run is killed, it stays.
     pub fn arm(&self) -> Result<(), String> {
         self.write(&format!(
-            "running: pid {} started at unix time {}",
+            "running: pid {} started {}",
             std::process::id(),
-            now_unix_s()
+            now_utc()
         ))
     }
 
@@ -108,8 +108,8 @@ impl Latch {
     pub fn finish(&self, fault: Option<&str>) -> Result<(), String> {
         match fault {
             Some(reason) => self.write(&format!(
-                "fault: reason {reason} at unix time {} (pid {})",
-                now_unix_s(),
+                "fault: reason {reason} at {} (pid {})",
+                now_utc(),
                 std::process::id()
             )),
             None => self.remove(),
@@ -125,10 +125,10 @@ impl Latch {
             return Ok(Some(held));
         }
         self.write(&format!(
-            "jog: the arm was moved by hand (servo-tools arm jog, pid {}, from unix time {}): \
-             check its pose",
+            "jog: the arm was moved by hand (servo-tools arm jog, pid {}, from {}): check its \
+             pose",
             std::process::id(),
-            now_unix_s()
+            now_utc()
         ))?;
         Ok(None)
     }
@@ -154,6 +154,32 @@ impl Latch {
         }
     }
 
+    /// A missing directory is made (mode 0750 less the umask: the servo user and its group
+    /// read it); one that cannot be made is an error that says what to run. The unit's
+    /// StateDirectory=servo makes /var/lib/servo, but only when the service first starts:
+    /// the workbench runs (`arm jog`, `--step`) come before that.
+    fn make_directory(&self, dir: &Path) -> Result<(), String> {
+        use std::os::unix::fs::DirBuilderExt;
+        if dir.is_dir() {
+            return Ok(());
+        }
+        fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o750)
+            .create(dir)
+            .map_err(|e| {
+                format!(
+                    "safety.fault_latch {}: its directory {} does not exist and cannot be made \
+                     ({e}): make it for the user servo runs as, e.g. `sudo install -d -o servo \
+                     -g servo {}` (the unit's StateDirectory=servo makes /var/lib/servo when \
+                     the service first starts)",
+                    self.path.display(),
+                    dir.display(),
+                    dir.display()
+                )
+            })
+    }
+
     fn write(&self, line: &str) -> Result<(), String> {
         let err = |what: &str, e: io::Error| {
             format!("safety.fault_latch {}: {what}: {e}", self.path.display())
@@ -162,6 +188,7 @@ impl Latch {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         };
+        self.make_directory(&dir)?;
         let tmp = self.path.with_extension("tmp");
         let mut f = File::create(&tmp).map_err(|e| err("cannot create", e))?;
         f.write_all(line.as_bytes())
@@ -180,6 +207,16 @@ impl Latch {
 mod tests {
     use super::*;
 
+    /// The line holds a UTC date-time (`Tue, 22 Dec 2026 12:43:22 GMT`) of about now, no Unix
+    /// time.
+    fn assert_utc_date_time(line: &str) {
+        let end = line.find(" GMT").map(|i| i + 4).expect("a GMT time");
+        let date = &line[end.saturating_sub(29)..end];
+        let at = httpdate::parse_http_date(date).map_err(|e| format!("{date:?}: {e}")).unwrap();
+        let age = SystemTime::now().duration_since(at).expect("not in the future");
+        assert!(age.as_secs() < 3600 && !line.contains("unix"), "{line}");
+    }
+
     #[test]
     fn a_latch_is_set_by_arm_kept_by_a_fault_and_removed_by_a_clean_end_or_clear() {
         let dir = std::env::temp_dir().join(format!("servo-latch-test-{}", std::process::id()));
@@ -188,7 +225,9 @@ mod tests {
         assert_eq!(l.read(), Ok(None));
         assert_eq!(l.check(), Ok(()));
         l.arm().unwrap();
-        assert!(l.read().unwrap().unwrap().starts_with("running: pid"));
+        let running = l.read().unwrap().unwrap();
+        assert!(running.starts_with("running: pid"), "{running}");
+        assert_utc_date_time(&running);
         assert!(l.check().unwrap_err().contains("--clear-fault"));
         l.finish(Some("reply_timeout")).unwrap();
         assert!(l
@@ -198,12 +237,34 @@ mod tests {
             .starts_with("fault: reason reply_timeout"));
         let held = l.clear().unwrap().unwrap();
         assert!(held.starts_with("fault: reason reply_timeout"), "{held}");
+        assert_utc_date_time(&held);
         assert_eq!(l.read(), Ok(None));
         l.arm().unwrap();
         l.finish(None).unwrap();
         assert_eq!(l.read(), Ok(None));
         assert_eq!(l.clear(), Ok(None));
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The walkthrough's first jog or `--step` comes before the service first ran (whose
+    /// StateDirectory makes /var/lib/servo): a missing directory is made; one that cannot
+    /// be says what to run.
+    #[test]
+    fn a_missing_directory_is_made_or_named_with_the_fix() {
+        let dir = tempfile::tempdir().unwrap();
+        let l = Latch::new(&dir.path().join("var/lib/servo/fault-latch"));
+        l.arm().unwrap();
+        assert!(l.read().unwrap().is_some());
+        // Under a regular file no directory can be made.
+        let file = dir.path().join("file");
+        fs::write(&file, "x").unwrap();
+        let l = Latch::new(&file.join("servo/fault-latch"));
+        let e = l.arm().unwrap_err();
+        assert!(
+            e.contains("does not exist and cannot be made")
+                && e.contains(&format!("sudo install -d -o servo -g servo {}", file.join("servo").display())),
+            "{e}"
+        );
     }
 
     #[test]
@@ -213,6 +274,7 @@ mod tests {
         assert_eq!(l.jogged(), Ok(None));
         let held = l.read().unwrap().unwrap();
         assert!(held.starts_with("jog: the arm was moved by hand"), "{held}");
+        assert_utc_date_time(&held);
         assert!(l.check().unwrap_err().contains("jogged by hand"));
         // A fault's reason is not overwritten by a later jog.
         l.finish(Some("reply_timeout")).unwrap();
