@@ -252,20 +252,51 @@ fn hardware_mode_requires_a_fault_latch() {
     pty.assert_nothing_sent("hardware mode without a fault latch");
 }
 
+/// A real arm's config must write what was measured at that arm (issue 25 items 1, 2): each
+/// value left out is named with how to measure it, and nothing is sent.
 #[test]
-fn hardware_mode_requires_written_joint_limits() {
+fn hardware_mode_requires_the_values_measured_at_the_arm() {
     let dir = tempdir();
     let pty = Pty::new();
-    let cfg = ConfigText::default()
-        .set("camera", "backend = \"v4l\"")
-        .set("serial", &format!("path = {:?}", pty.path));
-    let path = cfg.write(dir.path(), "hw.toml");
+    let latch = format!("fault_latch = {:?}", path_str(&dir.path().join("latch")));
+    let base = || {
+        ConfigText::default()
+            .set("camera", "backend = \"v4l\"")
+            .set("serial", &format!("path = {:?}", pty.path))
+            .set("safety", &latch)
+    };
+    let path = base().write(dir.path(), "hw.toml");
     let out = servo(&["--config", path_str(&path)]);
     assert_bad_input(
         &out,
-        &[path_str(&path), "control.joint_limits_deg", "required"],
+        &[
+            path_str(&path),
+            "must be measured at the arm",
+            "control.joint_limits_deg = ",
+            "control.start_pose_deg = ",
+            "serial.expected_wh = ",
+            "servo-tools arm probe",
+        ],
     );
-    pty.assert_nothing_sent("v4l without joint limits");
+    // The limits and the pose written, but no start pose check: refused, naming only it.
+    let path = base()
+        .set("control", LAB_LIMITS)
+        .set("control", LAB_START_POSE)
+        .write(dir.path(), "no-wh.toml");
+    let out = servo(&["--print-config", "--config", path_str(&path)]);
+    let msg = assert_bad_input(&out, &["serial.expected_wh = ", "serial.start_position"]);
+    assert!(!msg.contains("control.joint_limits_deg = "), "{msg}");
+    // With WH (or a taught start position) it loads.
+    for (key, value) in [("serial", LAB_EXPECTED_WH), ("serial", "start_position = 1")] {
+        let path = base()
+            .set("control", LAB_LIMITS)
+            .set("control", LAB_START_POSE)
+            .set(key, value)
+            .write(dir.path(), "ok.toml");
+        let out = servo(&["--print-config", "--config", path_str(&path)]);
+        assert_eq!(out.status.code(), Some(0), "{value}: {}", stderr_of(&out));
+    }
+    pty.assert_nothing_sent("v4l without the measured values");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -332,7 +363,9 @@ fn camera_that_cannot_stream_is_named_and_nothing_is_sent() {
         .set("camera", "backend = \"v4l\"")
         .set("camera", &format!("device = {:?}", path_str(&device)))
         .set("serial", &format!("path = {:?}", pty.path))
+        .set("serial", LAB_EXPECTED_WH)
         .set("control", LAB_LIMITS)
+        .set("control", LAB_START_POSE)
         .set(
             "safety",
             &format!("fault_latch = {:?}", path_str(&dir.path().join("latch"))),

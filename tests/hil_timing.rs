@@ -28,7 +28,8 @@ fn busy_controller(name: &str) -> Scenario {
 /// The shortest move time the lab config ships (tools/deploy/lab.toml: a real arm).
 fn lab_motion_base_us() -> u64 {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/deploy/lab.toml");
-    let cfg = servo::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    // The template leaves the values measured at the arm out: they do not matter here.
+    let (cfg, _) = servo::config::load_for_measuring(&path).unwrap_or_else(|e| panic!("{e}"));
     cfg.control_settings().motion_base_us
 }
 

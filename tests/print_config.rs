@@ -105,12 +105,38 @@ fn print_config_shows_command_line_overrides_and_reads_back() {
     assert_eq!(get(&t, "sim.pace").as_str(), Some("fast"));
 }
 
+/// The lab template with its `# KEY = MEASURE …` lines written, as the walkthrough has it.
+fn measured_lab_config(dir: &std::path::Path) -> std::path::PathBuf {
+    let template = include_str!("../tools/deploy/lab.toml");
+    let mut text = template.to_string();
+    for (key, value) in [
+        ("joint_limits_deg", "[[-150.0, 150.0], [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]"),
+        ("start_pose_deg", "[0.0, 30.0, 90.0, 0.0, 0.0]"),
+        ("expected_wh", "[657.01, 0.0, 340.2]"),
+    ] {
+        let line = template
+            .lines()
+            .find(|l| l.starts_with(&format!("# {key} = MEASURE")))
+            .unwrap_or_else(|| panic!("lab.toml leaves {key} to measure"));
+        text = text.replace(line, &format!("{key} = {value}"));
+    }
+    let path = dir.join("lab.toml");
+    fs::write(&path, text).expect("write the measured lab config");
+    path
+}
+
 #[test]
 fn print_config_of_the_lab_config_reads_back() {
-    let lab = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/deploy/lab.toml");
-    let t = assert_round_trip(&["--config", lab], "lab.toml");
+    let dir = tempdir();
+    let lab = measured_lab_config(dir.path());
+    let t = assert_round_trip(&["--config", path_str(&lab)], "lab.toml");
     assert_eq!(get(&t, "camera.backend").as_str(), Some("v4l"));
-    assert_eq!(get(&t, "serial.path").as_str(), Some("/dev/ttyUSB0"));
+    assert!(
+        get(&t, "serial.path")
+            .as_str()
+            .is_some_and(|p| p.starts_with("/dev/serial/by-id/")),
+        "the port by its stable name"
+    );
     let limits = get(&t, "control.joint_limits_deg")
         .as_array()
         .expect("limits written");

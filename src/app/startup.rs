@@ -310,24 +310,19 @@ fn check_start_pose(
         }
     };
     // parse_wh guarantees at least 5 numbers; a short reply is still refused, not indexed.
-    let (Some(&x), Some(&y), Some(&z)) = (wh.values.first(), wh.values.get(1), wh.values.get(2))
-    else {
+    let Some(pose) = servo::config::StartPose::of(cfg, &wh.values) else {
         return Err(StartError::Config(
             "WH answered fewer than 3 numbers".into(),
         ));
     };
-    let got = [x, y, z].map(f64::from);
-    let miss = (0..3)
-        .map(|i| (got[i] - expected[i]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let tol = cfg.serial.expected_wh_tolerance_mm;
-    if miss > tol {
+    if pose.at_start() == Some(false) {
+        let (got, miss) = (pose.wh, pose.miss_mm().unwrap_or(f64::NAN));
+        let tol = pose.tolerance_mm;
         return Err(StartError::Config(format!(
             "the arm is not at the start pose: WH answers X,Y,Z = {:.2},{:.2},{:.2} mm, \
              serial.expected_wh is {:.2},{:.2},{:.2} ({miss:.1} mm apart, more than \
              serial.expected_wh_tolerance_mm = {tol}); {}put the arm at control.start_pose_deg \
-             and start again",
+             = {:?} and start again",
             got[0],
             got[1],
             got[2],
@@ -338,7 +333,8 @@ fn check_start_pose(
                 "the start move was made (check the taught position); "
             } else {
                 "nothing was moved; "
-            }
+            },
+            cfg.control.start_pose_deg
         )));
     }
     Ok(())

@@ -21,17 +21,24 @@ use serde::{Deserialize, Serialize};
 use servo_hal::serial::{FlowControl, Parity, SerialSettings};
 use servo_hal::sim::config::{ConfigError as RigConfigError, RigConfig};
 
+use as_written::as_written;
+
+// How f32 keys are printed (`--print-config`).
+mod as_written;
 mod camera_controls;
 // [console] (issue 13)
 mod console;
 mod control;
 mod markers;
+// The values measured at the arm, required with one (issue 25).
+mod measured;
 // [record] (issue 15)
 mod record;
 pub use camera_controls::CameraControlsConfig;
 pub use console::ConsoleConfig;
 pub use control::{ControlConfig, PlaneNetConfig, RunModeConfig};
 pub use markers::{ConnectivityConfig, MarkerConfig, MarkersConfig};
+pub use measured::{StartPose, Unmeasured};
 pub use record::RecordConfig;
 
 /// A configuration problem: exit code 2, one line.
@@ -325,20 +332,42 @@ pub struct SimConfig {
     pub rig: RigConfig,
 }
 
-/// Reads and checks a config file. Every error names the file and the key.
+/// Reads and checks a config file. Every error names the file and the key. A real arm's
+/// file must write the values measured at the arm ([`Unmeasured`]).
 pub fn load(path: &Path) -> Result<Config, ConfigError> {
+    let (cfg, unmeasured) = load_for_measuring(path)?;
+    refuse_unmeasured(cfg, &unmeasured, &path.display().to_string())
+}
+
+/// [`load`] without refusing what is not measured yet, which it returns: for the tools that
+/// measure it (`servo-tools arm probe|jog`).
+pub fn load_for_measuring(path: &Path) -> Result<(Config, Unmeasured), ConfigError> {
     let text = crate::files::read_text(path, crate::files::CONFIG)
         .map_err(|e| ConfigError(format!("config {}: {e}", path.display())))?;
-    parse(&text, &path.display().to_string())
+    parse_for_measuring(&text, &path.display().to_string())
 }
 
 /// Parses config text; `origin` names it in errors.
 pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
+    let (cfg, unmeasured) = parse_for_measuring(text, origin)?;
+    refuse_unmeasured(cfg, &unmeasured, origin)
+}
+
+/// [`parse`] without refusing what is not measured yet, which it returns.
+pub fn parse_for_measuring(text: &str, origin: &str) -> Result<(Config, Unmeasured), ConfigError> {
     let cfg: Config =
         servo_hal::strict_toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
     cfg.check()
         .map_err(|e| ConfigError(format!("config {origin}: {e}")))?;
-    Ok(cfg)
+    let unmeasured = Unmeasured::of(&cfg, text);
+    Ok((cfg, unmeasured))
+}
+
+fn refuse_unmeasured(cfg: Config, u: &Unmeasured, origin: &str) -> Result<Config, ConfigError> {
+    match u.refusal() {
+        Some(e) => Err(ConfigError(format!("config {origin}: {e}"))),
+        None => Ok(cfg),
+    }
 }
 
 /// One line from a TOML error: file, line, the key on that line, and serde's message.
@@ -369,10 +398,8 @@ impl Config {
     pub fn check(&self) -> Result<(), String> {
         self.record.check()?;
         self.console.check()?;
+        // The values measured at the arm (joint limits, start pose) are `Unmeasured`'s.
         let hardware = self.camera.backend == CameraBackend::V4l;
-        if hardware && self.control.joint_limits_deg.is_none() {
-            return Err("control.joint_limits_deg: required with a real arm (camera.backend = \"v4l\"): write the installation's own limits".into());
-        }
         match self.camera.backend {
             CameraBackend::Builtin => {
                 if self.serial.path.is_some() {
@@ -643,45 +670,6 @@ impl Config {
         }
         toml::to_string_pretty(&effective)
             .map_err(|e| ConfigError(format!("cannot print config: {e}")))
-    }
-}
-
-/// Serializes the f32 settings (every f32 field above is marked with it) as a person wrote
-/// them: the shortest decimal that reads back to the same f32, which is what `{}` of an f32
-/// prints. toml 0.8 widens an f32 to f64 and prints every digit of that (`0.46` came out as
-/// `0.46000000834465027`); the f64 of the shortest decimal prints as that decimal.
-fn as_written<T: AsWritten, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
-    v.as_written().serialize(s)
-}
-
-/// f32 values, arrays and options of them, as [`as_written`] prints them.
-trait AsWritten {
-    type Written: Serialize;
-    fn as_written(&self) -> Self::Written;
-}
-
-impl AsWritten for f32 {
-    type Written = f64;
-    fn as_written(&self) -> f64 {
-        // Display of an f32 never fails to parse as f64 ("NaN" and "inf" included).
-        self.to_string().parse().unwrap_or(f64::from(*self))
-    }
-}
-
-impl<T: AsWritten, const N: usize> AsWritten for [T; N]
-where
-    [T::Written; N]: Serialize,
-{
-    type Written = [T::Written; N];
-    fn as_written(&self) -> Self::Written {
-        self.each_ref().map(T::as_written)
-    }
-}
-
-impl<T: AsWritten> AsWritten for Option<T> {
-    type Written = Option<T::Written>;
-    fn as_written(&self) -> Self::Written {
-        self.as_ref().map(T::as_written)
     }
 }
 

@@ -128,8 +128,10 @@ fn a_bad_rig_value_is_named_by_its_full_key() {
 
 /// A hardware config's essentials (the checks that need a real arm pass with them).
 const HARDWARE: &str = "[camera]\nbackend = \"v4l\"\n[serial]\npath = \"/dev/ttyUSB0\"\n\
+    expected_wh = [657.01, 0.0, 340.2]\n\
     [safety]\nfault_latch = \"/tmp/latch\"\n[control]\njoint_limits_deg = [[-150.0, 150.0], \
-    [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]\n";
+    [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]\n\
+    start_pose_deg = [0.0, 30.0, 90.0, 0.0, 0.0]\n";
 
 /// With a real arm the shortest move time cannot be 0 (issue 24 item 2): unset it is the
 /// floor, below it the config is refused naming the key and the floor; the rig keeps 0.
@@ -162,11 +164,12 @@ fn the_shortest_move_time_with_a_real_arm_has_a_floor_and_defaults_to_it() {
     assert_eq!(rig0.control_settings().motion_base_us, 0);
 }
 
-/// The lab config (tools/deploy/lab.toml) loads, and its shortest move time is not 0.
+/// The lab config (tools/deploy/lab.toml) loads (its values to measure at the arm aside),
+/// and its shortest move time is not 0.
 #[test]
 fn the_lab_config_ships_a_shortest_move_time_of_at_least_the_floor() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/deploy/lab.toml");
-    let cfg = load(&path).unwrap_or_else(|e| std::panic!("{e}"));
+    let (cfg, _) = load_for_measuring(&path).unwrap_or_else(|e| std::panic!("{e}"));
     assert!(
         cfg.control_settings().motion_base_us >= ControlSettings::HARDWARE_MOTION_BASE_US,
         "{:?}",

@@ -185,8 +185,8 @@ fn jog_moves_the_joint_asked_by_the_step_asked_after_sp_and_refuses_a_step_out_o
     );
     assert_eq!(
         received(&rig),
-        ["ER", "WH", "SP 2", "ER", "MJ 0,2,0,0,0", "ER", "WH"],
-        "SP acknowledged before the only motion; the declined move not sent"
+        ["ER", "WH", "SP 2", "ER", "MJ 0,2,0,0,0", "ER", "WH", "WH"],
+        "SP acknowledged before the only motion; the declined move not sent; WH at the end"
     );
     let after = rig.joints();
     let moved: Vec<f64> = (0..5).map(|j| after[j] - before[j]).collect();
@@ -218,8 +218,56 @@ fn jog_moves_the_joint_asked_by_the_step_asked_after_sp_and_refuses_a_step_out_o
     );
     assert_eq!(
         received(&tight),
-        ["ER", "WH", "SP 2", "ER"],
+        ["ER", "WH", "SP 2", "ER", "WH"],
         "no motion sent"
+    );
+}
+
+/// The start pose (issue 25 item 2): probe and jog compare `WH` with `serial.expected_wh`
+/// (jog at its start and at its end), or print the line to write when it is not set yet.
+#[test]
+fn probe_and_jog_compare_wh_with_the_expected_start_pose() {
+    let rig = start_rig(|_| {});
+    let dir = tempfile::tempdir().expect("temp dir");
+    let serial = rig.serial_path().display().to_string();
+    let unset = config(dir.path(), &serial, rig.camera_path(), "");
+    let out = arm(&["probe", "--config", unset.to_str().expect("utf-8")], "");
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        stdout.contains(
+            "start pose: serial.expected_wh is not written; with the arm at \
+             control.start_pose_deg, write it as: serial.expected_wh = [657.01, 0.00, 340.20]"
+        ),
+        "{stdout}"
+    );
+    // Written: a jog that leaves the arm 2° off says so at its end; one back says it is back.
+    let cfg = config(
+        dir.path(),
+        &serial,
+        rig.camera_path(),
+        "expected_wh = [657.01, 0.0, 340.2]\n",
+    );
+    let cfg = cfg.to_str().expect("utf-8");
+    let out = arm(&["jog", "--config", cfg], "2 +\ny\nq\n");
+    let stdout = text(&out.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let verdicts: Vec<&str> = stdout.lines().filter(|l| l.starts_with("start pose: ")).collect();
+    assert_eq!(verdicts.len(), 2, "at the start and at the end: {stdout}");
+    assert!(verdicts[0].ends_with("the arm is at the start pose"), "{}", verdicts[0]);
+    assert!(
+        verdicts[1].contains("mm from serial.expected_wh = 657.01,0.00,340.20")
+            && verdicts[1].contains("the arm is NOT at the start pose"),
+        "{}",
+        verdicts[1]
+    );
+    let out = arm(&["jog", "--config", cfg], "2 -\ny\nq\n");
+    let stdout = text(&out.stdout);
+    let last = stdout.lines().filter(|l| l.starts_with("start pose: ")).last();
+    assert!(
+        last.is_some_and(|l| l.ends_with("the arm is at the start pose")),
+        "{stdout}"
     );
 }
 

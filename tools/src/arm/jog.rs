@@ -4,7 +4,7 @@
 //! Owns: the jog's line protocol on stdin (below), the step and speed flags and their checks
 //! against the config, and the order: ER (the arm reports no error) → WH (the pose) → SP
 //! (acknowledged: no motion before it) → per command: the guards, a confirmation, the move,
-//! WH.
+//! WH; at a clean end (`q`, end of input) WH once more against `serial.expected_wh`.
 //! Never: sends a motion the firmware's guards did not pass unchanged (a step the guards would
 //! clamp, at the step bound or a joint window, is refused by name and nothing is sent), a
 //! motion before SP was acknowledged, or anything after the arm reported an error; nor a
@@ -21,7 +21,7 @@
 //! confirmation: `y` sends, anything else does not.
 
 use super::ticker::Ticker;
-use super::{ask, finish, load, open, pose_text, ConfigArg, Failure};
+use super::{ask, finish, load, open, pose_text, start_pose_line, ConfigArg, Failure};
 use servo::config::Config;
 use servo::control::guards::centideg_to_deg;
 use servo::control::{ControlSettings, GuardReport, Guards};
@@ -87,7 +87,8 @@ fn jog(args: &Args) -> Result<(), Failure> {
         timeout,
         frame_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
     };
-    arm.print_pose()?;
+    let wh = arm.print_pose()?;
+    println!("{}", start_pose_line(&cfg, &wh));
     println!(
         "dead reckoning starts at control.start_pose_deg = {:?} (the arm must be there)",
         guards.theta_deg()
@@ -108,13 +109,13 @@ fn jog(args: &Args) -> Result<(), Failure> {
         println!("jog> (J + | J - | wh | q)");
         let Some(Ok(line)) = lines.next() else {
             println!("end of input: done");
-            return Ok(());
+            return arm.end(&cfg, latched);
         };
         let line = line.trim();
         let (joint, sign) = match parse_command(line) {
             Ok(Parsed::Quit) => {
                 println!("done");
-                return Ok(());
+                return arm.end(&cfg, latched);
             }
             Ok(Parsed::Where) => {
                 arm.print_pose()?;
@@ -162,7 +163,7 @@ fn jog(args: &Args) -> Result<(), Failure> {
             }
             _ => {
                 println!("end of input: not sent, done");
-                return Ok(());
+                return arm.end(&cfg, latched);
             }
         }
         if !latched {
@@ -313,7 +314,21 @@ impl Jog {
             })
     }
 
-    fn print_pose(&mut self) -> Result<(), Failure> {
+    /// The jog's clean end: where the arm is against the start pose (`serial.expected_wh`),
+    /// and what the next servo run needs.
+    fn end(&mut self, cfg: &Config, latched: bool) -> Result<(), Failure> {
+        let wh = self.print_pose()?;
+        println!("{}", start_pose_line(cfg, &wh));
+        if latched {
+            println!(
+                "the fault latch stays set: check the arm, then `servo --config FILE \
+                 --clear-fault` before the next servo run"
+            );
+        }
+        Ok(())
+    }
+
+    fn print_pose(&mut self) -> Result<servo_hal::reply::WhReply, Failure> {
         self.seams
             .write(b"WH\r")
             .map_err(|_| Failure::runtime(self.failure_text("WH")))?;
@@ -330,7 +345,7 @@ impl Jog {
             match self.seams.wait_wh(wait_us) {
                 Ok(Some(wh)) => {
                     println!("pose: {}", pose_text(&wh));
-                    return Ok(());
+                    return Ok(wh);
                 }
                 Ok(None) => {}
                 Err(_) => return Err(Failure::runtime(self.failure_text("WH"))),

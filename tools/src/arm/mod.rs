@@ -2,7 +2,9 @@
 //! real arm (DESIGN.md §6).
 //!
 //! Owns: the command line of both, loading the firmware's own config file
-//! (`servo::config::load`: the same file, checks and errors as `servo --config`), opening the
+//! (`servo::config::load_for_measuring`: the same file, checks and errors as `servo
+//! --config`, except that the values measured at the arm, which these tools measure, may
+//! still be missing), comparing WH with `serial.expected_wh` ([`start_pose_line`]), opening the
 //! serial port exactly as the firmware does (`SerialLink::open`, stale input discarded and
 //! reported), printing the port settings, and reading one reply line with its raw bytes
 //! ([`read_reply`]) for messages that show what was received.
@@ -55,9 +57,15 @@ pub fn finish(what: &str, r: Result<(), Failure>) -> ExitCode {
     crate::failure::finish("arm", what, r)
 }
 
-/// The firmware's config file and the serial port it names.
+/// The firmware's config file and the serial port it names. The values measured at the arm
+/// may be missing (these tools measure them): each missing one is said, with what the tool
+/// assumes instead.
 pub fn load(path: &std::path::Path) -> Result<(Config, SerialSettings), Failure> {
-    let cfg = servo::config::load(path).map_err(|e| Failure::input(e.to_string()))?;
+    let (cfg, unmeasured) =
+        servo::config::load_for_measuring(path).map_err(|e| Failure::input(e.to_string()))?;
+    for w in unmeasured.warnings() {
+        println!("config: {w}");
+    }
     let Some(port) = cfg.serial.path.clone() else {
         return Err(Failure::input(format!(
             "config {}: serial.path: required here (with camera.backend = \"builtin\" the \
@@ -251,6 +259,14 @@ pub fn pose_text(wh: &servo_hal::reply::WhReply) -> String {
         }
     );
     s
+}
+
+/// The start pose line of probe and of jog's end ([`servo::config::StartPose::verdict`]).
+pub fn start_pose_line(cfg: &Config, wh: &servo_hal::reply::WhReply) -> String {
+    match servo::config::StartPose::of(cfg, &wh.values) {
+        Some(p) => p.verdict(),
+        None => "start pose: WH answered fewer than 3 numbers".into(),
+    }
 }
 
 /// A `--config FILE` argument.

@@ -3,11 +3,11 @@
 //! Owns: ER then WH on the firmware's port with the firmware's settings, and printing the
 //! settings, every reply's bytes as received (escaped), the error status by name
 //! (`ErReply::meaning`) and the pose (`parse_wh`: X, Y, Z, the angles, the R/L, A/B, O/C
-//! flags).
+//! flags), then the pose against `serial.expected_wh` (or the line to write there).
 //! Never: sends anything but `ER` and `WH`, or guesses a value from a reply it cannot parse
 //! (that is one stderr line naming the bytes and what was expected, exit 2).
 
-use super::{ask, finish, load, open, pose_text, ConfigArg, Failure};
+use super::{ask, finish, load, open, pose_text, start_pose_line, ConfigArg, Failure};
 use servo_hal::reply::{parse_er, parse_wh, ErReply};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -55,5 +55,6 @@ fn probe(args: &Args) -> Result<(), Failure> {
         ))
     })?;
     println!("pose: {}", pose_text(&pose));
+    println!("{}", start_pose_line(&cfg, &pose));
     Ok(())
 }

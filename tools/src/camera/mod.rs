@@ -46,10 +46,13 @@ pub fn run(args: Args) -> ExitCode {
 
 pub use crate::failure::Failure;
 
-/// The firmware's config (`--config`), or its defaults.
+/// The firmware's config (`--config`), or its defaults. The values measured at the arm may
+/// still be missing: the camera is set up before them, and nothing here moves the arm.
 pub fn load(path: Option<&Path>) -> Result<Config, Failure> {
     match path {
-        Some(p) => servo::config::load(p).map_err(|e| Failure::input(e.to_string())),
+        Some(p) => servo::config::load_for_measuring(p)
+            .map(|(cfg, _)| cfg)
+            .map_err(|e| Failure::input(e.to_string())),
         None => Ok(Config::default()),
     }
 }

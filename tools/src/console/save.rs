@@ -5,7 +5,8 @@
 //! value changed are set (a key keeps its place, its spacing and its trailing comment; a
 //! missing key is added to its marker's table; a ROI taken away is removed); nothing else of
 //! the file changes, byte for byte. The result must load with the firmware's own loader
-//! (`servo::config::parse`, what `servo --config FILE --print-config` runs) and read back
+//! (`servo::config::parse_for_measuring`: what `servo --config FILE --print-config` runs,
+//! the arm's measured values, which may come later, aside) and read back
 //! as exactly the tuned settings, else nothing is written. The write is atomic: a temporary
 //! file in the same directory (same permissions), synced, renamed over the config, and the
 //! directory synced.
@@ -131,7 +132,9 @@ pub fn edit(
     origin: &str,
     settings: &PerceptionSettings,
 ) -> Result<(String, Vec<String>), String> {
-    let current = servo::config::parse(text, origin)
+    // The arm's measured values may still be missing: marker tuning comes before them.
+    let current = servo::config::parse_for_measuring(text, origin)
+        .map(|(cfg, _)| cfg)
         .map_err(|e| format!("the config does not load as it is now, not saved: {e}"))?;
     let mut doc: DocumentMut = text
         .parse()
@@ -183,7 +186,8 @@ pub fn edit(
         }
     }
     let out = doc.to_string();
-    let back = servo::config::parse(&out, origin)
+    let back = servo::config::parse_for_measuring(&out, origin)
+        .map(|(cfg, _)| cfg)
         .map_err(|e| format!("the saved config would not load, not saved: {e}"))?;
     if marker_specs(&back.markers) != settings.markers {
         return Err(format!(
