@@ -1,9 +1,10 @@
 //! `servo-tools rig [--config FILE]`: the simulated rig, standalone.
 //!
 //! Owns: loading the rig's TOML configuration (with `clock = "realtime"` unless the file says
-//! otherwise, so a person at a serial terminal sees moves finish), starting the rig, printing
-//! `serial: PATH` and `camera: PATH` as the first two lines of standard output, and serving
-//! until SIGINT or SIGTERM.
+//! otherwise, so a person at a serial terminal sees moves finish), starting the rig, writing
+//! a ready `servo` config for this start's paths (`--write-config FILE`, [`servo_config`]),
+//! printing `serial: PATH` and `camera: PATH` as the first two lines of standard output (then
+//! `config: FILE`), and serving until SIGINT or SIGTERM.
 //! Never: busy-waits (the main thread sleeps in `sigwait` on the two signals, blocked before
 //! any thread starts so that only it receives them), or exits without stopping the rig and
 //! removing its socket.
@@ -25,6 +26,67 @@ pub struct Args {
     /// `clock` defaults to "realtime" here.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Write a ready `servo` config for this start (camera.backend = "sim", its socket, its
+    /// serial port, and the rig arm's start pose, joint ranges and WH there) to FILE before
+    /// the two path lines are printed: `servo --config FILE` then runs against this rig.
+    #[arg(long, value_name = "FILE")]
+    pub write_config: Option<PathBuf>,
+}
+
+/// The `servo` config for a started rig: its paths, its camera's size and rate, and the
+/// values a lab measures at its arm, here known exactly (the rig's start pose and joint
+/// ranges, and what its `WH` answers at that pose). The markers are servo's defaults, which
+/// are the default scene's colours.
+pub fn servo_config(rig: &Rig) -> Result<String, String> {
+    use toml::Value;
+    let cfg = rig.config();
+    let c = &cfg.controller;
+    let start = c.start_pose;
+    let wh = servo_hal::sim::kinematics::tool_point(&start).map(|v| (v * 100.0).round() / 100.0);
+    let floats = |v: &[f64]| Value::Array(v.iter().map(|&x| Value::Float(x)).collect());
+    let table = |pairs: Vec<(&str, Value)>| {
+        Value::Table(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+    };
+    let path = |p: &Path| Value::String(p.to_string_lossy().into_owned());
+    let doc = table(vec![
+        (
+            "camera",
+            table(vec![
+                ("backend", Value::String("sim".into())),
+                ("socket", path(rig.camera_path())),
+                ("width", Value::Integer(cfg.camera.width.into())),
+                ("height", Value::Integer(cfg.camera.height.into())),
+                ("frame_rate", Value::Integer(cfg.frame_rate.round() as i64)),
+            ]),
+        ),
+        (
+            "serial",
+            table(vec![
+                ("path", path(rig.serial_path())),
+                ("expected_wh", floats(&wh)),
+            ]),
+        ),
+        (
+            "control",
+            table(vec![
+                ("start_pose_deg", floats(&start)),
+                (
+                    "joint_limits_deg",
+                    Value::Array(
+                        (0..5)
+                            .map(|i| floats(&[c.joint_limits.min[i], c.joint_limits.max[i]]))
+                            .collect(),
+                    ),
+                ),
+            ]),
+        ),
+    ]);
+    let body = toml::to_string(&doc).map_err(|e| format!("cannot format the config: {e}"))?;
+    Ok(format!(
+        "# servo config for `servo-tools rig` (pid {}): its paths change at every start.\n\
+         # Written by `servo-tools rig --write-config`; run `servo --config THIS_FILE`.\n{body}",
+        std::process::id(),
+    ))
 }
 
 /// The configuration: the file's, or the thesis defaults, with a realtime clock unless the
@@ -81,11 +143,25 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    // The config is on disk before the path lines: a reader of the lines may use it at once.
+    if let Some(file) = &args.write_config {
+        let written = servo_config(&rig).and_then(|text| {
+            std::fs::write(file, text).map_err(|e| format!("cannot write: {e}"))
+        });
+        if let Err(e) = written {
+            eprintln!("servo-tools rig: --write-config {}: {e}", file.display());
+            rig.shutdown();
+            return ExitCode::from(2);
+        }
+    }
     {
         let mut out = std::io::stdout().lock();
         // Nobody may be reading stdout (e.g. started in the background): serve anyway.
         let _ = writeln!(out, "serial: {}", rig.serial_path().display());
         let _ = writeln!(out, "camera: {}", rig.camera_path().display());
+        if let Some(file) = &args.write_config {
+            let _ = writeln!(out, "config: {} (servo --config {0})", file.display());
+        }
         let _ = out.flush();
     }
     let code = match signals.wait() {

@@ -151,3 +151,41 @@ fn a_bad_config_exits_2_naming_the_key() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("noize"));
 }
+
+/// `--write-config FILE` (issue 25 item 13): a ready `servo` config for this start's paths,
+/// on disk before the two path lines (still the first two), which servo's loader takes and
+/// whose measured values are the rig arm's own (its WH at the start pose is `expected_wh`).
+#[test]
+fn rig_writes_a_ready_servo_config_for_the_paths_of_this_start() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("servo.toml");
+    let r = spawn(&["--write-config", file.to_str().expect("utf-8 path")]);
+    let cfg = servo::config::load(&file).expect("servo loads it");
+    assert_eq!(cfg.camera.backend, servo::config::CameraBackend::Sim);
+    assert_eq!(cfg.camera.socket.as_deref(), Some(r.camera.as_path()));
+    assert_eq!(cfg.serial.path.as_deref(), Some(r.serial.as_str()));
+    assert_eq!(cfg.control.start_pose_deg, [0.0, 30.0, 90.0, 0.0, 0.0]);
+    assert!(cfg.control.joint_limits_deg.is_some());
+    // What the rig's controller answers to WH is the written expected_wh.
+    let mut port = serialport::new(r.serial.as_str(), 9600)
+        .parity(serialport::Parity::Even)
+        .stop_bits(serialport::StopBits::Two)
+        .timeout(Duration::from_secs(5))
+        .open_native()
+        .expect("PTY opens");
+    port.write_all(b"WH\r").expect("write");
+    let mut reply = Vec::new();
+    let mut byte = [0u8; 1];
+    while !reply.ends_with(b"\r") && reply.len() < 80 {
+        match port.read(&mut byte) {
+            Ok(1) => reply.push(byte[0]),
+            other => panic!("reading the WH reply: {other:?} after {reply:?}"),
+        }
+    }
+    let wh = servo_hal::reply::parse_wh(&reply[..reply.len() - 1]).expect("a WH reply");
+    let pose = servo::config::StartPose::of(&cfg, &wh.values).expect("3 numbers");
+    assert!(pose.miss_mm().expect("expected_wh written") < 0.01, "{pose:?}");
+    drop(port);
+    let (code, err) = terminate(r);
+    assert_eq!(code, Some(0), "stderr: {err}");
+}
