@@ -47,6 +47,31 @@ fn spawn(args: &[&str]) -> Running {
     }
 }
 
+/// A real client at the controller's settings (8E2 at 9600).
+fn open_port(serial: &str) -> serialport::TTYPort {
+    serialport::new(serial, 9600)
+        .data_bits(serialport::DataBits::Eight)
+        .parity(serialport::Parity::Even)
+        .stop_bits(serialport::StopBits::Two)
+        .timeout(Duration::from_secs(5))
+        .open_native()
+        .expect("PTY opens as 8E2")
+}
+
+/// Writes `command` and reads one reply up to its CR (at most `max` bytes).
+fn ask(port: &mut serialport::TTYPort, command: &[u8], max: usize) -> Vec<u8> {
+    port.write_all(command).expect("write");
+    let mut reply = Vec::new();
+    let mut byte = [0u8; 1];
+    while !reply.ends_with(b"\r") && reply.len() < max {
+        match port.read(&mut byte) {
+            Ok(1) => reply.push(byte[0]),
+            other => panic!("reading the reply: {other:?} after {reply:?}"),
+        }
+    }
+    reply
+}
+
 fn terminate(mut r: Running) -> (Option<i32>, String) {
     let pid = Pid::from_raw(i32::try_from(r.child.id()).expect("pid fits"));
     kill(pid, Signal::SIGTERM).expect("SIGTERM sent");
@@ -66,22 +91,8 @@ fn rig_announces_serves_both_links_and_stops_cleanly_on_sigterm() {
 
     // Serial: a real client at the controller's settings. The default clock is realtime, so
     // the move finishes and ER is answered with nobody pulling frames.
-    let mut port = serialport::new(r.serial.as_str(), 9600)
-        .data_bits(serialport::DataBits::Eight)
-        .parity(serialport::Parity::Even)
-        .stop_bits(serialport::StopBits::Two)
-        .timeout(Duration::from_secs(5))
-        .open_native()
-        .expect("PTY opens as 8E2");
-    port.write_all(b"SP 30\rMJ 1,0,0,0,0\rER\r").expect("write");
-    let mut reply = Vec::new();
-    let mut byte = [0u8; 1];
-    while !reply.ends_with(b"\r") && reply.len() < 16 {
-        match port.read(&mut byte) {
-            Ok(1) => reply.push(byte[0]),
-            other => panic!("reading the ER reply: {other:?} after {reply:?}"),
-        }
-    }
+    let mut port = open_port(&r.serial);
+    let reply = ask(&mut port, b"SP 30\rMJ 1,0,0,0,0\rER\r", 16);
     assert_eq!(reply, b"0\r");
 
     // Camera: two frames, numbered and timed by the frame period.
@@ -167,24 +178,14 @@ fn rig_writes_a_ready_servo_config_for_the_paths_of_this_start() {
     assert_eq!(cfg.control.start_pose_deg, [0.0, 30.0, 90.0, 0.0, 0.0]);
     assert!(cfg.control.joint_limits_deg.is_some());
     // What the rig's controller answers to WH is the written expected_wh.
-    let mut port = serialport::new(r.serial.as_str(), 9600)
-        .parity(serialport::Parity::Even)
-        .stop_bits(serialport::StopBits::Two)
-        .timeout(Duration::from_secs(5))
-        .open_native()
-        .expect("PTY opens");
-    port.write_all(b"WH\r").expect("write");
-    let mut reply = Vec::new();
-    let mut byte = [0u8; 1];
-    while !reply.ends_with(b"\r") && reply.len() < 80 {
-        match port.read(&mut byte) {
-            Ok(1) => reply.push(byte[0]),
-            other => panic!("reading the WH reply: {other:?} after {reply:?}"),
-        }
-    }
+    let mut port = open_port(&r.serial);
+    let reply = ask(&mut port, b"WH\r", 80);
     let wh = servo_hal::reply::parse_wh(&reply[..reply.len() - 1]).expect("a WH reply");
     let pose = servo::config::StartPose::of(&cfg, &wh.values).expect("3 numbers");
-    assert!(pose.miss_mm().expect("expected_wh written") < 0.01, "{pose:?}");
+    assert!(
+        pose.miss_mm().expect("expected_wh written") < 0.01,
+        "{pose:?}"
+    );
     drop(port);
     let (code, err) = terminate(r);
     assert_eq!(code, Some(0), "stderr: {err}");
