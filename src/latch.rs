@@ -212,8 +212,12 @@ mod tests {
     fn assert_utc_date_time(line: &str) {
         let end = line.find(" GMT").map(|i| i + 4).expect("a GMT time");
         let date = &line[end.saturating_sub(29)..end];
-        let at = httpdate::parse_http_date(date).map_err(|e| format!("{date:?}: {e}")).unwrap();
-        let age = SystemTime::now().duration_since(at).expect("not in the future");
+        let at = httpdate::parse_http_date(date)
+            .map_err(|e| format!("{date:?}: {e}"))
+            .unwrap();
+        let age = SystemTime::now()
+            .duration_since(at)
+            .expect("not in the future");
         assert!(age.as_secs() < 3600 && !line.contains("unix"), "{line}");
     }
 
@@ -262,7 +266,10 @@ mod tests {
         let e = l.arm().unwrap_err();
         assert!(
             e.contains("does not exist and cannot be made")
-                && e.contains(&format!("sudo install -d -o servo -g servo {}", file.join("servo").display())),
+                && e.contains(&format!(
+                    "sudo install -d -o servo -g servo {}",
+                    file.join("servo").display()
+                )),
             "{e}"
         );
     }

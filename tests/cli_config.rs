@@ -287,7 +287,10 @@ fn hardware_mode_requires_the_values_measured_at_the_arm() {
     let msg = assert_bad_input(&out, &["serial.expected_wh = ", "serial.start_position"]);
     assert!(!msg.contains("control.joint_limits_deg = "), "{msg}");
     // With WH (or a taught start position) it loads.
-    for (key, value) in [("serial", LAB_EXPECTED_WH), ("serial", "start_position = 1")] {
+    for (key, value) in [
+        ("serial", LAB_EXPECTED_WH),
+        ("serial", "start_position = 1"),
+    ] {
         let path = base()
             .set("control", LAB_LIMITS)
             .set("control", LAB_START_POSE)

@@ -110,7 +110,10 @@ fn measured_lab_config(dir: &std::path::Path) -> std::path::PathBuf {
     let template = include_str!("../tools/deploy/lab.toml");
     let mut text = template.to_string();
     for (key, value) in [
-        ("joint_limits_deg", "[[-150.0, 150.0], [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]"),
+        (
+            "joint_limits_deg",
+            "[[-150.0, 150.0], [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]",
+        ),
         ("start_pose_deg", "[0.0, 30.0, 90.0, 0.0, 0.0]"),
         ("expected_wh", "[657.01, 0.0, 340.2]"),
     ] {

@@ -84,10 +84,9 @@ pub fn run(cli: Cli) -> ExitCode {
     };
     // `[console]`: the socket is bound before anything is sent (a bad path is exit 2); the
     // file is removed when `console_file` is dropped, on every return from here on.
-    let console_plan =
-        console_feed::Plan::for_this_run(&cfg, console_feed::under_systemd(), |w| {
-            eprintln!("servo: warning: {w}")
-        });
+    let console_plan = console_feed::Plan::for_this_run(&cfg, console_feed::under_systemd(), |w| {
+        eprintln!("servo: warning: {w}")
+    });
     let (console_listener, console_file) = match console_plan
         .as_ref()
         .map(|p| console_feed::socket::bind(&p.socket))

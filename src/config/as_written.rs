@@ -10,7 +10,10 @@ use serde::Serialize;
 /// them: the shortest decimal that reads back to the same f32, which is what `{}` of an f32
 /// prints. toml 0.8 widens an f32 to f64 and prints every digit of that (`0.46` came out as
 /// `0.46000000834465027`); the f64 of the shortest decimal prints as that decimal.
-pub(super) fn as_written<T: AsWritten, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+pub(super) fn as_written<T: AsWritten, S: serde::Serializer>(
+    v: &T,
+    s: S,
+) -> Result<S::Ok, S::Error> {
     v.as_written().serialize(s)
 }
 

@@ -109,8 +109,7 @@ impl Unmeasured {
         }
         if self.pose_check {
             w.push(
-                "serial.expected_wh is not written yet: the start pose is not checked"
-                    .to_string(),
+                "serial.expected_wh is not written yet: the start pose is not checked".to_string(),
             );
         }
         w
@@ -144,7 +143,12 @@ impl StartPose {
     /// The distance (mm) to `serial.expected_wh`, when written.
     pub fn miss_mm(&self) -> Option<f64> {
         let e = self.expected?;
-        Some((0..3).map(|i| (self.wh[i] - e[i]).powi(2)).sum::<f64>().sqrt())
+        Some(
+            (0..3)
+                .map(|i| (self.wh[i] - e[i]).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+        )
     }
 
     /// Whether the arm is at the start pose, as far as `serial.expected_wh` tells.
@@ -223,7 +227,9 @@ mod tests {
         let unset = super::StartPose::of(&cfg, &wh).unwrap();
         assert_eq!((unset.miss_mm(), unset.at_start()), (None, None));
         assert!(
-            unset.verdict().ends_with("write it as: serial.expected_wh = [657.01, 0.00, 340.20]"),
+            unset
+                .verdict()
+                .ends_with("write it as: serial.expected_wh = [657.01, 0.00, 340.20]"),
             "{}",
             unset.verdict()
         );
@@ -231,12 +237,18 @@ mod tests {
         let near = super::StartPose::of(&cfg, &wh).unwrap();
         assert!((near.miss_mm().unwrap() - 13f64.sqrt()).abs() < 1e-3);
         assert_eq!(near.at_start(), Some(true));
-        assert!(near.verdict().contains("3.6 mm from serial.expected_wh = 657.01,3.00,338.20"));
+        assert!(near
+            .verdict()
+            .contains("3.6 mm from serial.expected_wh = 657.01,3.00,338.20"));
         assert!(near.verdict().ends_with("the arm is at the start pose"));
         cfg.serial.expected_wh = Some([600.0, 0.0, 340.2]);
         let far = super::StartPose::of(&cfg, &wh).unwrap();
         assert_eq!(far.at_start(), Some(false));
-        assert!(far.verdict().contains("NOT at the start pose"), "{}", far.verdict());
+        assert!(
+            far.verdict().contains("NOT at the start pose"),
+            "{}",
+            far.verdict()
+        );
         assert_eq!(super::StartPose::of(&cfg, &wh[..2]), None);
     }
 
@@ -278,7 +290,10 @@ mod tests {
         let taught = edited("expected_wh").replace("# start_position = 1", "start_position = 1");
         super::super::parse(&taught, "lab.toml").expect("start_position instead of WH");
         // Off hardware nothing is asked: the rig's arm is the simulation's.
-        let rig = TEMPLATE.replace("backend = \"v4l\"", "backend = \"sim\"\nsocket = \"/tmp/c\"");
+        let rig = TEMPLATE.replace(
+            "backend = \"v4l\"",
+            "backend = \"sim\"\nsocket = \"/tmp/c\"",
+        );
         let (_, u) = parse_for_measuring(&rig, "rig.toml").unwrap();
         assert!(u.is_empty(), "{u:?}");
     }

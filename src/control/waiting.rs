@@ -89,8 +89,7 @@ impl fmt::Display for AcquireAdvice {
              time), nothing was moved",
             self.missing
         )?;
-        let crowded =
-            self.missing.contains(Marker::Effector) && self.effector_candidates > 0;
+        let crowded = self.missing.contains(Marker::Effector) && self.effector_candidates > 0;
         if crowded {
             write!(
                 f,

@@ -145,9 +145,8 @@ pub fn run(args: Args) -> ExitCode {
     };
     // The config is on disk before the path lines: a reader of the lines may use it at once.
     if let Some(file) = &args.write_config {
-        let written = servo_config(&rig).and_then(|text| {
-            std::fs::write(file, text).map_err(|e| format!("cannot write: {e}"))
-        });
+        let written = servo_config(&rig)
+            .and_then(|text| std::fs::write(file, text).map_err(|e| format!("cannot write: {e}")));
         if let Err(e) = written {
             eprintln!("servo-tools rig: --write-config {}: {e}", file.display());
             rig.shutdown();

@@ -253,9 +253,16 @@ fn probe_and_jog_compare_wh_with_the_expected_start_pose() {
     let stdout = text(&out.stdout);
     eprintln!("{stdout}");
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    let verdicts: Vec<&str> = stdout.lines().filter(|l| l.starts_with("start pose: ")).collect();
+    let verdicts: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("start pose: "))
+        .collect();
     assert_eq!(verdicts.len(), 2, "at the start and at the end: {stdout}");
-    assert!(verdicts[0].ends_with("the arm is at the start pose"), "{}", verdicts[0]);
+    assert!(
+        verdicts[0].ends_with("the arm is at the start pose"),
+        "{}",
+        verdicts[0]
+    );
     assert!(
         verdicts[1].contains("mm from serial.expected_wh = 657.01,0.00,340.20")
             && verdicts[1].contains("the arm is NOT at the start pose"),
@@ -264,7 +271,7 @@ fn probe_and_jog_compare_wh_with_the_expected_start_pose() {
     );
     let out = arm(&["jog", "--config", cfg], "2 -\ny\nq\n");
     let stdout = text(&out.stdout);
-    let last = stdout.lines().filter(|l| l.starts_with("start pose: ")).last();
+    let last = stdout.lines().rfind(|l| l.starts_with("start pose: "));
     assert!(
         last.is_some_and(|l| l.ends_with("the arm is at the start pose")),
         "{stdout}"
