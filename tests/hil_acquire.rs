@@ -42,8 +42,12 @@ fn a_cube_outside_the_image_is_reported_each_second_then_times_out() {
     check(
         &r,
         r.stderr
-            .contains("acquire_timeout: marker(s) object never seen"),
-        "the operator is told on stderr",
+            .contains("acquire_timeout: marker(s) object not found within")
+            && r.stderr
+                .contains("object never seen: check that it is in the camera's view")
+            && r.stderr.contains("servo-tools camera grab")
+            && !r.stderr.contains("WAS seen"),
+        "the operator is told on stderr what to check",
     );
     // 10 s at 30 Hz after the start handshake's frames: the frame count, as measured.
     eprintln!(

@@ -121,6 +121,14 @@ fn a_larger_red_disc_in_view_from_the_start_is_not_taken_for_the_effector() {
         r.stdout.contains("effector") || r.stderr.contains("effector"),
         "the result does not name the effector as what it waited for",
     );
+    // Told apart from a marker never seen (issue 25 item 14): its colour was seen twice.
+    check(
+        &r,
+        r.stderr
+            .contains("the effector's colour WAS seen, as 2 blobs, but not as one marker")
+            && !r.stderr.contains("never seen"),
+        "the message says the effector's colour was seen as two blobs",
+    );
 }
 
 #[test]
