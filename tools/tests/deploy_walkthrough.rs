@@ -9,9 +9,10 @@
 //! measured values where the README shows examples: `servo-tools rig --write-config` knows
 //! them exactly).
 //! The mapping of the lab PC to the rig, the only differences from the README:
-//! - `/etc/servo`, `/var/lib/servo`, `/run/servo`, `/var/log/servo` are directories under
-//!   the temporary one (made by the install step, which is not run, as it makes them; not
-//!   `/run/servo`, which only the running unit has);
+//! - `/etc/servo`, `/var/lib/servo`, `/run/servo`, `/var/log/servo` and `/tmp` are
+//!   directories under the temporary one (`/etc/servo` and `/tmp` made here; the latch's
+//!   directory is left for servo to make, and `/run/servo`, which only the running unit
+//!   has, is not made);
 //! - `sudo -u servo` is left out: the test runs as its own user;
 //! - after the first check (`--print-config`, refused as the template is), the config's
 //!   `serial.path` and camera are the rig's PTY and socket (`camera.backend = "sim"`), and
@@ -30,8 +31,10 @@ use std::process::{Child, Command, Stdio};
 const TOOLS: &str = env!("CARGO_BIN_EXE_servo-tools");
 const DEPLOY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/deploy");
 
-/// The lab PC's directories the walkthrough uses.
-const LAB_DIRS: [&str; 4] = [
+/// The lab PC's directories the walkthrough uses. `/tmp/` first: the temporary directory
+/// that stands in for them is itself under /tmp, and each replacement is one pass.
+const LAB_DIRS: [&str; 5] = [
+    "/tmp/",
     "/etc/servo",
     "/var/lib/servo",
     "/run/servo",
@@ -324,6 +327,7 @@ fn the_deploy_walkthrough_runs_as_written_on_the_rig() {
     // the walkthrough must work before the service ever ran and without the latch's
     // directory made by hand).
     std::fs::create_dir_all(lab.root().join("etc/servo")).expect("etc");
+    std::fs::create_dir_all(lab.root().join("tmp")).expect("tmp");
     let installed = lab.map(&template);
     std::fs::write(lab.config(), &installed).expect("install lab.toml");
     let rig = Rig::start(lab.root());
@@ -407,6 +411,10 @@ fn the_deploy_walkthrough_runs_as_written_on_the_rig() {
     // directory, which only the unit makes, was left alone (the feed was off).
     assert!(lab.root().join("var/lib/servo").is_dir());
     assert!(!lab.root().join("run/servo").exists());
+    assert!(
+        lab.root().join("tmp/frame.png").is_file(),
+        "camera grab wrote its frame"
+    );
 }
 
 /// `Key=value` of the unit's lines.
