@@ -241,6 +241,28 @@ fn probe_and_jog_compare_wh_with_the_expected_start_pose() {
         ),
         "{stdout}"
     );
+    // A real arm's file before anything was measured (the lab template's state): probe runs
+    // and says what it assumes instead; servo itself refuses the file.
+    let hw = dir.path().join("hardware.toml");
+    std::fs::write(
+        &hw,
+        format!(
+            "[camera]\nbackend = \"v4l\"\n[serial]\npath = {serial:?}\n[safety]\n\
+             fault_latch = {:?}\n",
+            dir.path().join("latch").display().to_string()
+        ),
+    )
+    .expect("write config");
+    let out = arm(&["probe", "--config", hw.to_str().expect("utf-8")], "");
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    for want in [
+        "config: control.joint_limits_deg is not written yet: the guards use the program's",
+        "config: control.start_pose_deg is not written yet",
+        "config: serial.expected_wh is not written yet",
+    ] {
+        assert!(stdout.contains(want), "{want}: {stdout}");
+    }
     // Written: a jog that leaves the arm 2° off says so at its end; one back says it is back.
     let cfg = config(
         dir.path(),
