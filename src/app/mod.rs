@@ -84,7 +84,9 @@ pub fn run(cli: Cli) -> ExitCode {
     };
     // `[console]`: the socket is bound before anything is sent (a bad path is exit 2); the
     // file is removed when `console_file` is dropped, on every return from here on.
-    let console_plan = console_feed::Plan::from_config(&cfg);
+    let console_plan = console_feed::Plan::for_this_run(&cfg, console_feed::under_systemd(), |w| {
+        eprintln!("servo: warning: {w}")
+    });
     let (console_listener, console_file) = match console_plan
         .as_ref()
         .map(|p| console_feed::socket::bind(&p.socket))
@@ -379,11 +381,16 @@ fn report(s: &Summary) -> ExitCode {
     if let Some(f) = &s.failure {
         eprintln!("servo: {f}");
     }
-    if let Ending::Fault(servo::control::FaultReason::AcquireTimeout { missing }) = s.result.ending
+    if let Ending::Fault(servo::control::FaultReason::AcquireTimeout {
+        missing,
+        effector_candidates,
+    }) = s.result.ending
     {
-        eprintln!(
-            "servo: acquire_timeout: marker(s) {missing} never seen within control.acquire_timeout_ms (0 waits forever)"
-        );
+        let advice = servo::control::AcquireAdvice {
+            missing,
+            effector_candidates,
+        };
+        eprintln!("servo: {advice}");
     }
     let l = &s.latency;
     let c = &s.camera;

@@ -4,7 +4,7 @@
 //! Owns: the jog's line protocol on stdin (below), the step and speed flags and their checks
 //! against the config, and the order: ER (the arm reports no error) → WH (the pose) → SP
 //! (acknowledged: no motion before it) → per command: the guards, a confirmation, the move,
-//! WH.
+//! WH; at a clean end (`q`, end of input) WH once more against `serial.expected_wh`.
 //! Never: sends a motion the firmware's guards did not pass unchanged (a step the guards would
 //! clamp, at the step bound or a joint window, is refused by name and nothing is sent), a
 //! motion before SP was acknowledged, or anything after the arm reported an error; nor a
@@ -24,7 +24,7 @@
 //! taught yet) the floor guard is off for the jog, and it says so.
 
 use super::ticker::Ticker;
-use super::{ask, finish, load_to_teach_floor, open, pose_text, ConfigArg, Failure};
+use super::{ask, finish, load, open, pose_text, start_pose_line, ConfigArg, Failure};
 use servo::config::Config;
 use servo::control::guards::centideg_to_deg;
 use servo::control::{ControlSettings, GuardReport, Guards};
@@ -61,14 +61,8 @@ pub fn run(args: Args) -> ExitCode {
 }
 
 fn jog(args: &Args) -> Result<(), Failure> {
-    let (cfg, settings, floor_taught) = load_to_teach_floor(&args.config.config)?;
+    let (cfg, settings) = load(&args.config.config)?;
     let control = cfg.control_settings();
-    if !floor_taught {
-        println!(
-            "floor: control.floor_mm is not set: the floor guard is OFF for this jog; jog the \
-             gripper down onto the table and type `floor` to teach it"
-        );
-    }
     let speed = check_flags(args, &control)?;
     let mut guards = Guards::new(&control);
     let timeout = Duration::from_millis(u64::from(cfg.serial.handshake_timeout_ms));
@@ -97,7 +91,8 @@ fn jog(args: &Args) -> Result<(), Failure> {
         timeout,
         frame_timeout_us: cfg.camera.timeout_ms.saturating_mul(1000),
     };
-    arm.print_pose()?;
+    let wh = arm.print_pose()?;
+    println!("{}", start_pose_line(&cfg, &wh));
     println!(
         "dead reckoning starts at control.start_pose_deg = {:?} (the arm must be there)",
         guards.theta_deg()
@@ -118,13 +113,13 @@ fn jog(args: &Args) -> Result<(), Failure> {
         println!("jog> (J + | J - | wh | floor | q)");
         let Some(Ok(line)) = lines.next() else {
             println!("end of input: done");
-            return Ok(());
+            return arm.end(&cfg, latched);
         };
         let line = line.trim();
         let (joint, sign) = match parse_command(line) {
             Ok(Parsed::Quit) => {
                 println!("done");
-                return Ok(());
+                return arm.end(&cfg, latched);
             }
             Ok(Parsed::Where) => {
                 arm.print_pose()?;
@@ -177,7 +172,7 @@ fn jog(args: &Args) -> Result<(), Failure> {
             }
             _ => {
                 println!("end of input: not sent, done");
-                return Ok(());
+                return arm.end(&cfg, latched);
             }
         }
         if !latched {
@@ -380,6 +375,20 @@ impl Jog {
                     .map_or_else(|| reason.as_str().to_string(), |f| f.to_string());
                 Failure::runtime(format!("{what}: {why}: stopped, nothing more is sent"))
             })
+    }
+
+    /// The jog's clean end: where the arm is against the start pose (`serial.expected_wh`),
+    /// and what the next servo run needs.
+    fn end(&mut self, cfg: &Config, latched: bool) -> Result<(), Failure> {
+        let wh = self.print_pose()?;
+        println!("{}", start_pose_line(cfg, &wh));
+        if latched {
+            println!(
+                "the fault latch stays set: check the arm, then `servo --config FILE \
+                 --clear-fault` before the next servo run"
+            );
+        }
+        Ok(())
     }
 
     fn print_pose(&mut self) -> Result<servo_hal::reply::WhReply, Failure> {
