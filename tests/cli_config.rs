@@ -294,12 +294,43 @@ fn hardware_mode_requires_the_values_measured_at_the_arm() {
         let path = base()
             .set("control", LAB_LIMITS)
             .set("control", LAB_START_POSE)
+            .set("control", LAB_FLOOR)
             .set(key, value)
             .write(dir.path(), "ok.toml");
         let out = servo(&["--print-config", "--config", path_str(&path)]);
         assert_eq!(out.status.code(), Some(0), "{value}: {}", stderr_of(&out));
     }
     pty.assert_nothing_sent("v4l without the measured values");
+}
+
+/// Issue 23 item 3: a real arm needs its taught floor, like its joint limits; nothing is sent
+/// without it, and the message says how to teach it. A start pose that puts the gripper below
+/// the floor is refused by name.
+#[test]
+fn hardware_mode_requires_a_taught_floor_above_the_start_pose() {
+    let dir = tempdir();
+    let pty = Pty::new();
+    let cfg = ConfigText::default()
+        .set("camera", "backend = \"v4l\"")
+        .set("serial", &format!("path = {:?}", pty.path))
+        .set("serial", LAB_EXPECTED_WH)
+        .set(
+            "safety",
+            &format!("fault_latch = {:?}", path_str(&dir.path().join("latch"))),
+        )
+        .set("control", LAB_LIMITS)
+        .set("control", LAB_START_POSE);
+    let path = cfg.write(dir.path(), "nofloor.toml");
+    let out = servo(&["--config", path_str(&path)]);
+    let msg = assert_bad_input(&out, &[path_str(&path), "control.floor_mm = ", "floor"]);
+    assert!(!msg.contains("control.joint_limits_deg = "), "{msg}");
+    pty.assert_nothing_sent("v4l without a floor");
+    // The floor above the gripper at the start pose (the tool point is at z = 340 mm there).
+    let high = ConfigText::default()
+        .set("control", "floor_mm = 400.0")
+        .write(dir.path(), "high.toml");
+    let out = servo(&["--config", path_str(&high), "--print-config"]);
+    assert_bad_input(&out, &[path_str(&high), "start_pose_deg", "below the floor"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -369,6 +400,7 @@ fn camera_that_cannot_stream_is_named_and_nothing_is_sent() {
         .set("serial", LAB_EXPECTED_WH)
         .set("control", LAB_LIMITS)
         .set("control", LAB_START_POSE)
+        .set("control", LAB_FLOOR)
         .set(
             "safety",
             &format!("fault_latch = {:?}", path_str(&dir.path().join("latch"))),

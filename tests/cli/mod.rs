@@ -213,6 +213,7 @@ pub fn path_str(p: &Path) -> &str {
 pub const LAB_LIMITS: &str = "joint_limits_deg = [[-150.0, 150.0], [-60.0, 100.0], [0.0, 130.0], [-110.0, 110.0], [-180.0, 180.0]]";
 
 /// With [`LAB_LIMITS`], the other values a real arm's config must write (`[control]`, then
-/// `[serial]`): the start pose and what `WH` answers there.
+/// `[serial]`): the start pose, the taught floor and what `WH` answers at the start pose.
 pub const LAB_START_POSE: &str = "start_pose_deg = [0.0, 30.0, 90.0, 0.0, 0.0]";
+pub const LAB_FLOOR: &str = "floor_mm = -146.0";
 pub const LAB_EXPECTED_WH: &str = "expected_wh = [657.01, 0.0, 340.2]";
