@@ -528,7 +528,7 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
         &r,
         r.iteration_lines
             .iter()
-            .filter(|l| l.contains("guard=0x02") || l.contains("guard=0x03"))
+            .filter(|l| l.contains(" guard=") && l.contains("joint_limit("))
             .count()
             == clamped.len(),
         "each clamped move's iteration line reports the clamp",

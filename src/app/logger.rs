@@ -53,6 +53,9 @@ pub struct LoggerOptions {
 
 pub struct Sinks {
     iterations: bool,
+    /// `--step`: the prompt printed each move's iteration line before it was confirmed; the
+    /// logger does not say it again.
+    said_by_prompt: bool,
     json: Option<Sink>,
     transcript: Option<Sink>,
     json_line: String,
@@ -113,6 +116,7 @@ impl Sinks {
     pub fn open(o: &LoggerOptions) -> Result<Sinks, String> {
         Ok(Sinks {
             iterations: o.iterations_to_stdout,
+            said_by_prompt: false,
             json: o
                 .json
                 .as_deref()
@@ -126,6 +130,12 @@ impl Sinks {
             json_line: String::with_capacity(1024),
             track_lines: TrackLines::default(),
         })
+    }
+
+    /// `--step`: each move's iteration line is printed by the prompt (before the operator
+    /// confirms it), so the logger leaves it out: every decision is said once.
+    pub fn iterations_said_by_prompt(&mut self) {
+        self.said_by_prompt = true;
     }
 
     /// Bytes written at start-up (the handshake), before the loop.
@@ -155,7 +165,7 @@ impl Sinks {
         if self.iterations {
             let mut out = io::stdout().lock();
             self.track_lines.write(t, &mut out).map_err(stdout_failed)?;
-            if t.sent_deg.is_some() && !r.batch().is_empty() {
+            if t.sent_deg.is_some() && !r.batch().is_empty() && !self.said_by_prompt {
                 writeln!(out, "{}", IterationLine(t)).map_err(stdout_failed)?;
             }
         }
@@ -213,7 +223,7 @@ impl std::fmt::Display for IterationLine<'_> {
             )?;
         }
         if !t.guards.is_empty() {
-            write!(f, " guard=0x{:02x}", t.guards.flags)?;
+            write!(f, " guard={}", t.guards)?;
         }
         // Track mode, after a replan: which episode, and its own iteration count.
         if t.track.replans > 0 {

@@ -141,6 +141,49 @@ impl GuardReport {
     pub fn is_empty(&self) -> bool {
         self.flags == 0
     }
+
+    /// Each guard's name as the iteration line and the output reference print it, with its
+    /// bit.
+    pub const NAMES: [(u8, &'static str); 4] = [
+        (GuardReport::STEP_BOUND, "step_bound"),
+        (GuardReport::JOINT_LIMIT, "joint_limit"),
+        (GuardReport::NON_FINITE, "non_finite"),
+        (GuardReport::REPARSE, "reparse"),
+    ];
+}
+
+/// The guards that fired, by name, with the clamped joints (1..=5) of the two clamps:
+/// `step_bound(2,3),joint_limit(3)`; empty when none fired. Writes without allocating.
+impl fmt::Display for GuardReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut first = true;
+        for (flag, name) in GuardReport::NAMES {
+            if !self.fired(flag) {
+                continue;
+            }
+            if !first {
+                f.write_char(',')?;
+            }
+            first = false;
+            f.write_str(name)?;
+            let joints = match flag {
+                GuardReport::STEP_BOUND => self.step_bound_joints,
+                GuardReport::JOINT_LIMIT => self.joint_limit_joints,
+                _ => 0,
+            };
+            if joints != 0 {
+                let mut sep = '(';
+                for j in 0..8u8 {
+                    if joints & (1 << j) != 0 {
+                        write!(f, "{sep}{}", j + 1)?;
+                        sep = ',';
+                    }
+                }
+                f.write_char(')')?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// What the controller saw of one marker.
@@ -470,6 +513,33 @@ mod tests {
             "{}",
             core::mem::size_of::<Telemetry>()
         );
+    }
+
+    /// The iteration line says which guard fired by name (and on which joints), never as a
+    /// bit mask a person would have to decode.
+    #[test]
+    fn guard_report_prints_names_and_clamped_joints() {
+        extern crate std;
+        use std::string::ToString;
+        let none = GuardReport::default();
+        assert_eq!(none.to_string(), "");
+        let step = GuardReport {
+            flags: GuardReport::STEP_BOUND,
+            step_bound_joints: 0b0_0110,
+            joint_limit_joints: 0,
+        };
+        assert_eq!(step.to_string(), "step_bound(2,3)");
+        let both = GuardReport {
+            flags: GuardReport::STEP_BOUND | GuardReport::JOINT_LIMIT,
+            step_bound_joints: 0b0_0010,
+            joint_limit_joints: 0b1_0000,
+        };
+        assert_eq!(both.to_string(), "step_bound(2),joint_limit(5)");
+        let refused = GuardReport {
+            flags: GuardReport::NON_FINITE | GuardReport::REPARSE,
+            ..GuardReport::default()
+        };
+        assert_eq!(refused.to_string(), "non_finite,reparse");
     }
 
     #[test]

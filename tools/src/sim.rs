@@ -162,7 +162,7 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         let guard = if rec.guards.is_empty() {
             String::new()
         } else {
-            format!(" guard=0x{:02x}", rec.guards.flags)
+            format!(" guard={}", rec.guards)
         };
         println!(
             "iteration {}: {phase} effector={eff} {err}{depth} move={}{guard}",
