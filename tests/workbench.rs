@@ -3,7 +3,8 @@
 //! rig's own transcript. Every command the binary sends before it exits is answered and
 //! waited for (the handshake's ER and WH, the controller's batches up to the last reply), so
 //! when it has exited the rig has received everything it sent.
-//! Never sleeps: the child is run to completion with its stdin given up front.
+//! Never sleeps to synchronise: the child is run to completion with its stdin given up front
+//! (one test pauses at the prompt as an operator would: the pause is its stimulus).
 #![forbid(unsafe_code)]
 
 use std::io::Write;
@@ -151,4 +152,84 @@ fn step_sends_one_motion_batch_per_enter_and_nothing_after_q() {
             "{stdout}"
         );
     }
+}
+
+/// `--step` says each decision once: the `decision:` line before the prompt, never again as
+/// an iteration line after the move was sent.
+#[test]
+fn step_prints_each_decision_once() {
+    let rig = start_rig();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(dir.path(), &rig, "");
+    let out = servo(
+        &["--config", cfg.to_str().expect("utf-8"), "--step"],
+        "\n\nq\n",
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    for n in 1..=3 {
+        let said = stdout
+            .lines()
+            .filter(|l| l.contains(&format!("iteration {n}: ")))
+            .count();
+        assert_eq!(said, 1, "iteration {n} said {said} times: {stdout}");
+    }
+    assert!(
+        !stdout.lines().any(|l| l.starts_with("iteration ")),
+        "{stdout}"
+    );
+}
+
+/// The operator's pause before Enter is not the loop's latency: a 1.5 s pause at the prompt
+/// and the `loop:` line's largest capture-to-write latency stays below it. (The sleep is the
+/// stimulus, an operator thinking, not a synchronisation: the prompt line is the sync point.)
+#[test]
+fn the_operators_pause_in_step_is_not_counted_as_latency() {
+    use std::io::{BufRead, BufReader};
+    let rig = start_rig();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = config(dir.path(), &rig, "");
+    let mut child = Command::new(SERVO)
+        .args(["--config", cfg.to_str().expect("utf-8"), "--step"])
+        .env_remove("NOTIFY_SOCKET")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn servo");
+    let mut input = child.stdin.take().expect("piped stdin");
+    let mut lines = BufReader::new(child.stdout.take().expect("piped stdout")).lines();
+    let mut prompts = 0;
+    let mut stdout = String::new();
+    for line in lines.by_ref() {
+        let line = line.expect("stdout line");
+        stdout.push_str(&line);
+        stdout.push('\n');
+        if line.starts_with("step: \"MJ ") {
+            prompts += 1;
+            if prompts == 1 {
+                std::thread::sleep(std::time::Duration::from_millis(1500));
+                input.write_all(b"\n").expect("Enter");
+            } else {
+                input.write_all(b"q\n").expect("q");
+                break;
+            }
+        }
+    }
+    drop(input);
+    stdout.extend(lines.map_while(Result::ok).map(|l| l + "\n"));
+    let out = child.wait_with_output().expect("servo runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{stderr}");
+    let loop_line = stderr
+        .lines()
+        .find(|l| l.starts_with("loop: "))
+        .unwrap_or_else(|| panic!("no loop: line: {stderr}"));
+    let max_us: f64 = loop_line
+        .split_whitespace()
+        .find_map(|f| f.strip_prefix("latency_max_us="))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no latency_max_us: {loop_line}"));
+    assert!(max_us < 1_500_000.0, "the pause was counted: {loop_line}");
+    assert!(loop_line.contains(" frames_dropped=0"), "{loop_line}");
 }

@@ -96,7 +96,12 @@ impl Edges for FirmwareEdges {
     }
 
     fn release(&mut self, batch: &[u8], telemetry: &Telemetry) -> Release {
+        let asked = (self.gate == Gate::Step).then(Instant::now);
         let r = self.gate.release(batch, telemetry);
+        if let (Release::SendAfterPause, Some(asked)) = (r, asked) {
+            // The operator's pause before the write is not the loop's latency.
+            self.latency.host_paused(asked);
+        }
         self.last_release = Some(r);
         r
     }

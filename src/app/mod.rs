@@ -176,7 +176,12 @@ pub fn run(cli: Cli) -> ExitCode {
         // The tests' sync point: a client may connect from here on.
         eprintln!("console: feed on {}", f.path().display());
     }
-    let sinks = parts.sinks.take();
+    let mut sinks = parts.sinks.take();
+    if cli.step {
+        if let Some(s) = sinks.as_mut() {
+            s.iterations_said_by_prompt();
+        }
+    }
     let startup::Parts {
         _rig,
         seams,

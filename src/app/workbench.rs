@@ -2,7 +2,8 @@
 //!
 //! Owns: the [`Gate`] the firmware's edges consult before every write
 //! ([`servo::runner::Edges::release`]), what it prints (the batch's exact bytes, escaped, and
-//! the decision behind it), and the operator's line on stdin in `--step`.
+//! the decision behind it: in `--step` the move's one line, `decision: iteration …`, which
+//! the logger does not repeat), and the operator's line on stdin in `--step`.
 //! Never: writes to the arm itself, changes a batch, or lets a motion through in a dry run.
 //!
 //! A dry run's controller has no `SP` in its start batch (start-up prints it as "would
@@ -51,6 +52,8 @@ impl Gate {
                 Release::Stop
             }
             Gate::Step => {
+                // The move's one line, said before the operator confirms it: the logger
+                // leaves its iteration line out in `--step`.
                 println!("decision: {}", IterationLine(t));
                 ask(batch)
             }

@@ -317,6 +317,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
         };
         if release == Release::SendAfterPause {
             self.controller.host_paused();
+            self.seams.host_paused();
         }
         if release == Release::Stop {
             // Held back by the host: nothing is written, and nothing will be (the controller

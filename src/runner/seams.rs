@@ -13,7 +13,8 @@
 //! first [`CameraLimits::startup_grace_frames`] frames of the seams each get the longer
 //! first-frame timeout (a camera warming up, settling its exposure and bandwidth after
 //! STREAMON), and the runner has the controller's frame watchdog excuse the gaps between
-//! them. The counts are [`CameraCounts`].
+//! them. The counts are [`CameraCounts`]; the gap a host's pause makes (`--step`:
+//! [`Seams::host_paused`]) is not among them.
 //! Also the frame-paced request of a host that moves the arm outside the controller
 //! ([`Seams::request`], used by `collect`): one guarded line + `ER`, frames pulled until the
 //! reply under the [`Exchange`] rules (deadline, settle frames, the move's shortest time), as
@@ -36,6 +37,10 @@ use crate::control::{Batch, Exchange, FaultReason, Phase, StopRule};
 
 use super::ending::Failure;
 use super::intake::{ReplyIntake, ReplyTrouble};
+
+/// Good frames after a host's pause within which its sequence gap is expected (more than
+/// the 32 buffers V4L2 queues at most, `VIDEO_MAX_FRAME`).
+pub const PAUSE_FRAMES: u8 = 33;
 
 /// Bytes of serial input read per call at most (replies are a few bytes).
 pub const RX_CHUNK: usize = 256;
@@ -165,6 +170,9 @@ pub struct Seams<F: FrameSource, L: ByteLink> {
     last_seq: Option<u32>,
     /// Bad frames pulled since the last good one (each had a sequence number of its own).
     bad_since_good: u32,
+    /// Good frames still to come after the host's pause ([`Seams::host_paused`]) within
+    /// which the first sequence gap is the pause's, not the camera's.
+    pause_frames_left: u8,
     limits: CameraLimits,
     window: PullWindow,
     counts: CameraCounts,
@@ -183,6 +191,7 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
             last_t_us: None,
             last_seq: None,
             bad_since_good: 0,
+            pause_frames_left: 0,
             limits: CameraLimits::STRICT,
             window: PullWindow::default(),
             counts: CameraCounts::default(),
@@ -199,6 +208,15 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
     /// The limits in force.
     pub fn camera_limits(&self) -> CameraLimits {
         self.limits
+    }
+
+    /// The host held the loop (an operator's confirmation in `--step`): a live camera went
+    /// on capturing, its driver queued what its buffers held and had nowhere to put the
+    /// rest. The first sequence gap within the next [`PAUSE_FRAMES`] good frames (the queued
+    /// ones come first; V4L2 queues at most 32 buffers) is the pause's and is not counted as
+    /// dropped frames.
+    pub fn host_paused(&mut self) {
+        self.pause_frames_left = PAUSE_FRAMES;
     }
 
     /// Bad frames, sequence gaps and dropped frames so far.
@@ -273,10 +291,17 @@ impl<F: FrameSource, L: ByteLink> Seams<F, L> {
                     // restarted stream) is not a gap.
                     let missing = step.saturating_sub(1 + self.bad_since_good);
                     if step < 1 << 31 && missing > 0 {
-                        self.counts.gaps += 1;
-                        self.counts.dropped += u64::from(missing);
+                        if self.pause_frames_left > 0 {
+                            // The frames a driver had no free buffer for while the host held
+                            // the loop (the operator's pause): not the camera's drop.
+                            self.pause_frames_left = 0;
+                        } else {
+                            self.counts.gaps += 1;
+                            self.counts.dropped += u64::from(missing);
+                        }
                     }
                 }
+                self.pause_frames_left = self.pause_frames_left.saturating_sub(1);
                 self.last_seq = Some(frame.seq);
                 self.bad_since_good = 0;
                 Ok(Some(frame))

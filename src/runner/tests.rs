@@ -418,7 +418,7 @@ fn a_request_answered_with_an_error_or_not_at_all_is_a_fault_naming_it() {
 }
 
 /// Edges that confirm every batch after an operator's pause ([`Release::SendAfterPause`]).
-struct Paused;
+pub(super) struct Paused;
 
 impl Edges for Paused {
     fn release(&mut self, _batch: &[u8], _telemetry: &Telemetry) -> Release {

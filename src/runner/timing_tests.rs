@@ -1,6 +1,6 @@
 //! The runner's handshake and camera timing against scripted seams (issue 24): one reply per
 //! `ER` however the bytes are split, a reply waiting before a request, and the camera's
-//! start-up grace.
+//! start-up grace, and the gap an operator's pause leaves in the frame numbers.
 
 extern crate std;
 
@@ -209,5 +209,59 @@ fn after_the_start_up_grace_a_slow_frame_is_a_fault() {
     assert_eq!(r.ending(), Some(Ending::Fault(FaultReason::FrameTimeout)));
     assert_eq!(r.result().frames, 6);
     assert_eq!(r.seams().camera().last_timeout_us(), Some(1_000_000));
+    used_up(r);
+}
+
+/// While the operator decides (`--step`), a live camera goes on: its driver queues what its
+/// buffers hold and skips the rest, so a few frames after the pause `seq` jumps. That gap is
+/// the pause's, not dropped frames; the same gap without a pause is counted.
+#[test]
+fn the_gap_after_an_operators_pause_is_not_counted_as_dropped_frames() {
+    // Frames 1..=4, then the move is confirmed; frames 5 and 6 were queued during the pause,
+    // the next ones come 40 numbers later (timestamps as captured, one period apart here so
+    // that only the numbering differs).
+    let camera = || -> Vec<CameraStep> {
+        frames(8, &scene(30.0))
+            .into_iter()
+            .map(|mut s| {
+                if let CameraStep::Frame { seq, .. } = &mut s {
+                    if *seq >= 7 {
+                        *seq += 40;
+                    }
+                }
+                s
+            })
+            .collect()
+    };
+    let link = || {
+        std::vec![
+            nothing(),
+            LinkStep::write("SP 4\rER\r"),
+            LinkStep::read("0\r"),
+            nothing(),
+            nothing(), // frame 4: the first move
+            LinkStep::write("MJ 0,1,0,0,0\rER\r"),
+            nothing(),             // frame 5: awaiting
+            LinkStep::read("0\r"), // frame 6: reply
+            nothing(),             // frame 7 (after the gap): settle
+            nothing(),             // frame 8: decision → the second move
+            LinkStep::write("MJ 0,1,0,0,0\rER\r"),
+        ]
+    };
+    let mut p = perception();
+    let mut r = runner(camera(), link(), &mut p, Nudge, Some(8));
+    while let Step::Frame(_) = r.step_with(&mut Paused) {}
+    assert_eq!(r.ending(), Some(Ending::MaxFrames));
+    assert_eq!(r.camera_counts().gaps, 0);
+    assert_eq!(r.camera_counts().dropped, 0);
+    used_up(r);
+
+    // The negative control: the same frames without a pause: the camera dropped 40.
+    let mut p = perception();
+    let mut r = runner(camera(), link(), &mut p, Nudge, Some(8));
+    while let Step::Frame(_) = r.step() {}
+    assert_eq!(r.ending(), Some(Ending::MaxFrames));
+    assert_eq!(r.camera_counts().gaps, 1);
+    assert_eq!(r.camera_counts().dropped, 40);
     used_up(r);
 }
