@@ -107,11 +107,12 @@ fn unknown_key_in_a_section_is_named_with_its_line() {
             path_str(&path),
             &format!("line {line}"),
             "tolerence_px",
-            "unknown field",
+            "unknown key",
         ],
     );
-    // serde lists what is allowed, which includes the key that was meant.
-    assert!(msg.contains("tolerance_px"), "{msg}");
+    // The nearest name, not the list of all 44 of [control].
+    assert!(msg.contains("did you mean `tolerance_px`?"), "{msg}");
+    assert!(!msg.contains("done_frames"), "{msg}");
     pty.assert_nothing_sent("unknown key in [control]");
 }
 
@@ -122,17 +123,19 @@ fn unknown_key_at_the_top_is_named() {
     let cfg = ConfigText::sim(&pty.path, &dir.path().join("cam.sock")).top("colour = \"red\"");
     let path = cfg.write(dir.path(), "top.toml");
     let out = servo(&["--config", path_str(&path)]);
-    assert_bad_input(
-        &out,
-        &[path_str(&path), "line 1", "colour", "unknown field"],
-    );
+    assert_bad_input(&out, &[path_str(&path), "line 1", "colour", "unknown key"]);
     pty.assert_nothing_sent("unknown top-level key");
 
     // An unknown section is an unknown key at the top too.
     let cfg = ConfigText::sim(&pty.path, &dir.path().join("cam.sock")).set("arm", "speed = 4");
     let path = cfg.write(dir.path(), "section.toml");
     let out = servo(&["--config", path_str(&path)]);
-    assert_bad_input(&out, &[path_str(&path), "arm", "unknown field"]);
+    let msg = assert_bad_input(&out, &[path_str(&path), "arm", "unknown key"]);
+    // Nothing near `arm`: the message says where every key is listed.
+    assert!(
+        msg.contains("`servo --print-config` lists every key"),
+        "{msg}"
+    );
     pty.assert_nothing_sent("unknown section");
 }
 

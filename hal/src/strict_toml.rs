@@ -9,7 +9,10 @@
 //! [1,1,1,1,1,99]` ran with 1° steps). Here a long one is refused with the same words ("invalid
 //! length 6, expected an array of length 5"); the error is toml's own, so it carries the
 //! array's line and key like every other error of the file.
-//! Never: changes anything else of toml's reading (unknown keys, types, spans, messages).
+//! Also [`suggest`]: serde's "unknown field `gian`, expected one of `gain`, … (44 names)"
+//! becomes "unknown key `gian`: did you mean `gain`?" (the nearest name by edit distance), or
+//! names the file's reference (`servo --print-config`) when no name is near.
+//! Never: changes anything else of toml's reading (types, spans, messages).
 //!
 //! How: a transparent wrapper around the deserializer, its visitors and their accesses
 //! (serde's usual adapter pattern); the only thing it does besides forwarding is, where a
@@ -19,7 +22,32 @@ use serde::de::{
     self, DeserializeOwned, DeserializeSeed, Deserializer, EnumAccess, IgnoredAny, MapAccess,
     SeqAccess, VariantAccess, Visitor,
 };
+use std::string::{String, ToString};
 use std::{fmt, format};
+
+/// serde's message for an unknown key, with the list of every allowed name replaced by the
+/// nearest one (`did you mean gain?`) or, with none near (more than a third of the letters
+/// differ), by `reference` (where every key is listed). Other messages are returned as they
+/// are.
+pub fn suggest(message: &str, reference: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return message.to_string();
+    };
+    let Some((key, names)) = rest.split_once('`') else {
+        return message.to_string();
+    };
+    let nearest = names
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|name| (strsim::damerau_levenshtein(key, name), name))
+        .min_by_key(|&(d, _)| d)
+        .filter(|&(d, name)| 3 * d <= key.chars().count().max(name.chars().count()));
+    match nearest {
+        Some((_, name)) => format!("unknown key `{key}`: did you mean `{name}`?"),
+        None => format!("unknown key `{key}` ({reference} lists every key)"),
+    }
+}
 
 /// Parses `text` into `T` as `toml::from_str` does, and refuses an array longer than the
 /// fixed-length array it is read into.
@@ -292,7 +320,7 @@ impl<'de, A: VariantAccess<'de>> VariantAccess<'de> for Variant<A> {
 
 #[cfg(test)]
 mod tests {
-    use super::from_str;
+    use super::{from_str, suggest};
     use serde::Deserialize;
     use std::{format, string::String, string::ToString, vec::Vec};
 
@@ -328,6 +356,26 @@ mod tests {
         let start = e.span().expect("the error has a span").start;
         let line = text[..start].matches('\n').count() + 1;
         (e.message().trim().to_string(), line)
+    }
+
+    /// A misspelt key gets the nearest name, not the list of all of them.
+    #[test]
+    fn an_unknown_key_suggests_the_nearest_name() {
+        let (m, _) = refused("[inner]\nxzy = [1, 2, 3]\n");
+        assert_eq!(
+            suggest(&m, "the reference"),
+            "unknown key `xzy`: did you mean `xyz`?"
+        );
+        let (m, _) = refused("pos = [1, 1, 1, 1, 1]\n");
+        assert_eq!(suggest(&m, "R"), "unknown key `pos`: did you mean `pose`?");
+        let (m, _) = refused("pose = [1, 1, 1, 1, 1]\ncompletely_else = 1\n");
+        assert_eq!(
+            suggest(&m, "`servo --print-config`"),
+            "unknown key `completely_else` (`servo --print-config` lists every key)"
+        );
+        // Any other message is kept as toml wrote it.
+        let (m, _) = refused("pose = [1, 1, 1, 1]\n");
+        assert_eq!(suggest(&m, "R"), m);
     }
 
     #[test]

@@ -343,7 +343,10 @@ pub fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
 
 /// One line from a TOML error: file, line, the key on that line, and serde's message.
 fn toml_error(text: &str, origin: &str, e: &toml::de::Error) -> ConfigError {
-    let message = e.message().trim().replace('\n', " ");
+    let message = servo_hal::strict_toml::suggest(
+        &e.message().trim().replace('\n', " "),
+        "`servo --print-config`",
+    );
     match e.span() {
         Some(span) => {
             let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;

@@ -312,7 +312,13 @@ impl RigConfig {
     pub fn from_toml_str(text: &str) -> Result<RigConfig, ConfigError> {
         let cfg: RigConfig =
             crate::strict_toml::from_str(text).map_err(|e| ConfigError::Parse {
-                message: e.to_string(),
+                message: e.to_string().replace(
+                    e.message().trim_end(),
+                    &crate::strict_toml::suggest(
+                        e.message().trim_end(),
+                        "`servo --print-config`, under [sim.rig],",
+                    ),
+                ),
             })?;
         cfg.validate()?;
         Ok(cfg)
