@@ -221,3 +221,33 @@ fn print_config_shows_f32_settings_as_written() {
         assert!(widened.is_empty(), "printed widened: {widened:?}");
     }
 }
+
+/// `--print-config` is the complete reference: each key's meaning above it, and the keys
+/// without a default (here the serial port, the joint limits, the start pose's `WH`)
+/// commented out with an example, so that nothing needs looking up elsewhere.
+#[test]
+fn print_config_lists_keys_without_a_default_commented_out_with_their_meaning() {
+    let text = print_config(&[]);
+    for key in [
+        "path = ",
+        "joint_limits_deg = ",
+        "expected_wh = ",
+        "fault_latch = ",
+    ] {
+        let at = text
+            .find(&format!("\n# {key}"))
+            .unwrap_or_else(|| panic!("{key} is not commented out in:\n{text}"));
+        let before = text[..at].lines().last().unwrap_or("");
+        assert!(
+            before.starts_with("# ") && servo::config::reference::key_of(&before[2..]).is_none(),
+            "{key} has no meaning above it: {before:?}"
+        );
+    }
+    // Every printed key has its meaning on the line above.
+    let lines: Vec<&str> = text.lines().collect();
+    for w in lines.windows(2) {
+        if w[1].contains(" = ") && !w[1].starts_with('#') && !w[1].starts_with(' ') {
+            assert!(w[0].starts_with("# "), "no meaning above {:?}", w[1]);
+        }
+    }
+}

@@ -43,7 +43,7 @@ pub fn run(cli: Cli) -> ExitCode {
     if cli.print_config {
         return match cfg.to_toml() {
             Ok(t) => {
-                print!("{t}");
+                print!("{}", config::reference::annotate(&t));
                 ExitCode::SUCCESS
             }
             Err(e) => {
