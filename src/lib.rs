@@ -21,6 +21,9 @@ pub mod config;
 // Reading the files a user names: regular files only, size-capped (std).
 #[cfg(feature = "std")]
 pub mod files;
+// A bad command line: one line and exit 2, in both binaries (std).
+#[cfg(feature = "std")]
+pub mod usage;
 // The fault latch file (std): `servo` and `servo-tools arm jog` set it.
 pub mod control;
 #[cfg(feature = "std")]

@@ -65,7 +65,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return servo::usage::usage_error(e, "servo-tools"),
+    };
     match cli.command {
         Command::Rig(a) => rig::run(a),
         Command::Collect(a) => collect::run(a),

@@ -21,8 +21,8 @@ use std::process::ExitCode;
 /// Arguments of `servo-tools rig`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Rig configuration (TOML; see servo_hal::sim::config). Without it: the thesis scenario.
-    /// `clock` defaults to "realtime" here.
+    /// Rig configuration (TOML: the keys of `servo --print-config`'s [sim.rig]). Without it:
+    /// the thesis scenario. `clock` defaults to "realtime" here.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
 }

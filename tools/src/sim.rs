@@ -77,7 +77,7 @@ pub fn run(args: Args) -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err((code, m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools sim: {m}");
             ExitCode::from(code)
         }
     }

@@ -67,11 +67,11 @@ pub fn run(args: Args) -> ExitCode {
     match collect(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(CollectError::Config(m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools collect: {m}");
             ExitCode::from(2)
         }
         Err(CollectError::Run(m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools collect: {m}");
             ExitCode::from(1)
         }
     }

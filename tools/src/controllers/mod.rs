@@ -29,8 +29,8 @@ pub const ALL: [ControllerName; 5] = [
 /// The controllers by name (`--controller NAME`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum ControllerName {
-    /// The compiled-in default model (`servo_models::DEFAULT`): the thesis's 4-3-1 nets per
-    /// joint and zone, run by the core's own `LearnedApproach`.
+    /// The model compiled into the firmware: the thesis's 4-3-1 nets per joint and zone, run
+    /// by the firmware's own approach code.
     LearnedThesis,
     /// Nets trained at start-up on more babbling data with more hidden units (host-side).
     Learned,

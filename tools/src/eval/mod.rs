@@ -49,7 +49,7 @@ pub struct Args {
     pub markdown: Option<PathBuf>,
     /// The rig camera's habits: `ideal`, or `webcam` (exposure ±30 % and white balance
     /// 3000–6500 K drifting over 20 s, lens distortion k1 = −0.25, 5 % of the frames
-    /// dropped). Not `--camera`: DESIGN.md §6 keeps that name for a camera file.
+    /// dropped). (`--camera` is a camera file.)
     #[arg(long, value_enum, default_value_t = CameraCondition::Ideal)]
     pub camera_habits: CameraCondition,
     /// Worker threads (default: the machine's cores).
@@ -131,7 +131,7 @@ pub fn run(args: Args) -> ExitCode {
     match evaluate(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err((code, m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools eval: {m}");
             ExitCode::from(code)
         }
     }

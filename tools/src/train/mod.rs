@@ -97,11 +97,11 @@ pub fn run(args: Args) -> ExitCode {
     match train_and_export(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::BadInput(m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools train: {m}");
             ExitCode::from(2)
         }
         Err(Failure::Failed(m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools train: {m}");
             ExitCode::from(1)
         }
     }
