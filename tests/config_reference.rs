@@ -19,9 +19,12 @@ fn printed_defaults() -> String {
     String::from_utf8(out.stdout).expect("utf-8")
 }
 
+/// `(section, key)` pairs.
+type Keys = BTreeSet<(String, String)>;
+
 /// `(section, key)` of every uncommented `key = value` line, and of every commented-out
 /// `# key = value` line, of a printed config.
-fn keys(text: &str) -> (BTreeSet<(String, String)>, BTreeSet<(String, String)>) {
+fn keys(text: &str) -> (Keys, Keys) {
     let (mut real, mut commented) = (BTreeSet::new(), BTreeSet::new());
     let mut section = String::new();
     for line in text.lines() {
