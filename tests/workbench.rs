@@ -35,15 +35,20 @@ fn config(dir: &Path, rig: &Rig, extra: &str) -> std::path::PathBuf {
     p
 }
 
-fn servo(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(SERVO)
+/// servo with every standard stream piped.
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(SERVO)
         .args(args)
         .env_remove("NOTIFY_SOCKET")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("spawn servo");
+        .expect("spawn servo")
+}
+
+fn servo(args: &[&str], stdin: &str) -> Output {
+    let mut child = spawn(args);
     let mut input = child.stdin.take().expect("piped stdin");
     // A run that ends before reading it all closes the pipe: fine.
     let _ = input.write_all(stdin.as_bytes());
@@ -189,14 +194,7 @@ fn the_operators_pause_in_step_is_not_counted_as_latency() {
     let rig = start_rig();
     let dir = tempfile::tempdir().expect("temp dir");
     let cfg = config(dir.path(), &rig, "");
-    let mut child = Command::new(SERVO)
-        .args(["--config", cfg.to_str().expect("utf-8"), "--step"])
-        .env_remove("NOTIFY_SOCKET")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn servo");
+    let mut child = spawn(&["--config", cfg.to_str().expect("utf-8"), "--step"]);
     let mut input = child.stdin.take().expect("piped stdin");
     let mut lines = BufReader::new(child.stdout.take().expect("piped stdout")).lines();
     let mut prompts = 0;

@@ -28,7 +28,6 @@ mod control;
 mod markers;
 // [record] (issue 15)
 mod record;
-// The meaning of every key: `servo --print-config`'s comments (issue 25).
 pub mod reference;
 pub use camera_controls::CameraControlsConfig;
 pub use console::ConsoleConfig;
@@ -634,9 +633,8 @@ impl Config {
         }
     }
 
-    /// The effective config as TOML (a recording's header; `--print-config` adds the
-    /// reference's comments: [`reference::annotate`]): the defaults that depend on the camera
-    /// backend written out as they apply.
+    /// The effective config as TOML (`--print-config` adds [`reference::annotate`]'s
+    /// comments): the defaults that depend on the camera backend written out as they apply.
     pub fn to_toml(&self) -> Result<String, ConfigError> {
         let mut effective = self.clone();
         effective.control.motion_base_us = Some(self.motion_base_us());
