@@ -43,7 +43,7 @@ pub fn run(cli: Cli) -> ExitCode {
     if cli.print_config {
         return match cfg.to_toml() {
             Ok(t) => {
-                print!("{t}");
+                print!("{}", config::reference::annotate(&t));
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -178,7 +178,12 @@ pub fn run(cli: Cli) -> ExitCode {
         // The tests' sync point: a client may connect from here on.
         eprintln!("console: feed on {}", f.path().display());
     }
-    let sinks = parts.sinks.take();
+    let mut sinks = parts.sinks.take();
+    if cli.step {
+        if let Some(s) = sinks.as_mut() {
+            s.iterations_said_by_prompt();
+        }
+    }
     let startup::Parts {
         _rig,
         seams,

@@ -34,6 +34,7 @@ mod markers;
 mod measured;
 // [record] (issue 15)
 mod record;
+pub mod reference;
 pub use camera_controls::CameraControlsConfig;
 pub use console::ConsoleConfig;
 pub use control::{ControlConfig, PlaneNetConfig, RunModeConfig};
@@ -378,7 +379,10 @@ fn refuse_unmeasured(cfg: Config, u: &Unmeasured, origin: &str) -> Result<Config
 
 /// One line from a TOML error: file, line, the key on that line, and serde's message.
 fn toml_error(text: &str, origin: &str, e: &toml::de::Error) -> ConfigError {
-    let message = e.message().trim().replace('\n', " ");
+    let message = servo_hal::strict_toml::suggest(
+        &e.message().trim().replace('\n', " "),
+        "`servo --print-config`",
+    );
     match e.span() {
         Some(span) => {
             let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
@@ -663,8 +667,8 @@ impl Config {
         }
     }
 
-    /// The effective config as TOML (`--print-config`): the defaults that depend on the
-    /// camera backend written out as they apply.
+    /// The effective config as TOML (`--print-config` adds [`reference::annotate`]'s
+    /// comments): the defaults that depend on the camera backend written out as they apply.
     pub fn to_toml(&self) -> Result<String, ConfigError> {
         let mut effective = self.clone();
         effective.control.motion_base_us = Some(self.motion_base_us());

@@ -77,7 +77,7 @@ pub fn run(args: Args) -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err((code, m)) => {
-            eprintln!("error: {m}");
+            eprintln!("servo-tools sim: {m}");
             ExitCode::from(code)
         }
     }
@@ -162,7 +162,7 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         let guard = if rec.guards.is_empty() {
             String::new()
         } else {
-            format!(" guard=0x{:02x}", rec.guards.flags)
+            format!(" guard={}", rec.guards)
         };
         println!(
             "iteration {}: {phase} effector={eff} {err}{depth} move={}{guard}",
