@@ -160,11 +160,12 @@ impl GuardReport {
 
     /// Each guard's name as the iteration line and the output reference print it, with its
     /// bit.
-    pub const NAMES: [(u8, &'static str); 4] = [
+    pub const NAMES: [(u8, &'static str); 5] = [
         (GuardReport::STEP_BOUND, "step_bound"),
         (GuardReport::JOINT_LIMIT, "joint_limit"),
         (GuardReport::NON_FINITE, "non_finite"),
         (GuardReport::REPARSE, "reparse"),
+        (GuardReport::FLOOR, "floor"),
     ];
 }
 
@@ -369,13 +370,7 @@ impl Telemetry {
         opt_arr(w, "sent_deg", self.sent_deg.as_ref().map(|a| &a[..]))?;
         w.write_str(",\"guards\":[")?;
         let mut first = true;
-        for (bit, name) in [
-            (GuardReport::STEP_BOUND, "step_bound"),
-            (GuardReport::JOINT_LIMIT, "joint_limit"),
-            (GuardReport::NON_FINITE, "non_finite"),
-            (GuardReport::REPARSE, "reparse"),
-            (GuardReport::FLOOR, "floor"),
-        ] {
+        for (bit, name) in GuardReport::NAMES {
             if self.guards.fired(bit) {
                 if !first {
                     w.write_char(',')?;
