@@ -10,8 +10,15 @@
 
 use proptest::prelude::*;
 use servo::control::{
-    ApproachContext, ApproachPolicy, ControlSettings, Controller, InvariantChecker, PlaneContext,
-    PlanePolicy, State,
+    ApproachContext, ApproachPolicy, ControlSettings, Controller, FaultReason, FloorSettings,
+    InvariantChecker, PlaneContext, PlanePolicy, State, FLOOR_MAX_ABS_MM,
+};
+
+/// The floor out of the arm's reach: for the runs that look at the joint limits (the floor
+/// guard would stop them first; `long_runs_into_the_floor_stay_above` looks at it).
+const NO_FLOOR: FloorSettings = FloorSettings {
+    floor_mm: -FLOOR_MAX_ABS_MM,
+    ..FloorSettings::PROGRAM
 };
 use servo::perception::{Blob, Features};
 use servo_hal::reply::ErReply;
@@ -188,6 +195,7 @@ fn regular_frames(n: usize) -> Vec<FrameScript> {
 struct Outcome {
     motions: u32,
     faulted: bool,
+    fault: Option<FaultReason>,
 }
 
 /// Run the controller through the script, checking every released byte.
@@ -202,6 +210,7 @@ fn run(
     let mut seq = 0u32;
     let mut t_us = 1_000u64;
     let mut faulted = false;
+    let mut fault = None;
     for (k, fs) in frames.iter().enumerate() {
         seq = seq.wrapping_add(fs.seq_step);
         t_us = t_us.saturating_add(fs.dt_us);
@@ -247,6 +256,7 @@ fn run(
             prop_assert!(tel.fault.is_some());
             checker.fault();
             faulted = true;
+            fault = fault.or(tel.fault);
         }
         // At most one request outstanding, as seen by both sides.
         if !faulted {
@@ -272,6 +282,7 @@ fn run(
     Ok(Outcome {
         motions: checker.motions(),
         faulted,
+        fault,
     })
 }
 
@@ -320,7 +331,7 @@ proptest! {
         // The scripted world's effector jitters on every frame (it never looks still): for
         // runs that must not fault, ER alone ends a move (the stop check has its own tests in
         // control::exchange and the HIL suite).
-        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, stop_still_frames: 0, ..s };
+        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, stop_still_frames: 0, floor: NO_FLOOR, ..s };
         let out = run(
             &s,
             ScriptedApproach { outputs: outputs.clone(), range: [(-40.0, 40.0), (-30.0, 30.0)], i: 0 },
@@ -339,6 +350,34 @@ proptest! {
             prop_assert!(!out.faulted);
         }
     }
+
+    /// The same long runs with the rig's table as the floor (invariant 11): the checker finds
+    /// no move whose end puts the gripper below it, and a run that is not poisoned ends only
+    /// where the floor guard has nothing left to send (`floor_blocked`), if at all.
+    #[test]
+    fn long_runs_into_the_floor_stay_above(
+        s in settings(),
+        bias in [-30.0f32..30.0, -30.0f32..30.0, -30.0f32..30.0],
+        outputs in prop::collection::vec([mostly_finite(), mostly_finite(), mostly_finite()], 1..8),
+        targets in prop::collection::vec(-400.0f32..400.0, 1..4),
+        n in 200usize..600,
+    ) {
+        let outputs: Vec<[f32; 3]> = outputs
+            .iter()
+            .map(|o| [o[0] + bias[0], o[1] + bias[1], o[2] + bias[2]])
+            .collect();
+        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, stop_still_frames: 0, ..s };
+        let out = run(
+            &s,
+            ScriptedApproach { outputs: outputs.clone(), range: [(-40.0, 40.0), (-30.0, 30.0)], i: 0 },
+            ScriptedPlane { targets, i: 0 },
+            &regular_frames(n),
+        )?;
+        let poisoned = outputs.iter().flatten().any(|v| !v.is_finite());
+        if !poisoned && out.faulted {
+            prop_assert_eq!(out.fault, Some(FaultReason::FloorBlocked));
+        }
+    }
 }
 
 /// Sanity of the harness itself: a well-behaved run really moves, reaches the joint limit and
@@ -355,6 +394,7 @@ fn harness_drives_real_motion_into_a_limit() {
         // At the limit nothing is left to send; that many such decisions in a row would end
         // the run (iteration_limit) before the 300 frames: not what this test looks at.
         max_iterations: u32::MAX,
+        floor: NO_FLOOR,
         ..ControlSettings::default()
     };
     let out = run(

@@ -3,8 +3,9 @@
 //! margin.
 //!
 //! Owns: the check of one joint move against the floor with the arm's published kinematics
-//! and the gripper's box (`servo_hal::arm_geometry`), and the shrinking of a move that does
-//! not clear it to the largest share of itself that does.
+//! and the gripper's box (`servo_hal::arm_geometry`); the shrinking of a move that does not
+//! clear it to the largest share of itself that does, and its sliding along the floor (the
+//! part that lowers the gripper taken out, in joint space) when at the floor no share does.
 //! Never: is used by the control law to choose a move (the controller stays uncalibrated: this
 //! only refuses), holds state beyond its settings, allocates, or panics (a non-finite height
 //! never clears).
@@ -60,10 +61,16 @@ impl FloorGuard {
         })
     }
 
-    /// The largest share `k/8` (k = 7 … 1) of `inc_cd`, each joint rounded towards zero to a
-    /// multiple of `res_cd`, that clears the floor; `None` when none does (nothing may move).
-    pub fn fit(&self, from_cd: &[i32; 5], inc_cd: &[i32; 5], res_cd: i32) -> Option<[i32; 5]> {
-        (1..SHRINK_STEPS).rev().find_map(|k| {
+    /// The largest share `k/8` (k from `ks`, largest first) of `inc_cd`, each joint rounded
+    /// towards zero to a multiple of `res_cd`, that clears the floor.
+    pub fn shrink(
+        &self,
+        from_cd: &[i32; 5],
+        inc_cd: &[i32; 5],
+        res_cd: i32,
+        ks: core::ops::RangeInclusive<i32>,
+    ) -> Option<[i32; 5]> {
+        ks.rev().find_map(|k| {
             let part = inc_cd.map(|c| {
                 let scaled = c * k / SHRINK_STEPS; // |c| ≤ 99,999: no overflow
                 scaled - scaled % res_cd
@@ -71,7 +78,47 @@ impl FloorGuard {
             (part.iter().any(|&c| c != 0) && self.clears(from_cd, &part)).then_some(part)
         })
     }
+
+    /// The largest share `k/8` (k = 7 … 1) of `inc_cd` that clears the floor (see
+    /// [`FloorGuard::shrink`]); `None` when none does.
+    pub fn fit(&self, from_cd: &[i32; 5], inc_cd: &[i32; 5], res_cd: i32) -> Option<[i32; 5]> {
+        self.shrink(from_cd, inc_cd, res_cd, 1..=SHRINK_STEPS - 1)
+    }
+
+    /// The move slid along the floor: `inc_cd` without its part that lowers the gripper (along
+    /// the gradient of its lowest point in joint space), plus a rise of [`SLIDE_RISE_MM`], on
+    /// the resolution. `None` when the move does not lower the gripper (sliding cannot help)
+    /// or the gradient vanishes. Not checked against anything: the guards bound it and check
+    /// it (the step bound, the windows, the floor) before they release it.
+    pub fn slide(&self, from_cd: &[i32; 5], inc_cd: &[i32; 5], res_cd: i32) -> Option<[i32; 5]> {
+        // Central differences over ±0.1° per joint (the height is smooth there but where the
+        // lowest corner changes: then one side's corner, which is as safe).
+        let h = 10i32;
+        let mut g = [0.0f64; 5];
+        for (j, gj) in g.iter_mut().enumerate() {
+            let (mut up, mut down) = (*from_cd, *from_cd);
+            up[j] += h;
+            down[j] -= h;
+            *gj = (self.lowest_mm(&up) - self.lowest_mm(&down)) / f64::from(2 * h);
+        }
+        let g2: f64 = g.iter().map(|v| v * v).sum();
+        let d: f64 = g.iter().zip(inc_cd).map(|(a, &b)| a * f64::from(b)).sum();
+        if !(g2 > 1e-12 && d < 0.0) {
+            return None;
+        }
+        let k = (d - SLIDE_RISE_MM) / g2;
+        let mut out = [0i32; 5];
+        for j in 0..5 {
+            let v = f64::from(inc_cd[j]) - k * g[j];
+            let r = f64::from(res_cd);
+            out[j] = (libm::round(v / r) * r) as i32; // |v| stays far below i32's range
+        }
+        out.iter().any(|&c| c != 0).then_some(out)
+    }
 }
+
+/// What a slid move raises the gripper's lowest point by, to first order (mm).
+pub const SLIDE_RISE_MM: f64 = 0.5;
 
 #[cfg(test)]
 mod tests {

@@ -164,7 +164,15 @@ impl Guards {
         }
         if !self.floor.clears(&self.theta_cd, &inc_cd) {
             report.flags |= GuardReport::FLOOR;
-            match self.floor.fit(&self.theta_cd, &inc_cd, self.res_cd) {
+            // Half of the move or more as it was asked; else the move slid along the floor
+            // (the gripper kept at its height: the way round to a goal beyond a dip); else the
+            // largest small share; else nothing.
+            let fitted = self
+                .floor
+                .shrink(&self.theta_cd, &inc_cd, self.res_cd, 4..=7)
+                .or_else(|| self.slid(&inc_cd))
+                .or_else(|| self.floor.shrink(&self.theta_cd, &inc_cd, self.res_cd, 1..=3));
+            match fitted {
                 Some(part) => inc_cd = part,
                 None => return Ok(None),
             }
@@ -188,6 +196,27 @@ impl Guards {
             *t += c;
         }
         Ok(Some(released))
+    }
+
+    /// [`FloorGuard::slide`] of `inc_cd`, scaled down to the step bound and kept in the joint
+    /// windows, if what is left clears the floor.
+    fn slid(&self, inc_cd: &[i32; 5]) -> Option<[i32; 5]> {
+        let raw = self.floor.slide(&self.theta_cd, inc_cd, self.res_cd)?;
+        // The same direction, shortened so that no joint passes its bound.
+        let over = (0..5)
+            .map(|j| f64::from(raw[j].abs()) / f64::from(self.step_bound_cd[j].max(1)))
+            .fold(1.0f64, f64::max);
+        let mut out = [0i32; 5];
+        for j in 0..5 {
+            let v = libm::trunc(f64::from(raw[j]) / over) as i32;
+            out[j] = towards_zero(v, self.res_cd);
+            let (lo, hi) = self.window_cd[j];
+            let target = self.theta_cd[j] + out[j];
+            if target < lo || target > hi {
+                return None;
+            }
+        }
+        (out.iter().any(|&c| c != 0) && self.floor.clears(&self.theta_cd, &out)).then_some(out)
     }
 
     fn encode_and_recheck(&self, cmd: &Command, meant_cd: &[i32; 5]) -> Result<Released, Refusal> {
