@@ -204,7 +204,7 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         trajectory_plot::write_png(
             png,
             &title,
-            &data,
+            Some(&data),
             cam.width,
             cam.height,
             &r,

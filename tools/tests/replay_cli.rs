@@ -325,3 +325,66 @@ fn a_run_srec_that_is_a_fifo_exits_2_without_waiting_for_a_writer() {
         "{err}"
     );
 }
+
+#[test]
+fn the_run_srec_file_itself_replays_as_its_directory_does() {
+    let (code, out, err) = replay(&fixture("converge").join(FILE_NAME), &[]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("replay: identical bytes"), "{out}");
+}
+
+/// Pixels of a PNG within 6 of `rgb` in every channel.
+fn pixels_like(png_file: &Path, rgb: [u8; 3]) -> usize {
+    let decoder = png::Decoder::new(std::fs::File::open(png_file).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf[..info.buffer_size()]
+        .chunks_exact(3)
+        .filter(|p| p.iter().zip(rgb).all(|(a, b)| a.abs_diff(b) <= 6))
+        .count()
+}
+
+#[test]
+fn a_features_only_replay_draws_no_empty_camera_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("r.png");
+    let (code, out, err) = replay(&fixture("converge"), &["--png", png.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    // The stand-in frame was YUYV (96, 128): RGB (93, 93, 93), a 700×540 box of it.
+    let grey = pixels_like(&png, [93, 93, 93]);
+    assert!(grey < 2000, "{grey} pixels of the grey stand-in box");
+}
+
+#[test]
+fn a_what_if_says_what_it_can_and_cannot_tell_and_where_it_first_differs() {
+    let (code, out, err) = replay(&fixture("converge"), &["--controller", "ibvs"]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(
+        out.contains("what-if: it tells what this controller decides on each recorded frame")
+            && out.contains("it cannot tell where the arm would have gone"),
+        "{out}"
+    );
+    assert!(
+        out.contains("the first move that differs from the recorded run's is at step ")
+            || out.contains("every move is the recorded run's"),
+        "{out}"
+    );
+    // Its ending is not printed as a result line of its own.
+    assert!(
+        !out.lines().any(|l| l.starts_with("what-if:  result:")),
+        "{out}"
+    );
+    assert!(
+        out.contains("what-if: on the recorded frames its run ended: ")
+            && out.contains("(not a prediction of its result"),
+        "{out}"
+    );
+    // The built-in rig's recording: ibvs's Jacobian is that rig's camera's.
+    assert!(
+        out.contains("ibvs's Jacobian is the true one through the built-in rig's camera"),
+        "{out}"
+    );
+    // A lab recording's (camera.backend = "v4l"): `whatif`'s unit tests.
+}

@@ -1,4 +1,4 @@
-//! `servo-tools replay DIR`: a recording of `servo --record DIR` run again through the core.
+//! `servo-tools replay DIR|FILE`: a recording of `servo --record DIR` run again through the core.
 //!
 //! Owns: the command (identity check: every byte the core writes must equal the recorded
 //! bytes, from the recorded frames when there are any, else from the recorded features; exit
@@ -10,7 +10,7 @@
 pub mod model_file;
 pub mod whatif;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::rc::Rc;
 
@@ -22,7 +22,8 @@ use crate::controllers::ControllerName;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The recording directory (`servo --record DIR`).
+    /// The recording: the directory of `servo --record DIR`, or its `run.srec` file.
+    #[arg(value_name = "DIR|FILE")]
     pub dir: PathBuf,
     /// What-if: replay the same inputs through this model (a `default_model.rs` written by
     /// `servo-tools train`); also the way to replay a recording made with another model.
@@ -40,6 +41,16 @@ pub struct Args {
     /// The nets of `--controller learned|hybrid` (trained at start-up, as `sim`).
     #[command(flatten)]
     pub learned: crate::learned_nets::LearnedArgs,
+}
+
+/// The recording at `path`: a directory of `servo --record DIR`, or the `run.srec` in it
+/// (anything but a directory is read as the file, which refuses what is not a recording).
+pub fn read(path: &Path) -> Result<Recording, servo::record::RecordError> {
+    if path.is_dir() {
+        servo::record::read_dir(path)
+    } else {
+        servo::record::read_file(path)
+    }
 }
 
 const EXIT_DIVERGED: u8 = 1;
@@ -67,7 +78,7 @@ pub fn run(args: Args) -> ExitCode {
         eprintln!("servo-tools replay: {e}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
-    let rec = match servo::record::read_dir(&args.dir) {
+    let rec = match read(&args.dir) {
         Ok(r) => Rc::new(r),
         Err(e) => return bad(e.to_string()),
     };

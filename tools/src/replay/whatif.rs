@@ -11,10 +11,11 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::rc::Rc;
 
-use servo::config::Config;
+use servo::config::{CameraBackend, Config};
 use servo::control::{Controller, LearnedPlane, Telemetry};
 use servo::record::Recording;
 use servo::runner::RunResult;
+use servo_hal::sim::camera::Camera;
 use servo_models::ServoModel;
 
 use super::Args;
@@ -57,10 +58,19 @@ fn what_if(
         settings.speed = None;
     }
     let plane = LearnedPlane::new(model, settings.plane_net).map_err(|e| format!("model: {e}"))?;
+    let mut calibration = None;
     let (label, other) = match args.controller {
         Some(name) => {
             let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let res = crate::eval::resources(&[name], &args.learned, threads)?;
+            let (camera, said) = camera_of(cfg, name);
+            calibration = said;
+            let res = crate::eval::resources_for(
+                &[name],
+                &args.learned,
+                camera,
+                servo_models::DEFAULT,
+                threads,
+            )?;
             let approach = controllers::build(name, &res, &settings)?;
             let c = Controller::with_policies(&settings, approach, plane)
                 .map_err(|e| format!("control.{e}"))?
@@ -90,6 +100,10 @@ fn what_if(
          not as this one would have; after the first move that differs, these decisions are \
          on images of where the recorded arm went. No identity check."
     );
+    println!("what-if: {TELLS}");
+    if let Some(c) = &calibration {
+        println!("what-if: {c}");
+    }
     println!("step  seq     | recorded: state zone du,dv -> requested / sent | {label}: the same");
     let find = |r: &Replayed, step: u64| {
         r.telemetry
@@ -110,12 +124,82 @@ fn what_if(
     }
     if let Some(r) = &recorded {
         println!("recorded: {}", r.result);
+        println!("what-if: {}", agreement(r, &other));
     }
-    println!("what-if:  {}", other.result);
+    println!(
+        "what-if: on the recorded frames its run ended: {} (not a prediction of its result: \
+         see above)",
+        other.result.to_string().trim_start_matches("result: ")
+    );
     if let Some(png) = &args.png {
         draw(png, rec, cfg, &other, &format!("what-if {label}"))?;
     }
     Ok(())
+}
+
+/// What a what-if can and cannot tell (printed with every one).
+pub const TELLS: &str = "it tells what this controller decides on each recorded frame and \
+    where its first move differs from the recorded run's; it cannot tell where the arm would \
+    have gone after that move, or whether this controller would have converged";
+
+/// The camera `name`'s resources are made with, and what that means for this recording:
+/// the built-in rig's own camera (`sim.rig.camera`), else the simulator's thesis camera,
+/// which for a V4L2 camera or a standalone rig is not the recording's.
+fn camera_of(cfg: &Config, name: controllers::ControllerName) -> (Camera, Option<String>) {
+    use controllers::ControllerName as N;
+    let what = match name {
+        N::Ibvs => "ibvs's Jacobian is the true one",
+        N::Learned | N::Hybrid => "the `learned` nets are babbled",
+        N::LearnedThesis | N::Broyden => return (Camera::thesis(), None),
+    };
+    match cfg.camera.backend {
+        CameraBackend::Builtin => (
+            cfg.sim.rig.camera,
+            Some(format!(
+                "{what} through the built-in rig's camera of the recording (sim.rig.camera)"
+            )),
+        ),
+        b => (
+            Camera::thesis(),
+            Some(format!(
+                "{what} through the SIMULATOR's thesis camera and nominal kinematics, not \
+                 through this recording's camera (camera.backend = {}): its moves are those of \
+                 a controller calibrated for another camera",
+                match b {
+                    CameraBackend::V4l => format!("v4l, {}", cfg.camera.device),
+                    _ => "sim, a standalone rig's camera the recording does not describe".into(),
+                }
+            )),
+        ),
+    }
+}
+
+/// Where the two runs' moves first differ.
+fn agreement(recorded: &Replayed, other: &Replayed) -> String {
+    let sent = |r: &Replayed, step: u64| {
+        r.telemetry
+            .iter()
+            .find(|(s, _)| *s == step)
+            .and_then(|(_, t)| t.sent_deg)
+    };
+    let mut steps: Vec<u64> = recorded
+        .telemetry
+        .iter()
+        .chain(&other.telemetry)
+        .filter(|(_, t)| t.sent_deg.is_some())
+        .map(|(s, _)| *s)
+        .collect();
+    steps.sort_unstable();
+    steps.dedup();
+    match steps.iter().find(|&&s| sent(recorded, s) != sent(other, s)) {
+        Some(s) => format!(
+            "the first move that differs from the recorded run's is at step {s}: the \
+             decisions before it are exact, those after it are on frames of the recorded arm"
+        ),
+        None => "every move is the recorded run's: the what-if would have driven the arm the \
+                 same way"
+            .into(),
+    }
 }
 
 fn cell(t: &Telemetry) -> String {
@@ -137,7 +221,7 @@ fn cell(t: &Telemetry) -> String {
 }
 
 /// The replay's trajectory as `servo-tools sim --png` draws an episode; the background is the
-/// first recorded frame, or a grey image for a features-only recording.
+/// first recorded frame, or none for a features-only recording (the frame's outline only).
 pub fn draw(
     path: &Path,
     rec: &Recording,
@@ -147,12 +231,14 @@ pub fn draw(
 ) -> Result<(), String> {
     let (w, h) = (cfg.camera.width, cfg.camera.height);
     let mut frame = Vec::new();
-    match rec.steps.iter().find_map(|s| rec.frames.get(&s.index)) {
-        Some(f) if f.width == w && f.height == h => f
-            .decompress_into(&rec.file, &mut frame)
-            .map_err(|e| e.to_string())?,
-        _ => frame = [96u8, 128].repeat(usize::from(w) * usize::from(h)),
-    }
+    let background = match rec.steps.iter().find_map(|s| rec.frames.get(&s.index)) {
+        Some(f) if f.width == w && f.height == h => {
+            f.decompress_into(&rec.file, &mut frame)
+                .map_err(|e| e.to_string())?;
+            Some(frame.as_slice())
+        }
+        _ => None,
+    };
     let mut records = Vec::new();
     let mut last: Option<&Telemetry> = None;
     for (_, t) in &r.telemetry {
@@ -192,7 +278,7 @@ pub fn draw(
     crate::trajectory_plot::write_png(
         path,
         &format!("{title}: {}", rec.file.display()),
-        &frame,
+        background,
         w,
         h,
         &result,
@@ -200,4 +286,38 @@ pub fn draw(
     )?;
     println!("png: {}", path.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controllers::ControllerName as N;
+
+    #[test]
+    fn a_lab_recording_s_what_if_says_ibvs_uses_the_simulator_s_jacobian() {
+        let mut cfg = Config::default();
+        cfg.camera.backend = CameraBackend::V4l;
+        cfg.camera.device = "/dev/video0".into();
+        let (camera, said) = camera_of(&cfg, N::Ibvs);
+        assert_eq!(camera, Camera::thesis());
+        let said = said.unwrap();
+        assert!(
+            said.starts_with(
+                "ibvs's Jacobian is the true one through the SIMULATOR's thesis camera"
+            ) && said.contains("camera.backend = v4l, /dev/video0")
+                && said.contains("calibrated for another camera"),
+            "{said}"
+        );
+        assert!(camera_of(&cfg, N::Hybrid)
+            .1
+            .unwrap()
+            .contains("SIMULATOR's"));
+        assert_eq!(camera_of(&cfg, N::Broyden).1, None);
+        // The built-in rig: its own camera.
+        let mut cfg = Config::default();
+        cfg.sim.rig.camera.fx = 350.0;
+        let (camera, said) = camera_of(&cfg, N::Ibvs);
+        assert_eq!(camera.fx, 350.0);
+        assert!(said.unwrap().contains("built-in rig's camera"));
+    }
 }
