@@ -43,6 +43,8 @@ pub struct Analysis {
     pub height: u16,
     /// The tuning generation the masks were made with.
     pub generation: u64,
+    /// A recording's frame: its position on the timeline.
+    pub position: usize,
     pub markers: Vec<MarkerView>,
     pub blobs: Vec<ClassBlob>,
     pub overflow: OverflowCounts,
@@ -106,6 +108,7 @@ pub fn analyse(
         width: latest.width,
         height: latest.height,
         generation,
+        position: latest.position,
         markers,
         blobs: perception.blobs().to_vec(),
         overflow: features.overflow,
@@ -164,6 +167,7 @@ impl Analysis {
             "width": self.width,
             "height": self.height,
             "generation": self.generation,
+            "position": self.position,
             "image": picture::data_url(&self.frame_png),
             "markers": markers,
             "blobs": self.blobs.iter().map(|cb| {

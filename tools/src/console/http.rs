@@ -1,11 +1,13 @@
 //! The console's HTTP side: the routes, the checks every request passes, and the answers.
 //!
 //! Owns: the routes (`/` and the page's embedded script and style; `GET /api/state`,
-//! `/api/live`, `/api/run`; `POST /api/tuning`, `/api/propose`, `/api/save`), the order of
+//! `/api/live`, `/api/pixel`, `/api/run`; `POST /api/tuning`, `/api/propose`, `/api/save`,
+//! `/api/playback`), the order of
 //! the request checks — [`access`](super::access) (Host, Origin, the token, one of each),
 //! a POST's media type ([`media`](super::media): `application/json`, which no cross-site
 //! form can send), a body of at most [`MAX_BODY`] bytes — the status codes (400 a bad field
-//! or header, 403 a refused save or request, 404, 405, 413, 415, 503 no frame or too many
+//! or header, 403 a refused save or request, 404, 405, 409 a save the checks refuse
+//! (overlapping ranges, a lost marker without `anyway`), 413, 415, 503 no frame or too many
 //! long polls) with a JSON `{"error", "field"}`, the response headers (no caching; a content
 //! security policy that allows nothing but this server and `data:` images), and the workers:
 //! a run view's long poll that has to wait is handed to [`long_poll`](super::long_poll), so
@@ -15,7 +17,7 @@
 
 use super::long_poll::{self, LongPolls};
 use super::tuning::{self, InputError};
-use super::{access, media, page, save};
+use super::{access, checks, media, page, save};
 use super::{live::TuneError, Console};
 use serde_json::{json, Value};
 use std::io::Read;
@@ -103,6 +105,29 @@ fn after(url: &str) -> Result<Option<u64>, InputError> {
     }
 }
 
+/// The `x=X&y=Y` of `/api/pixel` (image pixels).
+fn pixel_query(url: &str) -> Result<(u16, u16), InputError> {
+    let query = url.split_once('?').map_or("", |(_, q)| q);
+    let (mut x, mut y) = (None, None);
+    for pair in query.split('&').filter(|p| !p.is_empty()) {
+        let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+        let n = || {
+            v.parse::<u16>()
+                .map_err(|_| InputError::new(k, format!("{v:?} is not a pixel coordinate")))
+        };
+        match k {
+            "x" => x = Some(n()?),
+            "y" => y = Some(n()?),
+            _ => return Err(InputError::new(k, "unknown query (expected x=X&y=Y)")),
+        }
+    }
+    match (x, y) {
+        (Some(x), Some(y)) => Ok((x, y)),
+        (None, _) => Err(InputError::new("x", "missing (x=X&y=Y, image pixels)")),
+        (_, None) => Err(InputError::new("y", "missing (x=X&y=Y, image pixels)")),
+    }
+}
+
 fn tune_error(e: TuneError) -> Reply {
     match e {
         TuneError::Input(e) => Reply::input(&e),
@@ -144,6 +169,25 @@ pub fn route<T>(console: &Console, polls: &LongPolls<T>, req: &mut Request) -> R
             Ok(v) => Reply::json(200, &v),
             Err(u) => Reply::error(503, "frame", u.0),
         },
+        "/api/pixel" if get => match pixel_query(req.url()) {
+            Ok((x, y)) => match console.live.pixel(x, y) {
+                Ok(v) => Reply::json(200, &v),
+                Err(e) => tune_error(e),
+            },
+            Err(e) => Reply::input(&e),
+        },
+        "/api/playback" if post => match (&console.playback, object(req)) {
+            (_, Err(r)) => r,
+            (None, Ok(_)) => Reply::error(
+                404,
+                "path",
+                "no timeline: the console shows no recording (start it with --recording DIR)",
+            ),
+            (Some(p), Ok(o)) => match p.control(&o) {
+                Ok(v) => Reply::json(200, &v),
+                Err(e) => Reply::input(&e),
+            },
+        },
         "/api/run" if get => match after(req.url()) {
             Ok(Some(n)) if console.run.updates() <= n => return Routed::Wait(n),
             Ok(_) => Reply::json(200, &console.run.to_json(None)),
@@ -168,15 +212,19 @@ pub fn route<T>(console: &Console, polls: &LongPolls<T>, req: &mut Request) -> R
             Err(r) => r,
         },
         "/" | "/console.js" | "/console.css" | "/api/state" | "/api/live" | "/api/run"
-        | "/api/tuning" | "/api/propose" | "/api/save" => {
+        | "/api/pixel" | "/api/tuning" | "/api/propose" | "/api/save" | "/api/playback" => {
             Reply::error(405, "method", format!("{method} is not allowed on {path}"))
         }
         _ => Reply::error(404, "path", format!("no such page: {path}")),
     })
 }
 
+/// What a saved value means for a running servo.
+const APPLIES: &str = "servo reads it when it next starts: a running servo keeps the markers \
+    it started with until it is restarted";
+
 fn save_reply(console: &Console, o: &serde_json::Map<String, Value>) -> Reply {
-    if let Err(e) = tuning::only(o, &["path"]) {
+    if let Err(e) = tuning::only(o, &["path", "anyway"]) {
         return Reply::input(&e);
     }
     let requested = match o.get("path") {
@@ -184,11 +232,43 @@ fn save_reply(console: &Console, o: &serde_json::Map<String, Value>) -> Reply {
         Some(Value::String(p)) => Some(std::path::PathBuf::from(p)),
         Some(v) => return Reply::error(400, "path", format!("{v} is not a file path")),
     };
+    let anyway = match o.get("anyway") {
+        None | Some(Value::Null) => false,
+        Some(Value::Bool(b)) => *b,
+        Some(v) => return Reply::error(400, "anyway", format!("{v} is not true or false")),
+    };
     let target = match save::check_target(console.config.as_deref(), requested.as_deref()) {
         Ok(t) => t,
         Err(e) => return Reply::error(if e.forbidden { 403 } else { 500 }, "path", e.message),
     };
-    match save::save(&target, &console.live.settings()) {
+    let (settings, lost) = console.live.save_check();
+    // Two markers sharing colours are refused whatever: one of them loses pixels.
+    let overlaps = checks::overlaps(&settings);
+    if !overlaps.is_empty() {
+        return Reply::error(
+            409,
+            "markers",
+            format!("not saved: {}", overlaps.join("; ")),
+        );
+    }
+    let checked = match lost {
+        Ok(lost) => match checks::lost_sentence(&lost) {
+            Some(l) if !anyway => {
+                return Reply::error(
+                    409,
+                    "anyway",
+                    format!(
+                        "not saved: {l}, and servo would not see it either; if it is out of \
+                         view on purpose, save anyway"
+                    ),
+                )
+            }
+            Some(l) => format!(" (saved anyway: {l})"),
+            None => " (every marker is seen in the current frame)".to_string(),
+        },
+        Err(u) => format!(" (not checked against a frame: {})", u.0),
+    };
+    match save::save(&target, &settings) {
         Ok(s) => Reply::json(
             200,
             &json!({
@@ -198,7 +278,11 @@ fn save_reply(console: &Console, o: &serde_json::Map<String, Value>) -> Reply {
                 "message": if s.changed.is_empty() {
                     format!("{} already holds these markers: nothing changed", s.path.display())
                 } else {
-                    format!("saved {} ({} changed)", s.path.display(), s.changed.join(", "))
+                    format!(
+                        "saved {} ({} changed){checked}; {APPLIES}",
+                        s.path.display(),
+                        s.changed.join(", ")
+                    )
                 },
             }),
         ),

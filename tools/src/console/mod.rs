@@ -7,7 +7,8 @@
 //! `feed:` → serve), the exit codes (2 bad usage, config, address or source; 1 the source
 //! gave no first frame or the OS no token), and [`Console`], the state the HTTP workers
 //! share. One concept per module: `source` (frames), `analysis` (perception on a frame),
-//! `picture` (PNGs), `tuning` (the settings and HTTP input), `propose` (a click → a range),
+//! `picture` (PNGs), `playback` (a recording's timeline), `tuning` (the settings and HTTP input), `checks` (overlapping ranges, lost markers),
+//! `propose` (a click → a range),
 //! `live` (the live view), `save` (the one file written), `run_view` (the feed of a running
 //! `servo`), `listen` (the address rule), `access` (who may ask what: Host, Origin, token),
 //! `media` (a body's media type), `http` (routes and the order of checks), `long_poll` (the
@@ -19,6 +20,7 @@
 
 mod access;
 mod analysis;
+mod checks;
 mod http;
 mod listen;
 mod live;
@@ -26,6 +28,7 @@ mod long_poll;
 mod media;
 mod page;
 mod picture;
+mod playback;
 mod propose;
 mod run_view;
 mod save;
@@ -96,6 +99,8 @@ pub struct Console {
     pub feed: Option<PathBuf>,
     /// Who may ask what (Host, Origin, the token).
     pub access: access::Access,
+    /// The timeline of a `--recording`.
+    pub playback: Option<Arc<playback::Playback>>,
 }
 
 impl Console {
@@ -110,6 +115,7 @@ impl Console {
             "width": w,
             "height": h,
             "tuning": self.live.tuning_json(),
+            "playback": self.playback.as_ref().map(|p| p.to_json()),
         })
     }
 }
@@ -145,18 +151,19 @@ fn start(args: Args) -> Result<(), Failure> {
         }
         _ => "",
     };
-    let (slot, source) = if args.run_only {
+    let (slot, source, playback) = if args.run_only {
         (
             source::FrameSlot::off(RUN_ONLY),
             "none (--run-only)".to_string(),
+            None,
         )
     } else {
-        let (slot, source) =
-            source::start(&cfg, &choice).map_err(|e| Failure::input(format!("{e}{hint}")))?;
+        let s = source::start(&cfg, &choice).map_err(|e| Failure::input(format!("{e}{hint}")))?;
         let first = Duration::from_millis(u64::from(cfg.camera.first_frame_timeout_ms.max(5000)));
-        slot.wait_first(first)
-            .map_err(|e| Failure::runtime(format!("{source}: {e}{hint}")))?;
-        (slot, source)
+        s.slot
+            .wait_first(first)
+            .map_err(|e| Failure::runtime(format!("{}: {e}{hint}", s.name)))?;
+        (s.slot, s.name, s.playback)
     };
     let live = live::Live::new(slot, cfg.perception_settings())
         .map_err(|e| Failure::input(e.to_string()))?;
@@ -173,6 +180,7 @@ fn start(args: Args) -> Result<(), Failure> {
         listen: bound,
         feed,
         access: access::Access::new(args.allow_host.clone(), bound.port(), token),
+        playback,
     });
     let mut out = std::io::stdout().lock();
     // The first line is the sync point of whoever started the console (tests, scripts).

@@ -37,7 +37,8 @@ pub struct Proposal {
     pub seed: (f32, f32, f32),
 }
 
-fn hsv_at(frame: &[u8], width: usize, x: usize, y: usize, range: YuvRange) -> (f32, f32, f32) {
+/// The HSV of pixel (x, y) of a YUYV frame, as perception computes it.
+pub fn hsv_at(frame: &[u8], width: usize, x: usize, y: usize, range: YuvRange) -> (f32, f32, f32) {
     let i = (y * width + x) * 2;
     let pair = (y * width + (x & !1)) * 2;
     let luma = frame[i];

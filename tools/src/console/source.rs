@@ -4,12 +4,14 @@
 //! Owns: choosing the source (the `--frame` file, the `--recording` directory, or the
 //! config's camera: the built-in rig, a standalone rig's sim camera socket, a V4L2 camera),
 //! opening it (each failure one line naming the flag, key or file), the grabbing thread and
-//! its pace, and [`FrameSlot`], the newest frame with a counter that grows with every frame.
+//! its pace (a recording's frames in the order its [`Playback`] asks), and [`FrameSlot`],
+//! the newest frame with a counter that grows with every frame.
 //! Never: opens the serial port or anything that can reach the arm. Of the built-in rig only
 //! its camera end is kept: the in-process lockstep rig renders the scene as `servo`'s
 //! built-in rig does, and its serial end is dropped unused the moment the rig is made (no
 //! PTY exists: nothing can write to the simulated arm either).
 
+use super::playback::Playback;
 use servo::config::{CameraBackend, Config};
 use servo::record::Recording;
 use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
@@ -48,6 +50,8 @@ pub struct Latest {
     pub height: u16,
     /// YUYV bytes.
     pub data: Vec<u8>,
+    /// A recording's frame: its position on the timeline (0 for any other source).
+    pub position: usize,
 }
 
 #[derive(Default)]
@@ -70,7 +74,7 @@ impl FrameSlot {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn put(&self, f: &Frame<'_>) {
+    fn put(&self, f: &Frame<'_>, position: usize) {
         let mut s = self.lock();
         let count = s.frame.as_ref().map_or(0, |l| l.count) + 1;
         let latest = s.frame.get_or_insert_with(Latest::default);
@@ -79,6 +83,7 @@ impl FrameSlot {
         latest.t_us = f.t_us;
         latest.width = f.width;
         latest.height = f.height;
+        latest.position = position;
         latest.data.clear();
         latest.data.extend_from_slice(f.data);
         drop(s);
@@ -159,7 +164,7 @@ impl<F: FrameSource> Grabber for Camera<F> {
         loop {
             match self.camera.next_frame(self.timeout_us) {
                 Ok(f) => {
-                    slot.put(&f);
+                    slot.put(&f, 0);
                     return Ok(());
                 }
                 Err(e) if F::is_bad_frame(&e) && bad < MAX_BAD_FRAMES => bad += 1,
@@ -183,7 +188,7 @@ impl Grabber for Still {
     fn grab(&mut self, slot: &FrameSlot) -> Result<(), String> {
         // One frame: the counter stays at 1, so the page re-analyses only when tuned.
         if !self.served {
-            slot.put(&frame(0, 0, self.width, self.height, &self.data));
+            slot.put(&frame(0, 0, self.width, self.height, &self.data), 0);
             self.served = true;
         }
         Ok(())
@@ -197,18 +202,25 @@ struct Replayed {
     recording: Recording,
     /// Step indices that have a frame, in order.
     steps: Vec<u64>,
-    next: usize,
+    playback: Arc<Playback>,
     buffer: Vec<u8>,
 }
 
 impl Grabber for Replayed {
     fn grab(&mut self, slot: &FrameSlot) -> Result<(), String> {
-        let step = self.steps[self.next % self.steps.len()];
-        self.next = (self.next + 1) % self.steps.len();
-        let f = &self.recording.frames[&step];
+        let Some(at) = self.playback.next() else {
+            return Ok(()); // paused: the frame shown stays
+        };
+        let Some(f) = self
+            .steps
+            .get(at)
+            .and_then(|step| self.recording.frames.get(step))
+        else {
+            return Err(format!("the recording has no frame {at}"));
+        };
         f.decompress_into(&self.recording.file, &mut self.buffer)
             .map_err(|e| e.to_string())?;
-        slot.put(&frame(f.seq, f.t_us, f.width, f.height, &self.buffer));
+        slot.put(&frame(f.seq, f.t_us, f.width, f.height, &self.buffer), at);
         Ok(())
     }
     fn period(&self) -> Option<Duration> {
@@ -231,18 +243,26 @@ fn period_of(hz: u32) -> Duration {
     Duration::from_micros(1_000_000 / u64::from(hz.max(1)))
 }
 
-/// Starts the grabbing thread for `choice`; returns the slot and the source's name once the
-/// source is open (Err: one line saying what could not be opened).
-pub fn start(cfg: &Config, choice: &SourceChoice) -> Result<(Arc<FrameSlot>, String), String> {
+/// What `start` opened: the slot, the source's name, and a recording's timeline.
+pub struct Started {
+    pub slot: Arc<FrameSlot>,
+    pub name: String,
+    pub playback: Option<Arc<Playback>>,
+}
+
+/// Starts the grabbing thread for `choice`; returns once the source is open (Err: one line
+/// saying what could not be opened).
+pub fn start(cfg: &Config, choice: &SourceChoice) -> Result<Started, String> {
     let slot = Arc::new(FrameSlot::default());
-    let (opened, told) = mpsc::channel::<Result<String, String>>();
+    type Opened = Result<(String, Option<Arc<Playback>>), String>;
+    let (opened, told) = mpsc::channel::<Opened>();
     let (cfg, choice, thread_slot) = (cfg.clone(), choice.clone(), slot.clone());
     std::thread::Builder::new()
         .name("console-source".into())
         .spawn(move || {
             let mut grabber = match open(&cfg, &choice) {
-                Ok((g, name)) => {
-                    let _ = opened.send(Ok(name));
+                Ok((g, name, playback)) => {
+                    let _ = opened.send(Ok((name, playback)));
                     g
                 }
                 Err(e) => {
@@ -262,13 +282,19 @@ pub fn start(cfg: &Config, choice: &SourceChoice) -> Result<(Arc<FrameSlot>, Str
             }
         })
         .map_err(|e| format!("cannot start the frame thread: {e}"))?;
-    let name = told
+    let (name, playback) = told
         .recv()
         .map_err(|_| "the frame thread ended before opening the source".to_string())??;
-    Ok((slot, name))
+    Ok(Started {
+        slot,
+        name,
+        playback,
+    })
 }
 
-fn open(cfg: &Config, choice: &SourceChoice) -> Result<(Box<dyn Grabber>, String), String> {
+type Opened = (Box<dyn Grabber>, String, Option<Arc<Playback>>);
+
+fn open(cfg: &Config, choice: &SourceChoice) -> Result<Opened, String> {
     let (w, h) = (cfg.camera.width, cfg.camera.height);
     match choice {
         SourceChoice::FrameFile(path) => {
@@ -281,10 +307,11 @@ fn open(cfg: &Config, choice: &SourceChoice) -> Result<(Box<dyn Grabber>, String
                     served: false,
                 }),
                 format!("frame file {}", path.display()),
+                None,
             ))
         }
         SourceChoice::Recording(dir) => {
-            let recording = servo::record::read_dir(dir).map_err(|e| e.to_string())?;
+            let recording = crate::replay::read(dir).map_err(|e| e.to_string())?;
             let mut steps: Vec<u64> = recording.frames.keys().copied().collect();
             steps.sort_unstable();
             let Some(first) = steps.first().map(|s| &recording.frames[s]) else {
@@ -302,17 +329,19 @@ fn open(cfg: &Config, choice: &SourceChoice) -> Result<(Box<dyn Grabber>, String
                 ));
             }
             let n = steps.len();
+            let playback = Arc::new(Playback::new(n));
             Ok((
                 Box::new(Replayed {
                     recording,
                     steps,
-                    next: 0,
+                    playback: playback.clone(),
                     buffer: Vec::new(),
                 }),
                 format!("recording {} ({n} frames)", dir.display()),
+                Some(playback),
             ))
         }
-        SourceChoice::Camera => open_camera(cfg),
+        SourceChoice::Camera => open_camera(cfg).map(|(g, name)| (g, name, None)),
     }
 }
 

@@ -16,6 +16,10 @@ const view = {
   selected: 'effector',
   run: null,
   runFrame: null,
+  labels: [],        // the marker labels drawn: {marker, x, y, w, h} (canvas pixels)
+  pixel: null,       // the last /api/pixel answer shown
+  playback: null,    // a recording's timeline: {frames, playing, position}
+  zoom: 1,
 };
 window.consoleView = view;
 
@@ -93,6 +97,9 @@ async function showLive(a) {
   $('blob-count').textContent = `${a.blobs.length} blobs of the marker colours (white boxes)` +
     (a.overflow.runs || a.overflow.blobs ? `; overflow: ${a.overflow.runs} runs, ${a.overflow.blobs} blobs` : '');
   $('live-status').textContent = `frame ${a.seq}` + (a.source_stopped ? ` — source stopped: ${a.source_stopped}` : '');
+  $('overlap-msg').textContent = (a.overlaps || []).join(' · ');
+  showLegend(a);
+  showPosition(a.position);
   document.body.dataset.liveGeneration = a.generation;
   document.body.dataset.liveFrame = a.frame;
 }
@@ -109,11 +116,57 @@ function box(ctx, b) {
   ctx.strokeRect(b[0] + 0.5, b[1] + 0.5, b[2] - b[0], b[3] - b[1]);
 }
 
+// The colour word of a hue range's middle (the marker's own colour, not its overlay's).
+function hueWord(hue) {
+  const [lo, hi] = hue;
+  const mid = (lo <= hi ? (lo + hi) / 2 : ((lo + hi + 360) / 2) % 360);
+  const words = [[15, 'red'], [45, 'orange'], [70, 'yellow'], [165, 'green'], [195, 'cyan'],
+    [255, 'blue'], [290, 'violet'], [335, 'magenta'], [360, 'red']];
+  return words.find(([end]) => mid < end)[1];
+}
+
+// What each overlay colour means: the overlays are the complement of the marker's colour,
+// so that they stand out on it.
+function showLegend(a) {
+  const items = MARKERS.map((m) => {
+    const v = a.markers[m];
+    const li = document.createElement('li');
+    li.dataset.marker = m;
+    const sw = document.createElement('span');
+    sw.className = 'swatch';
+    sw.style.background = v.colour;
+    li.appendChild(sw);
+    li.appendChild(document.createTextNode(
+      `${m} (a ${hueWord(v.settings.hue)} marker, hue ${rangeText(v.settings.hue, 0)}°): its mask, box, centroid and label` +
+      (v.settings.roi ? ', dashed: its ROI' : '')));
+    return li;
+  });
+  const white = document.createElement('li');
+  white.textContent = 'white boxes: other blobs of the marker colours (not chosen)';
+  $('legend').replaceChildren(...items, white);
+}
+
+// A label's place: right of its box, moved down past every label already placed.
+function placeLabel(ctx, text, x, y, placed) {
+  const w = ctx.measureText(text).width + 2;
+  const h = 13;
+  const c = $('live-canvas');
+  let r = { x: Math.min(x, c.width - w), y: Math.max(0, y), w, h };
+  const hits = (q) => r.x < q.x + q.w && q.x < r.x + r.w && r.y < q.y + q.h && q.y < r.y + r.h;
+  for (let k = 0; k < 20 && placed.some(hits); k++) {
+    const below = Math.max(...placed.filter(hits).map((q) => q.y + q.h));
+    r = { x: r.x, y: below + 1 > c.height - h ? Math.max(0, r.y - h - 1) : below + 1, w, h };
+  }
+  return r;
+}
+
 function drawLive() {
   const a = view.live;
   if (!a) return;
   const c = $('live-canvas');
-  if (c.width !== a.width || c.height !== a.height) { c.width = a.width; c.height = a.height; }
+  if (c.width !== a.width || c.height !== a.height) {
+    c.width = a.width; c.height = a.height; setZoom(view.zoom);
+  }
   const ctx = c.getContext('2d');
   ctx.imageSmoothingEnabled = false;
   ctx.drawImage(view.frame, 0, 0);
@@ -127,6 +180,7 @@ function drawLive() {
     ctx.strokeStyle = 'rgba(255, 255, 255, 0.8)';
     for (const b of a.blobs) box(ctx, b.box);
   }
+  const placed = [];
   for (const m of MARKERS) {
     const v = a.markers[m];
     ctx.strokeStyle = v.colour;
@@ -141,10 +195,78 @@ function drawLive() {
       box(ctx, v.blob.box);
       ctx.lineWidth = 1;
       cross(ctx, v.blob.cx + 0.5, v.blob.cy + 0.5, 6);
-      ctx.fillStyle = v.colour;
       ctx.font = '12px sans-serif';
-      ctx.fillText(`${m} ${v.blob.area}`, v.blob.box[2] + 4, v.blob.box[1] + 10);
+      const text = `${m} ${v.blob.area}`;
+      const r = placeLabel(ctx, text, v.blob.box[2] + 4, v.blob.box[1] - 2, placed);
+      placed.push(Object.assign({ marker: m }, r));
+      // A dark backing keeps the label readable on any picture.
+      ctx.fillStyle = 'rgba(0, 0, 0, 0.6)';
+      ctx.fillRect(r.x - 1, r.y, r.w, r.h);
+      ctx.fillStyle = v.colour;
+      ctx.fillText(text, r.x, r.y + 10);
     }
+  }
+  view.labels = placed;
+}
+
+// ---- pixel readout, zoom, timeline -----------------------------------------------------
+
+function canvasPixel(ev) {
+  // offsetX/Y are CSS pixels from the canvas's padding edge (inside its border).
+  const c = $('live-canvas');
+  return [
+    Math.min(c.width - 1, Math.max(0, Math.floor(ev.offsetX * c.width / c.clientWidth))),
+    Math.min(c.height - 1, Math.max(0, Math.floor(ev.offsetY * c.height / c.clientHeight))),
+  ];
+}
+
+// One readout request in flight; the newest pointer position is asked when it returns.
+let pixelBusy = false;
+let pixelWanted = null;
+
+async function readPixel(x, y) {
+  if (pixelBusy) { pixelWanted = [x, y]; return; }
+  pixelBusy = true;
+  try {
+    const p = await api(`/api/pixel?x=${x}&y=${y}`);
+    view.pixel = p;
+    const [h, s, v] = p.hsv;
+    const cls = p.markers.length ? p.markers.join(', ') : 'background';
+    const inRange = p.in_range.length ? p.in_range.join(', ') : 'no marker';
+    $('pixel-readout').textContent = `(${p.x}, ${p.y})  H ${fmt(h, 0)}°  S ${fmt(s, 2)}  V ${fmt(v, 2)}` +
+      `  ·  YUV ${p.yuv.join(', ')}  ·  class: ${cls}  ·  in the range of: ${inRange}`;
+  } catch (e) {
+    $('pixel-readout').textContent = `no readout: ${e.message}`;
+  } finally {
+    pixelBusy = false;
+    if (pixelWanted) { const [wx, wy] = pixelWanted; pixelWanted = null; readPixel(wx, wy); }
+  }
+}
+
+function setZoom(z) {
+  view.zoom = z;
+  const c = $('live-canvas');
+  c.style.width = `${c.width * z}px`;
+  c.style.height = `${c.height * z}px`;
+}
+
+function showPosition(position) {
+  const p = view.playback;
+  if (!p || position === undefined) return;
+  p.position = position;
+  if (!seeking) $('seek').value = position;
+  $('position-text').textContent = `frame ${position + 1}/${p.frames}${p.playing ? '' : ' (paused)'}`;
+}
+
+let seeking = false;
+
+async function playback(body) {
+  try {
+    view.playback = await api('/api/playback', body);
+    $('play').textContent = view.playback.playing ? 'pause' : 'play';
+    showPosition(view.playback.position);
+  } catch (e) {
+    $('position-text').textContent = `timeline: ${e.message}`;
   }
 }
 
@@ -220,16 +342,15 @@ function onControl() {
 }
 
 async function onCanvasClick(ev) {
-  // offsetX/Y are CSS pixels from the canvas's padding edge (inside its border).
-  const c = $('live-canvas');
-  const x = Math.min(c.width - 1, Math.max(0, Math.floor(ev.offsetX * c.width / c.clientWidth)));
-  const y = Math.min(c.height - 1, Math.max(0, Math.floor(ev.offsetY * c.height / c.clientHeight)));
+  const [x, y] = canvasPixel(ev);
   const marker = view.selected;
   try {
     const p = await api('/api/propose', { marker, x, y });
     const msg = $('propose-msg');
     msg.textContent = `${p.message} (hue ${rangeText(p.proposal.hue, 0)}°, saturation ${rangeText(p.proposal.saturation, 2)}, value ${rangeText(p.proposal.value, 2)})`;
-    msg.className = p.finds.at_click ? 'msg ok' : 'msg bad';
+    msg.className = p.apply ? 'msg ok' : 'msg bad';
+    // Only a proposal that finds the clicked marker and takes no other's colours is applied.
+    if (!p.apply) return;
     view.tuning[marker] = p.proposal;
     if (view.selected === marker) showControls();
     await sendTuning(Object.assign({ marker }, p.proposal));
@@ -241,14 +362,19 @@ async function onCanvasClick(ev) {
   }
 }
 
-async function onSave() {
+async function onSave(anyway) {
+  $('save-anyway').hidden = true;
   try {
-    const r = await api('/api/save', { path: view.state.config });
+    const body = { path: view.state.config };
+    if (anyway === true) body.anyway = true;
+    const r = await api('/api/save', body);
     $('save-msg').textContent = r.message;
     $('save-msg').className = 'msg ok';
   } catch (e) {
     $('save-msg').textContent = e.message;
     $('save-msg').className = 'msg bad';
+    // A marker not seen: the operator may save anyway (it is out of view on purpose).
+    $('save-anyway').hidden = e.field !== 'anyway';
   } finally {
     document.body.dataset.saves = Number(document.body.dataset.saves) + 1;
   }
@@ -382,7 +508,22 @@ async function start() {
   ['show-masks', 'show-boxes', 'show-rois'].forEach((id) => $(id).addEventListener('change', drawLive));
   $('tuning').addEventListener('submit', (e) => e.preventDefault());
   $('live-canvas').addEventListener('click', onCanvasClick);
-  $('save').addEventListener('click', onSave);
+  $('live-canvas').addEventListener('mousemove', (ev) => readPixel(...canvasPixel(ev)));
+  $('zoom').addEventListener('change', () => setZoom(Number($('zoom').value)));
+  $('save').addEventListener('click', () => onSave(false));
+  $('save-anyway').addEventListener('click', () => onSave(true));
+  if (st.playback) {
+    view.playback = st.playback;
+    $('timeline').hidden = false;
+    $('seek').max = st.playback.frames - 1;
+    $('play').textContent = st.playback.playing ? 'pause' : 'play';
+    $('play').addEventListener('click', () => playback({ playing: !view.playback.playing }));
+    $('seek').addEventListener('input', () => { seeking = true; });
+    $('seek').addEventListener('change', async () => {
+      await playback({ playing: false, position: Number($('seek').value) });
+      seeking = false;
+    });
+  }
   $('tab-live').addEventListener('click', () => showTab('live'));
   $('tab-run').addEventListener('click', () => showTab('run'));
   showTab(location.hash === '#run' ? 'run' : 'live');
