@@ -266,25 +266,7 @@ fn live_view_tuning_click_and_save_in_a_real_browser() {
     wait_hue(&tab, "effector", [60.0, 70.0]);
     assert_eq!(text(&tab, "effector-found"), "no");
     // Where the effector's pixel is on the screen, scrolled into the middle of the view.
-    let at = eval(
-        &tab,
-        &format!(
-            "(() => {{ const c = document.getElementById('live-canvas'); \
-               const at = () => {{ const r = c.getBoundingClientRect(); \
-                 return [r.left + c.clientLeft + ({x} + 0.5) * c.clientWidth / c.width, \
-                         r.top + c.clientTop + ({y} + 0.5) * c.clientHeight / c.height]; }}; \
-               window.scrollBy(0, at()[1] - window.innerHeight / 2); return at(); }})()",
-            x = ex.round(),
-            y = ey.round()
-        ),
-    );
-    let at: Vec<f64> = at
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
-    tab.click_point(Point { x: at[0], y: at[1] })
+    tab.click_point(screen_point(&tab, ex.round(), ey.round()))
         .expect("click on the effector");
     wait_for(
         &tab,
@@ -498,4 +480,228 @@ fn the_run_view_of_a_live_built_in_episode_shows_the_iteration_advancing_to_the_
     assert!(points.as_u64().unwrap() >= 3, "{points}");
     wait_for(&tab, "document.getElementById('run-status').textContent.startsWith('servo ended (result: converged')");
     shot(&tab, "console_run_live_result.png");
+}
+
+/// A 640×480 YUYV frame: grey, a green cube (300..340, 200..240) with the red effector disc
+/// on its top right corner (the labels' worst case), a blue fixed mark far off.
+fn effector_on_the_cube() -> Vec<u8> {
+    let (w, h) = (640usize, 480usize);
+    let colour = |x: f64, y: f64| -> [u8; 3] {
+        if (x - 338.0).powi(2) + (y - 202.0).powi(2) <= 49.0 {
+            [200, 40, 40]
+        } else if (300.0..340.0).contains(&x) && (200.0..240.0).contains(&y) {
+            [40, 170, 60]
+        } else if (x - 150.0).powi(2) + (y - 130.0).powi(2) <= 100.0 {
+            [40, 60, 200]
+        } else {
+            [160, 160, 160]
+        }
+    };
+    let mut out = Vec::with_capacity(w * h * 2);
+    for y in 0..h {
+        for x in (0..w).step_by(2) {
+            let a = servo_hal::sim::render::rgb_to_yuv(colour(x as f64, y as f64));
+            let b = servo_hal::sim::render::rgb_to_yuv(colour(x as f64 + 1.0, y as f64));
+            let u = ((u16::from(a[1]) + u16::from(b[1])) / 2) as u8;
+            let v = ((u16::from(a[2]) + u16::from(b[2])) / 2) as u8;
+            out.extend_from_slice(&[a[0], u, b[0], v]);
+        }
+    }
+    out
+}
+
+/// Where image pixel (x, y) of the live canvas is on the screen, scrolled into view.
+fn screen_point(tab: &Tab, x: f64, y: f64) -> Point {
+    let at = eval(
+        tab,
+        &format!(
+            "(() => {{ const c = document.getElementById('live-canvas'); \
+               const at = () => {{ const r = c.getBoundingClientRect(); \
+                 return [r.left + c.clientLeft + ({x} + 0.5) * c.clientWidth / c.width, \
+                         r.top + c.clientTop + ({y} + 0.5) * c.clientHeight / c.height]; }}; \
+               window.scrollBy(0, at()[1] - window.innerHeight / 2); return at(); }})()"
+        ),
+    );
+    let v: Vec<f64> = at
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    Point { x: v[0], y: v[1] }
+}
+
+/// Whether a readout `(x, y) …` names a pixel within 1 of `want` (the pointer lands on a
+/// CSS pixel's edge).
+fn read_at(readout: &str, want: (i32, i32)) -> bool {
+    let xy = readout
+        .strip_prefix('(')
+        .and_then(|r| r.split_once(')'))
+        .and_then(|(xy, _)| xy.split_once(", "))
+        .and_then(|(x, y)| Some((x.parse::<i32>().ok()?, y.parse::<i32>().ok()?)));
+    xy.is_some_and(|(x, y)| (x - want.0).abs() <= 1 && (y - want.1).abs() <= 1)
+}
+
+#[test]
+fn legend_apart_labels_pixel_readout_zoom_and_a_refused_click_in_a_real_browser() {
+    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("on_cube.yuyv");
+    std::fs::write(&raw, effector_on_the_cube()).unwrap();
+    let console = start(&["--frame", raw.to_str().unwrap()]);
+    let browser = browser();
+    let tab = browser.new_tab().expect("tab");
+    tab.navigate_to(&format!("http://{}/?token={}", console.addr, console.token))
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
+    wait_for(
+        &tab,
+        "window.consoleView.live !== null && window.consoleView.labels.length === 3",
+    );
+    for m in ["effector", "object", "fixed"] {
+        assert_eq!(text(&tab, &format!("{m}-found")), "yes", "{m}");
+    }
+    // The labels do not cover each other, though the effector sits on the cube's corner.
+    let labels = eval(&tab, "window.consoleView.labels");
+    let r: Vec<[f64; 4]> = labels
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| ["x", "y", "w", "h"].map(|k| l[k].as_f64().unwrap()))
+        .collect();
+    for i in 0..r.len() {
+        for j in i + 1..r.len() {
+            let (a, b) = (r[i], r[j]);
+            let apart = a[0] + a[2] <= b[0]
+                || b[0] + b[2] <= a[0]
+                || a[1] + a[3] <= b[1]
+                || b[1] + b[3] <= a[1];
+            assert!(apart, "labels overlap: {labels}");
+        }
+    }
+    // A legend: which overlay colour is which marker, and the marker's own colour.
+    let legend = eval(
+        &tab,
+        "[...document.querySelectorAll('#legend li')].map((li) => li.textContent)",
+    );
+    let legend: Vec<&str> = legend
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(legend.len(), 4, "{legend:?}");
+    for (i, want) in [
+        "effector (a red marker",
+        "object (a green marker",
+        "fixed (a blue marker",
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert!(legend[i].starts_with(want), "{legend:?}");
+    }
+    assert!(legend[3].starts_with("white boxes"), "{legend:?}");
+    let swatch = eval(
+        &tab,
+        "getComputedStyle(document.querySelector('#legend li .swatch')).backgroundColor",
+    );
+    assert_eq!(
+        swatch,
+        json!("rgb(0, 255, 255)"),
+        "the effector's overlay is cyan"
+    );
+    // The pixel under the pointer: its HSV and class.
+    tab.move_mouse_to_point(screen_point(&tab, 338.0, 202.0))
+        .expect("move the pointer");
+    wait_for(
+        &tab,
+        "document.getElementById('pixel-readout').textContent.includes('class: effector')",
+    );
+    let readout = text(&tab, "pixel-readout");
+    assert!(
+        read_at(&readout, (338, 202)) && readout.contains("  H "),
+        "{readout}"
+    );
+    assert!(readout.contains("in the range of: effector"), "{readout}");
+    shot(&tab, "console_legend_labels_readout.png");
+    // With the object selected, a click on the effector is refused, not "found".
+    select_marker(&tab, "object");
+    tab.click_point(screen_point(&tab, 338.0, 202.0))
+        .expect("click on the effector");
+    wait_for(&tab, "document.body.dataset.proposals === '1'");
+    let msg = text(&tab, "propose-msg");
+    assert!(msg.contains("is on the effector"), "{msg}");
+    assert_eq!(
+        eval(&tab, "document.getElementById('propose-msg').className"),
+        json!("msg bad")
+    );
+    assert_eq!(
+        eval(&tab, "window.consoleView.live.markers.object.settings.hue"),
+        json!([80, 160]),
+        "the refused proposal was applied"
+    );
+    // Zoom 3×: the canvas is three times as large, a pixel still reads as itself.
+    eval(
+        &tab,
+        "(() => { const z = document.getElementById('zoom'); z.value = '3'; \
+           z.dispatchEvent(new Event('change', { bubbles: true })); return z.value; })()",
+    );
+    wait_for(
+        &tab,
+        "document.getElementById('live-canvas').clientWidth === 1920",
+    );
+    eval(
+        &tab,
+        "document.getElementById('live-scroll').scrollTo(700, 450)",
+    );
+    tab.move_mouse_to_point(screen_point(&tab, 320.0, 220.0))
+        .expect("move the pointer");
+    wait_for(
+        &tab,
+        "document.getElementById('pixel-readout').textContent.includes('class: object')",
+    );
+    let readout = text(&tab, "pixel-readout");
+    assert!(read_at(&readout, (320, 220)), "{readout}");
+    shot(&tab, "console_zoom.png");
+}
+
+#[test]
+fn a_recording_has_a_timeline_to_pause_and_seek_in_a_real_browser() {
+    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let rec =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/recordings/frames_small");
+    let config = rec.join("made_with.toml");
+    let console = start(&[
+        "--recording",
+        rec.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    let browser = browser();
+    let tab = browser.new_tab().expect("tab");
+    tab.navigate_to(&format!("http://{}/?token={}", console.addr, console.token))
+        .expect("navigate");
+    tab.wait_until_navigated().expect("page loaded");
+    wait_for(
+        &tab,
+        "window.consoleView.live !== null && !document.getElementById('timeline').hidden",
+    );
+    assert_eq!(
+        eval(&tab, "document.getElementById('seek').max"),
+        json!("11")
+    );
+    tab.find_element("#play")
+        .expect("play button")
+        .click()
+        .expect("pause");
+    wait_for(&tab, "window.consoleView.playback.playing === false");
+    assert_eq!(text(&tab, "play"), "play");
+    set_control(&tab, "seek", 3.0, "change");
+    wait_for(&tab, "window.consoleView.live.position === 3");
+    wait_for(
+        &tab,
+        "document.getElementById('position-text').textContent === 'frame 4/12 (paused)'",
+    );
+    shot(&tab, "console_timeline.png");
 }

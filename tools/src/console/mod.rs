@@ -74,8 +74,9 @@ pub struct Args {
     /// camera size) instead of the config's camera.
     #[arg(long, value_name = "FILE", conflicts_with = "recording")]
     pub frame: Option<PathBuf>,
-    /// Show the frames of this recording (`servo --record DIR`) instead of the camera.
-    #[arg(long, value_name = "DIR")]
+    /// Show the frames of this recording (the directory of `servo --record DIR`, or its
+    /// run.srec) instead of the camera, with a timeline: play, pause, seek.
+    #[arg(long, value_name = "DIR|FILE")]
     pub recording: Option<PathBuf>,
     /// Run view only: open no frame source, so the camera stays free for a `servo` that
     /// streams from it (a V4L2 device streams to one process at a time: the other gets
