@@ -19,6 +19,7 @@ mod learned_nets;
 mod lm;
 mod output;
 mod plot;
+mod progress;
 mod replay;
 mod rig;
 mod sim;
@@ -54,6 +55,20 @@ enum Command {
     /// camera) and `camera grab` (one frame as a PNG with the detected blobs drawn).
     Camera(camera::Args),
     /// Evaluate every controller on the same random episodes and the thesis experiments.
+    ///
+    /// A run includes: first the `learned` nets are trained (babbling through the simulated
+    /// camera, then 9 nets; only when --controllers includes learned or hybrid); then every
+    /// controller runs the --episodes random episodes, the two thesis experiments, and those
+    /// two again with the renderer's noise seeds 1..=N of --thesis-seeds (default 20: with the
+    /// 5 controllers that is 200 thesis seed runs whatever --episodes is; 0 = off). The plan
+    /// is printed first; progress goes to stderr (a bar on a terminal, else a line every 5 s);
+    /// stdout gets one summary line per controller; the full tables go to --markdown FILE
+    /// (--markdown - prints them on stdout), every episode to --csv FILE.
+    ///
+    /// How long (Release build, `cargo build --release`, 2 cores): the default run
+    /// (--episodes 100, 710 episode runs) about 1 minute; --episodes 20 (310 runs) about 40 s;
+    /// --episodes 500 (2710 runs) about 2 minutes. The `learned` nets take 20-30 s of that.
+    /// A debug build is many times slower.
     Eval(eval::Args),
     /// Replay a recording of `servo --record DIR` through the core: identical bytes, or the
     /// first frame where they differ; `--model`/`--controller` for a what-if.

@@ -201,3 +201,81 @@ fn bad_usage_is_exit_code_2_naming_the_option() {
         );
     }
 }
+
+/// Lines of `text` that are markdown table rows.
+fn table_rows(text: &str) -> usize {
+    text.lines().filter(|l| l.starts_with('|')).count()
+}
+
+#[test]
+fn eval_without_a_terminal_says_its_plan_and_progress_and_keeps_the_tables_off_stdout() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let md = dir.path().join("eval.md");
+    let quick = [
+        "eval",
+        "--episodes",
+        "1",
+        "--thesis-seeds",
+        "0",
+        "--controllers",
+        "ibvs",
+        "--threads",
+        "1",
+    ];
+    let with = |extra: &[&str]| {
+        let out = tools(&[&quick[..], extra].concat());
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        );
+        assert!(out.status.success(), "{stdout}\n{stderr}");
+        (stdout, stderr)
+    };
+    // The output is piped here: no terminal, so plain progress lines on stderr.
+    let (stdout, stderr) = with(&["--markdown", md.to_str().expect("utf-8 path")]);
+    assert!(
+        stderr.contains(
+            "eval: 1 random episodes x 1 controllers = 1 runs, + 2 thesis runs, + 0 thesis \
+             seed runs (--thesis-seeds 0) = 3 episode runs"
+        ),
+        "{stderr}"
+    );
+    assert!(stderr.contains("eval: 0/3 episode runs (0 %)"), "{stderr}");
+    assert!(
+        stderr.contains("eval: 3/3 episode runs, ended after "),
+        "{stderr}"
+    );
+    // stdout: the summary and where the report went, not the tables.
+    assert_eq!(table_rows(&stdout), 0, "{stdout}");
+    assert!(stdout.contains("summary: ibvs 1/1 (100.0 %)"), "{stdout}");
+    assert!(
+        stdout.contains(&format!("report: {} (", md.display())),
+        "{stdout}"
+    );
+    let report = std::fs::read_to_string(&md).expect("markdown written");
+    assert!(table_rows(&report) > 5, "{report}");
+    // No file: said so; `-`: the tables on stdout, as before.
+    let (stdout, _) = with(&[]);
+    assert!(
+        stdout.contains("report: not written") && table_rows(&stdout) == 0,
+        "{stdout}"
+    );
+    let (stdout, _) = with(&["--markdown", "-"]);
+    assert!(stdout.contains(&report), "{stdout}");
+}
+
+#[test]
+fn eval_help_says_what_a_run_includes_and_how_long_it_takes() {
+    let out = tools(&["eval", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{help}");
+    for needle in [
+        "thesis seed runs",
+        "first the `learned` nets are trained",
+        "--markdown -",
+        "Release build",
+        "minutes",
+    ] {
+        assert!(help.contains(needle), "no {needle:?} in\n{help}");
+    }
+}

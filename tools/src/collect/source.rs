@@ -13,22 +13,10 @@ use super::execution::{execute, Counts};
 use super::CollectError;
 use crate::babble::Plan;
 use crate::dataset::Sample;
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::Progress;
 use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
 use servo_hal::link::{ByteLink, FrameSource};
 use servo_hal::serial::{SerialLink, SerialSettings};
-
-fn progress(total: u64) -> ProgressBar {
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "collect [{bar:30}] {pos}/{len} samples ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar
-}
 
 /// Runs the plan on a link + camera and returns the samples.
 pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
@@ -40,8 +28,8 @@ pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
     let control = guard_settings(&cfg.motion)?;
     let perception = perception_settings(&cfg.perception)?;
     let mut arm = LinkArm::new(link, frames, &perception, &control, &cfg.motion)?;
-    let bar = progress(plan.steps());
-    let result = execute(&mut arm, plan, || bar.inc(1));
+    let bar = Progress::new("collect", plan.steps(), "moves");
+    let result = execute(&mut arm, plan, || bar.inc());
     let result = result.and_then(|r| {
         if cfg.motion.return_to_start {
             let s = cfg.motion.start_pose_deg;
@@ -49,10 +37,7 @@ pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
         }
         Ok(r)
     });
-    match &result {
-        Ok(_) => bar.finish_and_clear(),
-        Err(_) => bar.abandon(),
-    }
+    bar.finish();
     result
 }
 

@@ -5,25 +5,27 @@
 //! the running of the episodes and of the two thesis experiments as fixed rows, and of those
 //! again over the renderer's noise seeds of `--thesis-seeds` ([`running`]), the statistics per
 //! controller and per experiment × controller over the seeds ([`summary`]) and the markdown
-//! and CSV outputs ([`formats`]); with `--camera FILE | --cameras N`, the camera placements
-//! ([`placements`]: the camera file and the seeded random placements), their re-learning
-//! ([`relearn`]: collect + train of the compiled model's nets) and the run per placement
-//! with its tables ([`per_placement`]).
+//! and CSV outputs ([`formats`]), what the run says on its way — plan, progress, summary,
+//! where the report went ([`report`], `crate::progress`); with `--camera FILE |
+//! --cameras N`, the camera placements ([`placements`]: the camera file and the seeded
+//! random placements), their re-learning ([`relearn`]: collect + train of the compiled
+//! model's nets) and the run per placement with its tables ([`per_placement`]).
 //! The episodes run on `crate::workers` (results in input order, so the numbers do not
 //! depend on the thread count).
 //! Never: lets timing or the machine into the tables (same seed → byte-identical markdown and
-//! CSV; wall times go to stdout only), or runs a controller outside the core's guards.
+//! CSV; wall times go to stdout, progress to stderr), or runs a controller outside the core's guards.
 
 mod distribution;
 mod formats;
 mod per_placement;
 mod placements;
 mod relearn;
+mod report;
 mod running;
 mod summary;
 
 // What `servo-tools sim` runs its one episode with.
-pub use running::{resources, run_one};
+pub use running::{resources, resources_for, run_one};
 
 use crate::controllers::ControllerName;
 use crate::episode::{self, EpisodeLimits};
@@ -44,8 +46,9 @@ pub struct Args {
     /// Per-episode results (one row per episode and controller).
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// The tables as markdown.
-    #[arg(long)]
+    /// The tables as markdown, into FILE (`-`: on stdout). Without it stdout gets only the
+    /// summary lines, and says the report was not written.
+    #[arg(long, value_name = "FILE")]
     pub markdown: Option<PathBuf>,
     /// The rig camera's habits: `ideal`, or `webcam` (exposure ±30 % and white balance
     /// 3000–6500 K drifting over 20 s, lens distortion k1 = −0.25, 5 % of the frames

@@ -50,6 +50,11 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
             )))
         }
     };
+    eprintln!(
+        "eval: {} camera placements, each re-learned (collect + train), then {}",
+        placements.len(),
+        super::report::plan_line(args, &plan.names, 0).trim_start_matches("eval: ")
+    );
     let started = Instant::now();
     let mut outcomes = Vec::new();
     for p in &placements {
@@ -91,7 +96,11 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
         });
     }
     let md = markdown(args, plan, &outcomes);
-    println!("{md}");
+    for o in &outcomes {
+        println!("placement {}:", o.placement.index);
+        print!("{}", super::report::summary(&o.set.summaries));
+    }
+    super::report::write_markdown(args.markdown.as_deref(), &md)?;
     println!(
         "timing: {} placements x ({} episodes x {} controllers + {} thesis runs), re-learned \
          each, in {:.1} s on {} threads",
@@ -102,10 +111,6 @@ pub(super) fn evaluate(args: &Args, plan: &Plan) -> Result<(), (u8, String)> {
         started.elapsed().as_secs_f64(),
         plan.threads
     );
-    if let Some(p) = &args.markdown {
-        std::fs::write(p, md.as_bytes())
-            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
-    }
     if let Some(p) = &args.csv {
         let mut text = String::new();
         for (i, o) in outcomes.iter().enumerate() {

@@ -11,6 +11,7 @@
 
 use super::distribution::{episodes, EpisodeSpec};
 use super::formats::{csv, markdown};
+use super::report;
 use super::summary::{summarise, summarise_seeds, SeedSummary, Summary};
 use super::Args;
 use crate::controllers::{self, ControllerName, Resources};
@@ -18,7 +19,8 @@ use crate::episode::{
     self, default_perception, EpisodeLimits, EpisodeResult, SimSetup, THESIS_CUBE_A, THESIS_CUBE_B,
 };
 use crate::learned_nets;
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::Progress;
+use indicatif::ProgressBar;
 use servo::control::{ControlSettings, LearnedPlane};
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::kinematics::START_POSE;
@@ -80,7 +82,7 @@ pub fn resources_for(
         let spec = learned_args.spec()?;
         let bar = ProgressBar::new_spinner();
         bar.set_message("learned nets: babbling");
-        let progress = |stage: &str| bar.set_message(format!("learned nets: {stage}"));
+        let progress = |stage: &str| Progress::stage(&bar, format!("learned nets: {stage}"));
         let nets = learned_nets::train(&spec, &camera, &model, threads, &progress);
         bar.finish_and_clear();
         Some(Arc::new(nets?))
@@ -195,6 +197,7 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
         settings,
         ..
     } = plan;
+    eprintln!("{}", report::plan_line(args, names, args.thesis_seeds));
     let started = Instant::now();
     let res = resources(names, &args.learned, threads).map_err(failed)?;
     let train_time = started.elapsed();
@@ -217,7 +220,8 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
         &res,
         &settings,
     );
-    println!("{md}");
+    print!("{}", report::summary(&set.summaries));
+    report::write_markdown(args.markdown.as_deref(), &md)?;
     println!(
         "timing: {} episode runs ({} episodes x {} controllers + {} thesis runs + {} thesis \
          seed runs) in {:.1} s on {} threads; learned nets {:.1} s; total {:.1} s",
@@ -231,10 +235,6 @@ pub(super) fn evaluate(args: &Args) -> Result<(), (u8, String)> {
         train_time.as_secs_f64(),
         started.elapsed().as_secs_f64()
     );
-    if let Some(p) = &args.markdown {
-        std::fs::write(p, md.as_bytes())
-            .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
-    }
     if let Some(p) = &args.csv {
         std::fs::write(p, csv(&set.specs, names, &set.all, &set.seeds).as_bytes())
             .map_err(|e| failed(format!("{}: cannot write: {e}", p.display())))?;
@@ -296,14 +296,7 @@ pub(super) fn run_set(
     for (_, _, name, setup) in &seed_setups {
         items.push((*name, *setup));
     }
-    let bar = ProgressBar::new(items.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{label} [{{bar:30}}] {{pos}}/{{len}} episodes x controllers ({{elapsed}}, eta {{eta}})"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
+    let bar = Progress::new(label, items.len() as u64, "episode runs");
     let run_started = Instant::now();
     thread_local! {
         static PERCEPTION: std::cell::RefCell<Option<Box<servo::perception::Perception>>> =
@@ -320,11 +313,11 @@ pub(super) fn run_set(
                 None => Err("perception unavailable".to_string()),
             }
         });
-        bar.inc(1);
+        bar.inc();
         r
     })
     .map_err(failed)?;
-    bar.finish_and_clear();
+    bar.finish();
     let run_time = run_started.elapsed();
     let mut all = Vec::with_capacity(results.len());
     for (r, (name, setup)) in results.into_iter().zip(&items) {
