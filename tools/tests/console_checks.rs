@@ -26,7 +26,7 @@ fn frame_console(dir: &Path) -> (console_support::Console, Vec<(String, f64, f64
     (c, grabbed)
 }
 
-fn at<'a>(grabbed: &'a [(String, f64, f64)], name: &str) -> (u16, u16) {
+fn at(grabbed: &[(String, f64, f64)], name: &str) -> (u16, u16) {
     let g = grabbed.iter().find(|g| g.0 == name).unwrap();
     (g.1.round() as u16, g.2.round() as u16)
 }
