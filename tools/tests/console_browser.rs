@@ -1,8 +1,9 @@
 //! The console's page in a real browser (headless Chromium, Debian's `chromium`): it loads
 //! and shows the three markers found on a rig frame, a hue control changes the mask, a click
 //! on the effector proposes a range that finds it, save writes a config `servo
-//! --print-config` accepts with the rest of the file byte-identical, and the run view
-//! follows a feed to its result. Screenshots of each view are kept under
+//! --print-config` accepts with the rest of the file byte-identical, the run view follows a
+//! feed to its result, the legend, labels kept apart, the pixel readout, zoom, a refused
+//! click on another marker, and a recording's timeline. Screenshots of each view are kept under
 //! `target/tmp/console_browser/` (see `SHOTS`).
 //!
 //! Run: `cargo test -p servo-tools --features browser-tests --test console_browser` (needs
