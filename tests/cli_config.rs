@@ -333,7 +333,10 @@ fn hardware_mode_requires_a_taught_floor_above_the_start_pose() {
         .set("control", "floor_mm = 400.0")
         .write(dir.path(), "high.toml");
     let out = servo(&["--config", path_str(&high), "--print-config"]);
-    assert_bad_input(&out, &[path_str(&high), "start_pose_deg", "below the floor"]);
+    assert_bad_input(
+        &out,
+        &[path_str(&high), "start_pose_deg", "below the floor"],
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -298,12 +298,22 @@ mod tests {
     #[test]
     fn the_edited_template_loads_and_each_value_left_out_is_refused() {
         super::super::parse(&edited(""), "lab.toml").expect("edited: loads");
-        for key in ["joint_limits_deg", "start_pose_deg", "expected_wh", "floor_mm"] {
+        for key in [
+            "joint_limits_deg",
+            "start_pose_deg",
+            "expected_wh",
+            "floor_mm",
+        ] {
             let e = super::super::parse(&edited(key), "lab.toml").unwrap_err().0;
             assert!(e.contains(&format!(".{key} = ")), "{key}: {e}");
-            let others = ["joint_limits_deg", "start_pose_deg", "expected_wh", "floor_mm"]
-                .into_iter()
-                .filter(|k| *k != key);
+            let others = [
+                "joint_limits_deg",
+                "start_pose_deg",
+                "expected_wh",
+                "floor_mm",
+            ]
+            .into_iter()
+            .filter(|k| *k != key);
             for other in others {
                 assert!(!e.contains(&format!(".{other} = ")), "{key}: {e}");
             }

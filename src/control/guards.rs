@@ -171,7 +171,10 @@ impl Guards {
                 .floor
                 .shrink(&self.theta_cd, &inc_cd, self.res_cd, 4..=7)
                 .or_else(|| self.slid(&inc_cd))
-                .or_else(|| self.floor.shrink(&self.theta_cd, &inc_cd, self.res_cd, 1..=3));
+                .or_else(|| {
+                    self.floor
+                        .shrink(&self.theta_cd, &inc_cd, self.res_cd, 1..=3)
+                });
             match fitted {
                 Some(part) => inc_cd = part,
                 None => return Ok(None),

@@ -13,7 +13,7 @@ use super::execution::{execute_from, Counts, Progress};
 use super::CollectError;
 use crate::babble::Plan;
 use crate::dataset::Sample;
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::Progress as Bar;
 use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
 use servo_hal::link::{ByteLink, FrameSource};
 use servo_hal::serial::{SerialLink, SerialSettings};
@@ -46,19 +46,6 @@ fn counts_message(c: &Counts) -> String {
     )
 }
 
-fn progress(total: u64, done: u64) -> ProgressBar {
-    let bar = ProgressBar::new(total);
-    bar.set_position(done);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "collect [{bar:30}] {pos}/{len} steps, {msg} ({elapsed}, left {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar
-}
-
 /// Runs the plan on a link + camera from `start` and returns the samples (`source` names
 /// them in the checkpoints).
 pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
@@ -72,8 +59,9 @@ pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
     let control = guard_settings(&cfg.motion)?;
     let perception = perception_settings(&cfg.perception)?;
     let mut arm = LinkArm::new(link, frames, &perception, &control, &cfg.motion)?;
-    let bar = progress(plan.steps(), start.progress.steps_done);
-    bar.set_message(counts_message(&start.progress.counts));
+    let bar = Bar::new("collect", plan.steps(), "moves");
+    bar.resume_at(start.progress.steps_done);
+    bar.note(counts_message(&start.progress.counts));
     let mut samples = start.samples;
     let save = start.save;
     let result = execute_from(
@@ -82,8 +70,8 @@ pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
         start.progress,
         &mut samples,
         |c| {
-            bar.set_message(counts_message(c));
-            bar.inc(1);
+            bar.note(counts_message(c));
+            bar.inc();
         },
         |p, s| save(source, p, s),
     );
@@ -98,10 +86,7 @@ pub(super) fn run_on_link<L: ByteLink, F: FrameSource>(
         }
         Ok((samples, p.counts))
     });
-    match &result {
-        Ok(_) => bar.finish_and_clear(),
-        Err(_) => bar.abandon(),
-    }
+    bar.finish();
     result
 }
 
