@@ -21,8 +21,7 @@
 use crate::link::{ByteLink, Frame, FrameSource, PixelFormat};
 use crate::sim::config::{CameraFaults, ConfigError, RigConfig};
 use crate::sim::controller::TranscriptEntry;
-use crate::sim::kinematics::tool_point;
-use crate::sim::kinematics::Joints;
+use crate::sim::kinematics::{tool_pose, Joints, ToolPose};
 use crate::sim::render::{RenderError, RenderSettings, Renderer};
 use crate::sim::scene::Scene;
 use crate::sim::webcam::{FrameFate, BLUR_SAMPLES};
@@ -306,9 +305,9 @@ pub fn render_frame(
 ) -> Result<(), RenderError> {
     let conditions = renderer.webcam_conditions(faults.conditions_at(seq), t_us);
     let holding = gripper_closed && renderer.scene().config.object.held_when_gripper_closed;
-    let mut points: FixedVec<[f64; 3], BLUR_SAMPLES> = FixedVec::new();
+    let mut points: FixedVec<ToolPose, BLUR_SAMPLES> = FixedVec::new();
     for j in exposure {
-        let _ = points.push(tool_point(j));
+        let _ = points.push(tool_pose(j));
     }
     renderer.render_exposure(&points, holding, seq, &conditions, out)
 }

@@ -17,5 +17,6 @@ pub mod rig;
 pub mod scene;
 pub mod scene_events;
 pub mod serial_server;
+pub mod solid;
 pub mod webcam;
 pub mod world;

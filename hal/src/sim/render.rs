@@ -32,10 +32,11 @@
 use std::{format, vec::Vec};
 
 use crate::sim::invalid_field::InvalidField;
-use crate::sim::kinematics::{tool_point, Joints};
-use crate::sim::scene::{ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
+use crate::sim::kinematics::{tool_pose, Joints, ToolPose};
+use crate::sim::scene::{pose_at, ExpectedBlob, Scene, SceneMarker, Shape, MAX_SHAPES};
 
 mod conditions;
+mod raster;
 use crate::sim::scene_events::{self, SceneEvent};
 use crate::sim::webcam;
 pub use conditions::{Conditions, ImageDecoy};
@@ -264,6 +265,10 @@ pub struct Renderer {
     blur_sum: Vec<u16>,
     /// Where the cube goes while the rig runs (`[[scene_events]]`; none by default).
     scene_events: Vec<SceneEvent>,
+    /// The depth test (gripper mounting only): inverse depth of what was drawn per pixel
+    /// (0 = nothing, infinitely far), and one row's pixels a shape covers.
+    inv_depth: Vec<f32>,
+    row_cover: Vec<bool>,
 }
 
 impl Renderer {
@@ -314,6 +319,16 @@ impl Renderer {
                 Vec::new()
             },
             scene_events: Vec::new(),
+            inv_depth: if scene.depth_tested() {
+                std::vec![0.0; len / 2]
+            } else {
+                Vec::new()
+            },
+            row_cover: if scene.depth_tested() {
+                std::vec![false; usize::from(scene.camera.width)]
+            } else {
+                Vec::new()
+            },
         };
         r.prepare_background(1.0);
         Ok(r)
@@ -384,9 +399,9 @@ impl Renderer {
         c
     }
 
-    /// The blob `marker` should make with the arm at `joints` (see `Scene::expected_blob`).
+    /// The blob `marker` should make with the arm at `joints` (see `Scene::expected_blob_at`).
     pub fn expected_blob(&self, marker: SceneMarker, joints: &Joints) -> Option<ExpectedBlob> {
-        self.scene.expected_blob(marker, tool_point(joints))
+        self.scene.expected_blob_at(marker, &tool_pose(joints))
     }
 
     /// Renders frame number `frame` with the arm at `joints` into `out` (width·height·2 bytes).
@@ -397,7 +412,7 @@ impl Renderer {
         conditions: &Conditions,
         out: &mut [u8],
     ) -> Result<(), RenderError> {
-        self.render_at(tool_point(joints), frame, conditions, out)
+        self.render_exposure(&[tool_pose(joints)], false, frame, conditions, out)
     }
 
     /// Renders frame `frame` with the arm at `joints` holding the object: the cube centred on
@@ -409,10 +424,11 @@ impl Renderer {
         conditions: &Conditions,
         out: &mut [u8],
     ) -> Result<(), RenderError> {
-        self.render_exposure(&[tool_point(joints)], true, frame, conditions, out)
+        self.render_exposure(&[tool_pose(joints)], true, frame, conditions, out)
     }
 
-    /// Renders with the effector disc at `tool_point` (mm, base frame).
+    /// Renders with the tool point at `tool_point` (mm, base frame; the tool frame turned as
+    /// at the start pose, [`pose_at`]).
     pub fn render_at(
         &mut self,
         tool_point: [f64; 3],
@@ -420,16 +436,16 @@ impl Renderer {
         conditions: &Conditions,
         out: &mut [u8],
     ) -> Result<(), RenderError> {
-        self.render_exposure(&[tool_point], false, frame, conditions, out)
+        self.render_exposure(&[pose_at(tool_point)], false, frame, conditions, out)
     }
 
-    /// Renders frame `frame` exposed while the tool point passed `tool_points` (mm, base
-    /// frame, in time order; one point = a still arm): with motion blur on and the points
+    /// Renders frame `frame` exposed while the tool passed the poses `tool_poses` (base
+    /// frame, in time order; one pose = a still arm): with motion blur on and the poses
     /// apart, the frame is the average of the scene drawn at each; else it is drawn at the
     /// last. `holding`: the cube sits on the tool point, the effector hidden behind it.
     pub fn render_exposure(
         &mut self,
-        tool_points: &[[f64; 3]],
+        tool_poses: &[ToolPose],
         holding: bool,
         frame: u32,
         conditions: &Conditions,
@@ -442,7 +458,7 @@ impl Renderer {
                 got: out.len(),
             });
         }
-        let Some(&last) = tool_points.last() else {
+        let Some(last) = tool_poses.last() else {
             return Ok(());
         };
         let lighting = if conditions.lighting.is_finite() {
@@ -461,7 +477,7 @@ impl Renderer {
         let placed = self.scene.config.object.centre;
         self.scene.config.object.centre =
             scene_events::cube_centre_at(&self.scene_events, placed, frame);
-        let moving = tool_points.iter().any(|p| *p != last);
+        let moving = tool_poses.iter().any(|p| p != last);
         let blur = moving && !self.blur_sum.is_empty();
         let mut undistorted = core::mem::take(&mut self.undistorted);
         {
@@ -474,13 +490,13 @@ impl Renderer {
                 let mut one = core::mem::take(&mut self.blur_frame);
                 let mut sum = core::mem::take(&mut self.blur_sum);
                 sum.fill(0);
-                for &p in tool_points {
+                for p in tool_poses {
                     self.draw(p, holding, lighting, conditions, &mut one);
                     for (s, &b) in sum.iter_mut().zip(one.iter()) {
                         *s += u16::from(b);
                     }
                 }
-                let n = tool_points.len() as u16;
+                let n = tool_poses.len() as u16;
                 for (t, &s) in target.iter_mut().zip(sum.iter()) {
                     *t = ((s + n / 2) / n) as u8;
                 }
@@ -503,10 +519,10 @@ impl Renderer {
         Ok(())
     }
 
-    /// The scene with the tool point at `tool` into `out` (background, shapes; no noise).
+    /// The scene with the tool at `tool` into `out` (background, shapes; no noise).
     fn draw(
         &mut self,
-        tool: [f64; 3],
+        tool: &ToolPose,
         holding: bool,
         lighting: f64,
         conditions: &Conditions,
@@ -523,16 +539,26 @@ impl Renderer {
         let placed = self.scene.config.object.centre;
         let mut hidden_now = conditions.hidden;
         if holding {
-            self.scene.config.object.centre = tool;
+            self.scene.config.object.centre = tool.position;
             hidden_now[SceneMarker::Effector as usize] = true;
         }
         let occluded = self.settings.occlude.as_flags();
         let hidden = core::array::from_fn(|k| occluded[k] || hidden_now[k]);
         let mut shapes = core::mem::take(&mut self.shapes);
-        self.scene.shapes(tool, hidden, &mut shapes);
+        self.scene.shapes_at(tool, hidden, &mut shapes);
+        let mut depth = core::mem::take(&mut self.inv_depth);
+        let mut cover = core::mem::take(&mut self.row_cover);
+        depth.fill(0.0);
         for shape in shapes.iter() {
-            self.fill(shape, lighting, out);
+            match shape.inv_depth {
+                Some(plane) if !depth.is_empty() => {
+                    self.fill_tested(shape, plane, lighting, &mut depth, &mut cover, out)
+                }
+                _ => self.fill(shape, lighting, out),
+            }
         }
+        self.inv_depth = depth;
+        self.row_cover = cover;
         for d in conditions.decoys.iter().flatten() {
             if let Some(shape) = conditions::decoy_shape(&self.scene, d) {
                 self.fill(&shape, lighting, out);
@@ -565,75 +591,6 @@ impl Renderer {
             } as usize
                 & !1;
             out[o + 1] = src[2 * first + 1 + 2 * (p % 2)];
-        }
-    }
-
-    /// Scanline fill of one convex shape: pixel (i, j) is covered when its centre is inside.
-    fn fill(&self, shape: &Shape, lighting: f64, out: &mut [u8]) {
-        let width = usize::from(self.scene.camera.width);
-        let height = usize::from(self.scene.camera.height);
-        let poly = &shape.outline;
-        if poly.len() < 3 {
-            return;
-        }
-        let (vmin, vmax) = poly
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p[1]), b.max(p[1]))
-            });
-        if !(vmin.is_finite() && vmax.is_finite()) {
-            return;
-        }
-        let j0 = vmin.ceil().max(0.0);
-        let j1 = vmax.ceil().min(height as f64);
-        if j0 >= j1 {
-            return;
-        }
-        let colour = yuv_cast(shape.colour, self.wb);
-        let n = poly.len();
-        for j in (j0 as usize)..(j1 as usize) {
-            let y = j as f64;
-            // Span of the convex polygon on this row: half-open edges [v0, v1).
-            let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
-            for e in 0..n {
-                let [u0, v0] = poly[e];
-                let [u1, v1] = poly[(e + 1) % n];
-                if (v0 <= y && y < v1) || (v1 <= y && y < v0) {
-                    let x = u0 + (y - v0) * (u1 - u0) / (v1 - v0);
-                    xl = xl.min(x);
-                    xr = xr.max(x);
-                }
-            }
-            if xl.is_nan() || xr.is_nan() || xl > xr {
-                continue;
-            }
-            // Pixels i with xl <= i < xr.
-            let i0 = xl.ceil().max(0.0);
-            let i1 = xr.ceil().min(width as f64);
-            if i0.is_nan() || i1.is_nan() || i0 >= i1 {
-                continue;
-            }
-            let (i0, i1) = (i0 as usize, i1 as usize);
-            let (a, b) = self.gain_line(y, lighting);
-            let row = &mut out[j * width * 2..(j + 1) * width * 2];
-            for i in i0..i1 {
-                let c = scaled_yuv(colour, (a + b * i as f32).max(0.0));
-                row[2 * i] = c[0];
-            }
-            // Chroma per pixel pair.
-            for k in (i0 / 2)..=((i1 - 1) / 2) {
-                let covered = usize::from((i0..i1).contains(&(2 * k)))
-                    + usize::from((i0..i1).contains(&(2 * k + 1)));
-                let c = scaled_yuv(colour, (a + b * (2 * k) as f32 + b * 0.5).max(0.0));
-                let (pu, pv) = (4 * k + 1, 4 * k + 3);
-                if covered == 2 {
-                    row[pu] = c[1];
-                    row[pv] = c[2];
-                } else {
-                    row[pu] = (u16::from(row[pu]) + u16::from(c[1])).div_ceil(2) as u8;
-                    row[pv] = (u16::from(row[pv]) + u16::from(c[2])).div_ceil(2) as u8;
-                }
-            }
         }
     }
 }

@@ -1,10 +1,12 @@
 //! The simulated scene: what is in front of the camera and where it appears in the image.
 //!
-//! Owns: the scene description (DESIGN.md §5: green cube on the table, red effector disc at
-//! the tool point, blue fixed mark lying on the table, neutral grey table/background; colours
-//! configurable, including the thesis's red/red variant), the projection of every object to
-//! image polygons with the pinhole camera, the painter's order (far to near), and the analytic
-//! blob each marker should make (polygon area and centroid).
+//! Owns: the scene description (DESIGN.md §5: green cube on the table, red effector disc,
+//! blue fixed mark lying on the table, neutral grey table/background; colours configurable,
+//! including the thesis's red/red variant; the table's height, the gripper's size and whether
+//! the rig's solids stop the arm: `contacts`), the projection of every object to image
+//! polygons with the pinhole camera, the painter's order (far to near) with each shape's depth
+//! plane (the renderer's per-pixel depth test), and the analytic blob each marker should make
+//! (polygon area and centroid).
 //! Never: touches pixels (that is `render`), allocates (polygons are fixed capacity), or
 //! panics on a configuration (`validate` names what is wrong).
 //!
@@ -14,27 +16,49 @@
 //!   (`face_shade`: faces normal to X, Y, Z). Their union is the cube's silhouette, the convex
 //!   hull of the projected corners, which is what [`Scene::expected_blob`] measures.
 //! - Discs are regular polygons of [`DISC_VERTICES`] vertices (area 0.16 % below the circle's),
-//!   projected vertex by vertex, so perspective shapes them exactly as it would shape the
-//!   polygon. The effector disc lies in the plane through the tool point parallel to the image
-//!   plane ("facing the camera": its image is a circle of radius f·r/Z). The fixed mark lies
-//!   flat on the table (normal +Z_B), so it appears as a thin ellipse.
+//!   projected vertex by vertex in 3D, so perspective shapes them exactly as it would shape
+//!   the polygon. The fixed mark lies flat on the table (normal +Z_B): a thin ellipse.
+//! - The effector disc is mounted as `effector.mounting` says (`effector`): `thesis` — in the
+//!   plane through the tool point parallel to the image plane (its image is a circle of
+//!   radius f·r/Z), drawn over everything with `on_top`; `gripper` — at a pose fixed in the
+//!   tool frame, foreshortened as the wrist turns, invisible from behind, and the gripper
+//!   (two fingers and a palm, `gripper`) is drawn too. With the gripper mounting every shape
+//!   is depth-tested per pixel (its depth plane), so the cube and the gripper hide the disc
+//!   where they are in front of it and the gripper hides the cube.
 //! - A pixel belongs to a shape when its centre lies inside the projected polygon (pixel
-//!   centres at integer (u, v), see `camera`). Expected blobs are clipped to the image and
-//!   ignore occlusion between objects.
+//!   centres at integer (u, v), see `camera`). Expected blobs are clipped to the image. With
+//!   the thesis mounting they ignore occlusion between objects (as the rig always did); with
+//!   the gripper mounting occlusion is counted (`occlusion`): an occluder hides the part of a
+//!   marker it overlaps in the image when it is nearer along the ray through that part's
+//!   centroid — exact unless the two pierce each other (a contact).
+//! - The table is the background: it is not depth-tested, so with `contacts = false` a
+//!   gripper below the table top is still drawn.
 
 use std::format;
 
 use crate::sim::camera::Camera;
 use crate::sim::invalid_field::InvalidField;
+use crate::sim::kinematics::{tool_pose, ToolPose, START_POSE};
+use crate::sim::solid::Obb;
 use heapless::Vec as FixedVec;
 use serde::{Deserialize, Serialize};
+
+mod effector;
+mod gripper;
+mod occlusion;
+mod polygon;
+pub use effector::{EffectorDiscConfig, Mounting, PlacedDisc};
+pub use gripper::{ArmPart, GripperConfig};
+use polygon::convex_hull;
+pub use polygon::{area_centroid, clip_convex, clip_to_rect};
 
 /// Vertices of a disc's outline polygon.
 pub const DISC_VERTICES: usize = 64;
 /// Capacity of an outline polygon (a disc clipped by the four image borders gains ≤ 4).
 pub const MAX_POLYGON_VERTICES: usize = DISC_VERTICES + 8;
-/// At most three cube faces face the camera, plus two discs.
-pub const MAX_SHAPES: usize = 5;
+/// At most three cube faces face the camera, plus two discs, plus three faces of each of the
+/// gripper's three parts.
+pub const MAX_SHAPES: usize = 14;
 
 /// An outline in pixel coordinates (u, v), convex, either orientation.
 pub type Polygon = FixedVec<[f64; 2], MAX_POLYGON_VERTICES>;
@@ -43,7 +67,7 @@ pub type Polygon = FixedVec<[f64; 2], MAX_POLYGON_VERTICES>;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SceneMarker {
-    /// The red disc at the tool point.
+    /// The red disc on the gripper (at the tool point in the thesis mounting).
     Effector = 0,
     /// The green cube to reach.
     Object = 1,
@@ -108,32 +132,6 @@ impl Default for CubeConfig {
     }
 }
 
-/// The effector marker: a disc at the tool point facing the camera.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EffectorDiscConfig {
-    /// Radius, mm.
-    pub radius: f64,
-    /// Colour (sRGB).
-    pub colour: [u8; 3],
-    /// Draw the disc over everything else. The rig has no collisions: when the effector sits
-    /// on the object in the image, the tool point is at the cube's depth, inside it, and a
-    /// depth-sorted disc would vanish behind the cube's front face just before the goal (a
-    /// real marker taped to the gripper's camera side is never hidden by the object it is
-    /// about to grasp). `false` restores plain depth order.
-    pub on_top: bool,
-}
-
-impl Default for EffectorDiscConfig {
-    fn default() -> Self {
-        EffectorDiscConfig {
-            radius: 15.0,
-            colour: RED,
-            on_top: true,
-        }
-    }
-}
-
 /// The fixed mark: a disc lying flat (normal +Z_B) on the table.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -168,6 +166,16 @@ pub struct SceneConfig {
     pub effector: EffectorDiscConfig,
     /// The fixed mark.
     pub fixed_mark: FixedMarkConfig,
+    /// The table top's height, mm, base frame (the cube and the fixed mark rest on it by
+    /// default). A solid for the contacts; raise it to make a test arm touch it.
+    pub table_z_mm: f64,
+    /// The gripper and the forearm's end (solids for the contacts; drawn with the gripper
+    /// mounting).
+    pub gripper: GripperConfig,
+    /// The gripper, the forearm's end, the cube and the table are solids: a motion that would
+    /// bring them into contact stops there and the controller answers `ER 1` until `RS`
+    /// (`sim::contact`). Off by default (the rig had no collisions).
+    pub contacts: bool,
 }
 
 impl Default for SceneConfig {
@@ -177,6 +185,9 @@ impl Default for SceneConfig {
             object: CubeConfig::default(),
             effector: EffectorDiscConfig::default(),
             fixed_mark: FixedMarkConfig::default(),
+            table_z_mm: -146.0,
+            gripper: GripperConfig::default(),
+            contacts: false,
         }
     }
 }
@@ -225,9 +236,16 @@ impl SceneConfig {
                 problem: format!("each must be in 0..=1, got {:?}", self.object.face_shade),
             });
         }
-        positive("effector.radius", self.effector.radius)?;
+        self.effector.validate()?;
         positive("fixed_mark.radius", self.fixed_mark.radius)?;
         finite("fixed_mark.centre", self.fixed_mark.centre)?;
+        if !(self.table_z_mm.is_finite() && self.table_z_mm.abs() <= 10_000.0) {
+            return Err(InvalidField {
+                field: "table_z_mm",
+                problem: format!("must be finite, within ±10000 mm, got {}", self.table_z_mm),
+            });
+        }
+        self.gripper.validate()?;
         Ok(())
     }
 }
@@ -235,14 +253,17 @@ impl SceneConfig {
 /// One filled polygon to draw.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shape {
-    /// Which marker it belongs to.
-    pub marker: SceneMarker,
+    /// Which marker it belongs to (`None`: the gripper).
+    pub marker: Option<SceneMarker>,
     /// Depth (camera z, mm) used for the painter's order.
     pub depth: f64,
     /// Colour (sRGB) with the face shade applied.
     pub colour: [u8; 3],
     /// Outline in pixel coordinates (not clipped: the rasteriser clips).
     pub outline: Polygon,
+    /// The shape's plane as inverse depth over the image: `1/Z = a·u + b·v + c` (`None`: no
+    /// depth test, drawn over what is there).
+    pub inv_depth: Option<[f64; 3]>,
 }
 
 /// The blob a marker should produce, from the projected geometry.
@@ -277,12 +298,54 @@ fn shade(colour: [u8; 3], s: f64) -> [u8; 3] {
     colour.map(|c| (f64::from(c) * s).round() as u8)
 }
 
+/// A tool frame at `tool_point` turned as at the thesis start pose (for callers that only
+/// have a tool point: with the thesis mounting only the point matters).
+pub fn pose_at(tool_point: [f64; 3]) -> ToolPose {
+    ToolPose {
+        position: tool_point,
+        rotation: tool_pose(&START_POSE).rotation,
+    }
+}
+
 impl Scene {
     /// A scene through a camera; both are validated.
     pub fn new(camera: Camera, config: SceneConfig) -> Result<Scene, InvalidField> {
         camera.validate()?;
         config.validate()?;
         Ok(Scene { camera, config })
+    }
+
+    /// True when shapes are depth-tested per pixel (the gripper mounting).
+    pub fn depth_tested(&self) -> bool {
+        self.config.effector.mounting == Mounting::Gripper
+    }
+
+    /// True when the gripper is drawn.
+    pub fn gripper_drawn(&self) -> bool {
+        self.depth_tested() && self.config.gripper.visible
+    }
+
+    /// The inverse-depth plane over the image of the plane through `point` with `normal`
+    /// (base frame); `None` when the plane passes through the optical centre.
+    fn inv_depth_plane(&self, point: [f64; 3], normal: [f64; 3]) -> Option<[f64; 3]> {
+        let r = &self.camera.rotation;
+        let m = [0, 1, 2].map(|k| r[k][0] * normal[0] + r[k][1] * normal[1] + r[k][2] * normal[2]);
+        let q = self.camera.to_camera(point);
+        let d = m[0] * q[0] + m[1] * q[1] + m[2] * q[2];
+        if !(d.abs() > 1e-9) {
+            return None;
+        }
+        let (fx, fy, cx, cy) = (
+            self.camera.fx,
+            self.camera.fy,
+            self.camera.cx,
+            self.camera.cy,
+        );
+        Some([
+            m[0] / (fx * d),
+            m[1] / (fy * d),
+            (m[2] - m[0] * cx / fx - m[1] * cy / fy) / d,
+        ])
     }
 
     /// Projects a disc (centre, two orthonormal in-plane axes, radius) to a polygon.
@@ -298,9 +361,14 @@ impl Scene {
         Some(out)
     }
 
-    fn effector_outline(&self, tool_point: [f64; 3]) -> Option<Polygon> {
-        let r = &self.camera.rotation;
-        self.disc_outline(tool_point, r[0], r[1], self.config.effector.radius)
+    /// The effector disc for the tool pose (`None`: seen from behind).
+    pub fn effector_disc(&self, pose: &ToolPose) -> Option<PlacedDisc> {
+        self.config.effector.placed(pose, &self.camera)
+    }
+
+    fn effector_outline(&self, pose: &ToolPose) -> Option<Polygon> {
+        let d = self.effector_disc(pose)?;
+        self.disc_outline(d.centre, d.a, d.b, d.radius)
     }
 
     fn fixed_outline(&self) -> Option<Polygon> {
@@ -308,24 +376,31 @@ impl Scene {
         self.disc_outline(f.centre, AXES[0], AXES[1], f.radius)
     }
 
-    /// The cube's faces that face the camera: (axis index, face centre, outline).
-    fn cube_faces(&self) -> FixedVec<(usize, [f64; 3], Polygon), 3> {
-        let cube = &self.config.object;
-        let h = cube.size / 2.0;
+    /// The cube as a solid.
+    pub fn cube(&self) -> Obb {
+        Obb::cube(self.config.object.centre, self.config.object.size)
+    }
+
+    /// The faces of `b` that face the camera: (axis index, face centre, outward normal,
+    /// outline).
+    fn box_faces(&self, b: &Obb) -> FixedVec<(usize, [f64; 3], [f64; 3], Polygon), 3> {
         let eye = self.camera.position;
         let mut faces = FixedVec::new();
         for axis in 0..3 {
             for sign in [-1.0, 1.0] {
-                let centre = add_scaled(cube.centre, AXES[axis], sign * h);
+                let normal = b.axes[axis].map(|x| x * sign);
+                let centre = add_scaled(b.centre, normal, b.half[axis]);
                 // Back-face test: the eye must be on the outer side of the face's plane.
-                if sign * (eye[axis] - centre[axis]) <= 0.0 {
+                let outside: f64 = (0..3).map(|k| (eye[k] - centre[k]) * normal[k]).sum();
+                if outside <= 0.0 {
                     continue;
                 }
-                let (a, b) = (AXES[(axis + 1) % 3], AXES[(axis + 2) % 3]);
+                let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+                let (a, c) = (b.axes[i], b.axes[j]);
                 let mut outline = Polygon::new();
                 let mut ok = true;
                 for (sa, sb) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                    let p = add_scaled(add_scaled(centre, a, sa * h), b, sb * h);
+                    let p = add_scaled(add_scaled(centre, a, sa * b.half[i]), c, sb * b.half[j]);
                     match self.camera.project(p) {
                         Some(q) => {
                             // Capacity 72 > 4: cannot fail.
@@ -335,327 +410,150 @@ impl Scene {
                     }
                 }
                 if ok {
-                    let _ = faces.push((axis, centre, outline));
+                    let _ = faces.push((axis, centre, normal, outline));
                 }
             }
         }
         faces
     }
 
-    /// The shapes to draw for this tool point, far to near (painter's order), leaving out the
-    /// markers flagged in `hidden` (indexed by `SceneMarker as usize`) and anything behind the
-    /// camera.
+    /// The silhouette of a box: the convex hull of its projected corners (`None` when a corner
+    /// is behind the camera).
+    fn box_silhouette(&self, b: &Obb) -> Option<Polygon> {
+        let mut corners: FixedVec<[f64; 2], 8> = FixedVec::new();
+        for k in 0..8 {
+            let q = self.camera.project(b.corner(k))?;
+            let _ = corners.push([q[0], q[1]]);
+        }
+        Some(convex_hull(&mut corners))
+    }
+
+    /// The shapes to draw for the tool point `tool_point` (tool frame as at the start pose:
+    /// [`pose_at`]); see [`Scene::shapes_at`].
     pub fn shapes(
         &self,
         tool_point: [f64; 3],
         hidden: [bool; 3],
         out: &mut FixedVec<Shape, MAX_SHAPES>,
     ) {
+        self.shapes_at(&pose_at(tool_point), hidden, out)
+    }
+
+    /// The shapes to draw for this tool pose, far to near (painter's order), leaving out the
+    /// markers flagged in `hidden` (indexed by `SceneMarker as usize`) and anything behind the
+    /// camera. With the gripper mounting the gripper's faces are among them.
+    pub fn shapes_at(
+        &self,
+        pose: &ToolPose,
+        hidden: [bool; 3],
+        out: &mut FixedVec<Shape, MAX_SHAPES>,
+    ) {
         out.clear();
         let depth = |p: [f64; 3]| self.camera.to_camera(p)[2];
         if !hidden[SceneMarker::Object as usize] {
-            for (axis, centre, outline) in self.cube_faces() {
+            for (axis, centre, normal, outline) in self.box_faces(&self.cube()) {
                 let colour = shade(
                     self.config.object.colour,
                     self.config.object.face_shade[axis],
                 );
                 let _ = out.push(Shape {
-                    marker: SceneMarker::Object,
+                    marker: Some(SceneMarker::Object),
                     depth: depth(centre),
                     colour,
                     outline,
+                    inv_depth: self.inv_depth_plane(centre, normal),
                 });
             }
         }
+        if self.gripper_drawn() {
+            for (_, part) in self.config.gripper.parts(pose) {
+                for (_, centre, normal, outline) in self.box_faces(&part) {
+                    let _ = out.push(Shape {
+                        marker: None,
+                        depth: depth(centre),
+                        colour: self.config.gripper.colour,
+                        outline,
+                        inv_depth: self.inv_depth_plane(centre, normal),
+                    });
+                }
+            }
+        }
         if !hidden[SceneMarker::Effector as usize] {
-            if let Some(outline) = self.effector_outline(tool_point) {
-                let _ = out.push(Shape {
-                    marker: SceneMarker::Effector,
-                    // Painter's order is far to near: −∞ is drawn last, over everything.
-                    depth: if self.config.effector.on_top {
-                        f64::NEG_INFINITY
-                    } else {
-                        depth(tool_point)
-                    },
-                    colour: self.config.effector.colour,
-                    outline,
-                });
+            if let Some(d) = self.effector_disc(pose) {
+                if let Some(outline) = self.disc_outline(d.centre, d.a, d.b, d.radius) {
+                    let on_top = self.config.effector.mounting == Mounting::Thesis
+                        && self.config.effector.on_top;
+                    let _ = out.push(Shape {
+                        marker: Some(SceneMarker::Effector),
+                        // Painter's order is far to near: −∞ is drawn last, over everything.
+                        depth: if on_top {
+                            f64::NEG_INFINITY
+                        } else {
+                            depth(d.centre)
+                        },
+                        colour: self.config.effector.colour,
+                        outline,
+                        inv_depth: if on_top {
+                            None
+                        } else {
+                            self.inv_depth_plane(d.centre, d.normal)
+                        },
+                    });
+                }
             }
         }
         if !hidden[SceneMarker::Fixed as usize] {
             if let Some(outline) = self.fixed_outline() {
                 let f = &self.config.fixed_mark;
                 let _ = out.push(Shape {
-                    marker: SceneMarker::Fixed,
+                    marker: Some(SceneMarker::Fixed),
                     depth: depth(f.centre),
                     colour: f.colour,
                     outline,
+                    inv_depth: self.inv_depth_plane(f.centre, AXES[2]),
                 });
             }
         }
         out.sort_unstable_by(|a, b| b.depth.total_cmp(&a.depth));
     }
 
-    /// The marker's whole outline in the image (the cube: its silhouette), not clipped;
-    /// `None` when part of it is behind the camera.
+    /// [`Scene::outline_at`] for a tool point ([`pose_at`]).
     pub fn outline(&self, marker: SceneMarker, tool_point: [f64; 3]) -> Option<Polygon> {
+        self.outline_at(marker, &pose_at(tool_point))
+    }
+
+    /// The marker's whole outline in the image (the cube: its silhouette), not clipped and
+    /// not occluded; `None` when part of it is behind the camera (or the effector disc is seen
+    /// from behind).
+    pub fn outline_at(&self, marker: SceneMarker, pose: &ToolPose) -> Option<Polygon> {
         match marker {
-            SceneMarker::Effector => self.effector_outline(tool_point),
+            SceneMarker::Effector => self.effector_outline(pose),
             SceneMarker::Fixed => self.fixed_outline(),
-            SceneMarker::Object => {
-                let cube = &self.config.object;
-                let h = cube.size / 2.0;
-                let mut corners: FixedVec<[f64; 2], 8> = FixedVec::new();
-                for k in 0..8 {
-                    let s = |bit: usize| if k & bit == 0 { -h } else { h };
-                    let c = cube.centre;
-                    let q = self
-                        .camera
-                        .project([c[0] + s(1), c[1] + s(2), c[2] + s(4)])?;
-                    let _ = corners.push([q[0], q[1]]);
-                }
-                Some(convex_hull(&mut corners))
-            }
+            SceneMarker::Object => self.box_silhouette(&self.cube()),
         }
     }
 
-    /// The blob the marker should make in the image: area and centroid of its projected
-    /// outline clipped to the image. `None` when it is behind the camera or entirely outside
-    /// the image. Occlusion by other objects is not accounted for.
+    /// [`Scene::expected_blob_at`] for a tool point ([`pose_at`]).
     pub fn expected_blob(&self, marker: SceneMarker, tool_point: [f64; 3]) -> Option<ExpectedBlob> {
-        let outline = self.outline(marker, tool_point)?;
+        self.expected_blob_at(marker, &pose_at(tool_point))
+    }
+
+    /// The blob the marker should make in the image: area and centroid of its projected
+    /// outline clipped to the image, less what is hidden in front of it with the gripper
+    /// mounting (module doc). `None` when it is behind the camera, seen from behind, entirely
+    /// outside the image or entirely hidden.
+    pub fn expected_blob_at(&self, marker: SceneMarker, pose: &ToolPose) -> Option<ExpectedBlob> {
+        let outline = self.outline_at(marker, pose)?;
         let w = f64::from(self.camera.width);
         let h = f64::from(self.camera.height);
         let clipped = clip_to_rect(&outline, [-0.5, -0.5], [w - 0.5, h - 0.5]);
+        if self.depth_tested() {
+            return self.visible_blob(marker, pose, &clipped);
+        }
         let (area, u, v) = area_centroid(&clipped)?;
         Some(ExpectedBlob { u, v, area })
     }
 }
 
-/// Area and centroid (u, v) of a simple polygon; `None` when degenerate (area ≈ 0).
-pub fn area_centroid(poly: &[[f64; 2]]) -> Option<(f64, f64, f64)> {
-    let n = poly.len();
-    if n < 3 {
-        return None;
-    }
-    let (mut a2, mut cx, mut cy) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let [x0, y0] = poly[i];
-        let [x1, y1] = poly[(i + 1) % n];
-        let cross = x0 * y1 - x1 * y0;
-        a2 += cross;
-        cx += (x0 + x1) * cross;
-        cy += (y0 + y1) * cross;
-    }
-    if a2.is_nan() || a2.abs() <= 1e-12 {
-        return None;
-    }
-    Some(((a2 / 2.0).abs(), cx / (3.0 * a2), cy / (3.0 * a2)))
-}
-
-/// Convex hull (Andrew's monotone chain) of at most `N` points.
-fn convex_hull<const N: usize>(pts: &mut FixedVec<[f64; 2], N>) -> Polygon {
-    pts.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
-        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    };
-    let mut hull = Polygon::new();
-    for &p in pts.iter() {
-        while hull.len() >= 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
-            hull.pop();
-        }
-        let _ = hull.push(p);
-    }
-    let lower_len = hull.len() + 1;
-    for &p in pts.iter().rev().skip(1) {
-        while hull.len() >= lower_len && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
-        {
-            hull.pop();
-        }
-        let _ = hull.push(p);
-    }
-    // The last point pushed is the first point again.
-    hull.pop();
-    hull
-}
-
-/// Sutherland–Hodgman clipping of a convex polygon to the rectangle [lo, hi].
-pub fn clip_to_rect(poly: &[[f64; 2]], lo: [f64; 2], hi: [f64; 2]) -> Polygon {
-    let mut cur = Polygon::new();
-    for &p in poly.iter().take(MAX_POLYGON_VERTICES) {
-        let _ = cur.push(p);
-    }
-    // (axis, bound, keep when coordinate >= bound?)
-    for (axis, bound, keep_above) in [
-        (0, lo[0], true),
-        (0, hi[0], false),
-        (1, lo[1], true),
-        (1, hi[1], false),
-    ] {
-        let inside = |p: [f64; 2]| {
-            if keep_above {
-                p[axis] >= bound
-            } else {
-                p[axis] <= bound
-            }
-        };
-        let mut next = Polygon::new();
-        let n = cur.len();
-        for i in 0..n {
-            let a = cur[i];
-            let b = cur[(i + 1) % n];
-            let (ia, ib) = (inside(a), inside(b));
-            if ia {
-                let _ = next.push(a);
-            }
-            if ia != ib {
-                let t = (bound - a[axis]) / (b[axis] - a[axis]);
-                let _ = next.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-            }
-        }
-        cur = next;
-    }
-    cur
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::sim::kinematics::{tool_point, START_POSE};
-    use std::{vec, vec::Vec};
-
-    fn thesis() -> Scene {
-        Scene::new(Camera::thesis(), SceneConfig::default()).unwrap()
-    }
-
-    #[test]
-    fn square_area_and_centroid() {
-        let sq = [[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]];
-        assert_eq!(area_centroid(&sq), Some((8.0, 2.0, 1.0)));
-        let rev: Vec<_> = sq.iter().rev().copied().collect();
-        assert_eq!(area_centroid(&rev), Some((8.0, 2.0, 1.0)));
-        assert_eq!(area_centroid(&sq[..2]), None);
-    }
-
-    #[test]
-    fn clipping_keeps_the_inside_part() {
-        let sq = [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]];
-        let c = clip_to_rect(&sq, [0.0, 0.0], [10.0, 10.0]);
-        assert_eq!(area_centroid(&c), Some((4.0, 1.0, 1.0)));
-        assert!(clip_to_rect(&sq, [5.0, 5.0], [10.0, 10.0]).is_empty());
-    }
-
-    #[test]
-    fn effector_disc_is_a_circle_of_radius_f_r_over_z() {
-        let s = thesis();
-        let tp = tool_point(&START_POSE);
-        let b = s.expected_blob(SceneMarker::Effector, tp).unwrap();
-        let q = s.camera.project(tp).unwrap();
-        let r = 400.0 * 15.0 / q[2];
-        let polygon_area = 0.5
-            * DISC_VERTICES as f64
-            * r
-            * r
-            * (core::f64::consts::TAU / DISC_VERTICES as f64).sin();
-        assert!(
-            (b.area - polygon_area).abs() < 1e-6,
-            "{b:?} vs {polygon_area}"
-        );
-        assert!((b.u - q[0]).abs() < 1e-9 && (b.v - q[1]).abs() < 1e-9);
-    }
-
-    #[test]
-    fn nearer_objects_look_bigger() {
-        let s = thesis();
-        let far = s
-            .expected_blob(SceneMarker::Effector, [400.0, -100.0, 0.0])
-            .unwrap();
-        let near = s
-            .expected_blob(SceneMarker::Effector, [400.0, 100.0, 0.0])
-            .unwrap();
-        let ratio = near.area / far.area;
-        // Area goes as 1/Z²: Z = 600 vs 800.
-        assert!((ratio - (800.0f64 / 600.0).powi(2)).abs() < 1e-9, "{ratio}");
-    }
-
-    #[test]
-    fn fixed_mark_lying_on_the_table_is_a_flat_ellipse() {
-        let s = thesis();
-        let o = s.outline(SceneMarker::Fixed, [0.0; 3]).unwrap();
-        let (umin, umax) = o
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[0]), b.max(p[0])));
-        let (vmin, vmax) = o
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[1]), b.max(p[1])));
-        let (w, h) = (umax - umin, vmax - vmin);
-        assert!(w > 40.0 && w < 48.0, "width {w}");
-        assert!(h > 8.0 && h < 16.0, "height {h}");
-    }
-
-    #[test]
-    fn cube_shows_three_faces_in_the_thesis_view_and_its_silhouette_is_their_union() {
-        let s = thesis();
-        let faces = s.cube_faces();
-        let axes: Vec<usize> = faces.iter().map(|f| f.0).collect();
-        assert_eq!(axes, vec![0, 1, 2]);
-        let union: f64 = faces.iter().map(|f| area_centroid(&f.2).unwrap().0).sum();
-        let hull = s.expected_blob(SceneMarker::Object, [0.0; 3]).unwrap();
-        assert!((union - hull.area).abs() < 1e-6, "{union} vs {hull:?}");
-        let c = s.camera.project([390.0, 0.0, -126.0]).unwrap();
-        assert!((hull.u - c[0]).abs() < 3.0 && (hull.v - c[1]).abs() < 3.0);
-    }
-
-    #[test]
-    fn effector_inside_the_cube_is_drawn_last_unless_depth_order_is_asked_for() {
-        let mut s = thesis();
-        let mut out = FixedVec::new();
-        // Tool point at the cube centre: behind the cube's front face in depth.
-        s.shapes([390.0, 0.0, -126.0], [false; 3], &mut out);
-        assert_eq!(out[out.len() - 1].marker, SceneMarker::Effector);
-        s.config.effector.on_top = false;
-        s.shapes([390.0, 0.0, -126.0], [false; 3], &mut out);
-        assert_ne!(out[out.len() - 1].marker, SceneMarker::Effector);
-    }
-
-    #[test]
-    fn shapes_are_in_painters_order_and_hidden_markers_are_left_out() {
-        let s = thesis();
-        let mut out = FixedVec::new();
-        s.shapes(tool_point(&START_POSE), [false; 3], &mut out);
-        assert_eq!(out.len(), 5);
-        assert!(out.windows(2).all(|w| w[0].depth >= w[1].depth));
-        s.shapes(tool_point(&START_POSE), [false, true, false], &mut out);
-        assert_eq!(out.len(), 2);
-        assert!(out.iter().all(|sh| sh.marker != SceneMarker::Object));
-    }
-
-    #[test]
-    fn markers_behind_the_camera_have_no_blob() {
-        let s = thesis();
-        assert_eq!(
-            s.expected_blob(SceneMarker::Effector, [350.0, 900.0, 0.0]),
-            None
-        );
-        // In front but far outside the image.
-        assert_eq!(
-            s.expected_blob(SceneMarker::Effector, [5000.0, 0.0, 0.0]),
-            None
-        );
-    }
-
-    #[test]
-    fn red_red_variant_and_validation() {
-        let rr = SceneConfig::thesis_red_red();
-        assert_eq!(rr.fixed_mark.colour, rr.effector.colour);
-        let mut bad = SceneConfig::default();
-        bad.object.size = 0.0;
-        assert_eq!(bad.validate().unwrap_err().field, "object.size");
-        let mut bad = SceneConfig::default();
-        bad.object.face_shade[1] = 1.5;
-        assert_eq!(bad.validate().unwrap_err().field, "object.face_shade");
-        let mut bad = SceneConfig::default();
-        bad.fixed_mark.centre[2] = f64::INFINITY;
-        assert_eq!(bad.validate().unwrap_err().field, "fixed_mark.centre");
-    }
-}
+mod tests;

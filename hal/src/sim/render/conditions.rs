@@ -74,9 +74,10 @@ pub(super) fn decoy_shape(scene: &Scene, d: &ImageDecoy) -> Option<Shape> {
         }
     }
     Some(Shape {
-        marker: d.colour_of,
+        marker: Some(d.colour_of),
         depth: f64::NEG_INFINITY,
         colour,
         outline,
+        inv_depth: None,
     })
 }

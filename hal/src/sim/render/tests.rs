@@ -299,8 +299,14 @@ fn motion_blur_smears_a_moving_effector_and_leaves_a_still_one_sharp() {
     let mut r = renderer(settings, SceneConfig::default());
     let still = tool_point(&START_POSE);
     let mut sharp = vec![0u8; r.frame_len()];
-    r.render_exposure(&[still; 5], false, 0, &Conditions::default(), &mut sharp)
-        .unwrap();
+    r.render_exposure(
+        &[pose_at(still); 5],
+        false,
+        0,
+        &Conditions::default(),
+        &mut sharp,
+    )
+    .unwrap();
     let mut plain = vec![0u8; r.frame_len()];
     let mut p0 = renderer(
         RenderSettings {
@@ -317,7 +323,8 @@ fn motion_blur_smears_a_moving_effector_and_leaves_a_still_one_sharp() {
         .map(|k| [still[0] + 5.0 * k as f64, still[1], still[2]])
         .collect();
     let mut blurred = vec![0u8; r.frame_len()];
-    r.render_exposure(&path, false, 0, &Conditions::default(), &mut blurred)
+    let poses: Vec<_> = path.iter().map(|p| pose_at(*p)).collect();
+    r.render_exposure(&poses, false, 0, &Conditions::default(), &mut blurred)
         .unwrap();
     let mut at_end = vec![0u8; r.frame_len()];
     p0.render_at(path[4], 0, &Conditions::default(), &mut at_end)
