@@ -20,6 +20,7 @@
 
 use crate::link::{ByteLink, Frame, FrameSource, PixelFormat};
 use crate::sim::config::{CameraFaults, ConfigError, RigConfig};
+use crate::sim::contact::{ContactModel, ContactRecord};
 use crate::sim::controller::TranscriptEntry;
 use crate::sim::kinematics::{tool_pose, Joints, ToolPose};
 use crate::sim::render::{RenderError, RenderSettings, Renderer};
@@ -118,6 +119,7 @@ impl LockstepRig {
         let mut world = World::new(config.controller)
             .map_err(|e| LockstepError::Config(format!("{}: {}", e.key, e.reason)))?;
         world.attach_memory();
+        world.set_contacts(ContactModel::from_scene(&config.scene));
         let shared = Rc::new(RefCell::new(Shared {
             world,
             unplug_at_command: config.faults.serial.unplug_at_command,
@@ -159,6 +161,11 @@ impl LockstepCamera {
     /// Every command the controller received, in order.
     pub fn transcript(&self) -> Vec<TranscriptEntry> {
         self.world(|w| w.transcript().to_vec())
+    }
+
+    /// The contacts so far (`scene.contacts`), in order.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        self.world(|w| w.contacts().to_vec())
     }
 
     /// The renderer (its scene and settings).

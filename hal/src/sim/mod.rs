@@ -8,6 +8,7 @@
 pub mod camera;
 pub mod camera_server;
 pub mod config;
+pub mod contact;
 pub mod controller;
 pub mod invalid_field;
 pub mod kinematics;

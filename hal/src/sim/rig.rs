@@ -10,6 +10,7 @@
 
 use crate::sim::camera_server::{CameraServer, CameraServerOptions, CameraStats};
 use crate::sim::config::{ClockMode, ConfigError, RigConfig};
+use crate::sim::contact::{ContactModel, ContactRecord};
 use crate::sim::controller::TranscriptEntry;
 use crate::sim::kinematics::Joints;
 use crate::sim::render::Renderer;
@@ -124,12 +125,12 @@ impl Rig {
                 problem: e.problem,
             })?
             .with_scene_events(&config.scene_events);
-        let world = World::new(config.controller)
-            .map_err(|e| ConfigError::Invalid {
-                key: e.key.to_string(),
-                problem: e.reason,
-            })?
-            .into_shared();
+        let mut world = World::new(config.controller).map_err(|e| ConfigError::Invalid {
+            key: e.key.to_string(),
+            problem: e.reason,
+        })?;
+        world.set_contacts(ContactModel::from_scene(&config.scene));
+        let world = world.into_shared();
 
         let (dir, created_dir) = match &config.socket_dir {
             None => (fresh_dir()?, true),
@@ -212,6 +213,11 @@ impl Rig {
     /// Every command the controller received so far.
     pub fn transcript(&self) -> Vec<TranscriptEntry> {
         lock_world(&self.world).transcript().to_vec()
+    }
+
+    /// The contacts so far (`scene.contacts`): each stopped a motion and latched `ER 1`.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        lock_world(&self.world).contacts().to_vec()
     }
 
     /// The arm's joints at the current simulated time.

@@ -21,6 +21,7 @@
 //! fd (zero timeout) after every write, then checks FIONREAD; a client that polls or reads
 //! (serialport does both) sees every byte written before its call.
 
+use crate::sim::contact::{ContactModel, ContactRecord};
 use crate::sim::controller::{
     ControllerConfig, ControllerConfigError, FakeController, TranscriptEntry,
 };
@@ -182,6 +183,16 @@ impl World {
     /// Gripper closed now (an object is held at the tool point).
     pub fn gripper_closed(&self) -> bool {
         self.controller.gripper_closed_at(self.t_us)
+    }
+
+    /// Makes the scene's solids stop the arm (`ContactModel::from_scene`; `None`: off).
+    pub fn set_contacts(&mut self, model: Option<ContactModel>) {
+        self.controller.set_contacts(model);
+    }
+
+    /// The contacts so far (each stopped a motion and latched `ER 1`).
+    pub fn contacts(&self) -> &[ContactRecord] {
+        self.controller.contacts()
     }
 
     /// Every command received so far.

@@ -7,10 +7,11 @@
 
 use super::{
     wh_line, ControllerConfig, ControllerConfigError, Outcome, TranscriptEntry, ER_CODE_COMMAND,
-    ER_CODE_RANGE, ER_CODE_RESOLUTION, GARBAGE_REPLY, MAX_LINE,
+    ER_CODE_CONTACT, ER_CODE_RANGE, ER_CODE_RESOLUTION, GARBAGE_REPLY, MAX_LINE,
 };
 use crate::command::{fraction_digits, Command, ParseError};
 use crate::reply::{LineAssembler, LineTooLong};
+use crate::sim::contact::{ContactModel, ContactRecord};
 use crate::sim::kinematics::Joints;
 use std::collections::BTreeMap;
 use std::format;
@@ -20,12 +21,16 @@ use std::vec::Vec;
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Motion {
     from: Joints,
+    /// The target the profile runs towards (the arm may stop short of it: `end_us`).
     to: Joints,
     /// When the command was executed (the controller took it on); the arm starts moving
     /// `motion_start_delay_us` later, at `start_us`.
     accepted_us: u64,
     start_us: u64,
+    /// When the arm stands still again: the profile's end, or the contact's time.
     end_us: u64,
+    /// When the speed profile would have ended (its time base).
+    profile_end_us: u64,
     /// Largest joint travel (deg) and the speed setting it runs at (the profile's inputs).
     travel_deg: f64,
     speed: u8,
@@ -79,6 +84,14 @@ pub struct FakeController {
     duplicate_fault_used: bool,
     error_fault_used: bool,
     rx_bytes: u64,
+    /// The rig's solids (`scene.contacts`), `None` when off.
+    contact_model: Option<ContactModel>,
+    /// A contact the motion in progress will run into: it latches `ER_CODE_CONTACT` and is
+    /// recorded when simulated time reaches it.
+    pending_contact: Option<ContactRecord>,
+    contacts: Vec<ContactRecord>,
+    /// Transcript index of the command being executed.
+    executing: u32,
 }
 
 impl FakeController {
@@ -108,7 +121,32 @@ impl FakeController {
             error_fault_used: false,
             origin_set: cfg.origin_set_at_power_on,
             rx_bytes: 0,
+            contact_model: None,
+            pending_contact: None,
+            contacts: Vec::new(),
+            executing: 0,
         })
+    }
+
+    /// Makes the rig's solids stop motions (`None`: no contacts, the default).
+    pub fn set_contacts(&mut self, model: Option<ContactModel>) {
+        self.contact_model = model;
+    }
+
+    /// The contacts so far, in order (each stopped a motion and latched `ER 1`).
+    pub fn contacts(&self) -> &[ContactRecord] {
+        &self.contacts
+    }
+
+    /// A pending contact whose time has come (`t_us`) latches its error and is recorded.
+    fn settle_contact(&mut self, t_us: u64) {
+        if let Some(c) = self.pending_contact {
+            if c.t_us <= t_us {
+                self.pending_contact = None;
+                self.latch(ER_CODE_CONTACT);
+                self.contacts.push(c);
+            }
+        }
     }
 
     /// The configuration in use.
@@ -172,8 +210,10 @@ impl FakeController {
             }
             self.queue.pop_front();
             let at = p.t_us.max(self.busy_until_us);
+            self.settle_contact(at);
             self.execute(p, at);
         }
+        self.settle_contact(t_us);
         while let Some((ready, bytes)) = self.outbox.front() {
             if *ready > t_us {
                 break;
@@ -210,7 +250,7 @@ impl FakeController {
             Some(m) if t_us < m.end_us => {
                 let s = self.cfg.speed_model.fraction(
                     t_us.saturating_sub(m.start_us),
-                    m.end_us - m.start_us,
+                    m.profile_end_us - m.start_us,
                     m.travel_deg,
                     m.speed,
                 );
@@ -327,24 +367,63 @@ impl FakeController {
 
     /// A motion taken on at `at`: the arm starts `motion_start_delay_us` later (a busy
     /// controller) and moves for `duration_us`; the controller is busy until then.
+    /// With contacts on, a motion that runs into a solid stops there (`contact`).
     fn start_motion(&mut self, to: Joints, at: u64, duration_us: u64) -> Outcome {
         let start_us = at.saturating_add(self.cfg.motion_start_delay_us);
-        let end_us = start_us.saturating_add(duration_us);
+        let profile_end_us = start_us.saturating_add(duration_us);
         let travel_deg = (0..5)
             .map(|i| (to[i] - self.joints[i]).abs())
             .fold(0.0, f64::max);
-        self.motion = Some(Motion {
+        let mut motion = Motion {
             from: self.joints,
             to,
             accepted_us: at,
             start_us,
-            end_us,
+            end_us: profile_end_us,
+            profile_end_us,
             travel_deg,
             speed: self.speed,
-        });
-        self.joints = to;
-        self.busy_until_us = end_us;
-        Outcome::Moved { end_us }
+        };
+        let mut rest = to;
+        let hit = self
+            .contact_model
+            .and_then(|m| m.first_contact(&self.joints, &to, self.gripper_closed));
+        if let Some((s, contact)) = hit {
+            rest = core::array::from_fn(|i| motion.from[i] + (to[i] - motion.from[i]) * s);
+            motion.end_us = self.time_at_fraction(&motion, s);
+            self.pending_contact = Some(ContactModel::record(
+                contact,
+                rest,
+                motion.end_us,
+                self.executing,
+            ));
+        }
+        self.motion = Some(motion);
+        self.joints = rest;
+        self.busy_until_us = motion.end_us;
+        Outcome::Moved {
+            end_us: motion.end_us,
+        }
+    }
+
+    /// The first time at which `m`'s profile has done the fraction `s` of its travel.
+    fn time_at_fraction(&self, m: &Motion, s: f64) -> u64 {
+        let total = m.profile_end_us - m.start_us;
+        let frac = |e: u64| {
+            self.cfg
+                .speed_model
+                .fraction(e, total, m.travel_deg, m.speed)
+        };
+        let (mut lo, mut hi) = (0u64, total);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if frac(mid) >= s {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        m.start_us.saturating_add(lo)
     }
 
     fn move_to(&mut self, to: Joints, at: u64) -> Outcome {
@@ -369,6 +448,7 @@ impl FakeController {
 
     fn execute(&mut self, p: Pending, at: u64) {
         let index = u32::try_from(p.entry).unwrap_or(u32::MAX);
+        self.executing = index;
         if let Some((n, code)) = self.cfg.faults.er_error_code_at_command {
             if !self.error_fault_used && index >= n {
                 self.error_fault_used = true;
@@ -522,3 +602,7 @@ fn exact_deg(v: f32) -> f64 {
 #[cfg(test)]
 #[path = "machine_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "contact_tests.rs"]
+mod contact_tests;

@@ -32,6 +32,11 @@
 //!   undefined position; [`ER_CODE_RANGE`] (also 2) for a move whose target leaves the joint ranges
 //!   (the move is refused, the arm stays). The first error is kept until `RS`. While an error
 //!   is latched every motion command is refused (no motion); `ER`, `WH`, `HE`, `SP`, `RS` work.
+//! - Contacts (`scene.contacts`, off by default; `sim::contact`): a joint motion that would
+//!   bring the gripper or the forearm's end into the table or the cube stops where the
+//!   contact begins (the move ends then, its `ER` is answered then) and latches
+//!   [`ER_CODE_CONTACT`] (1) at that moment; the contact is recorded
+//!   ([`FakeController::contacts`]). `RS` clears it like any error.
 //! - `ER` answers the code as a decimal line: `0\r`.
 //! - Replies go out as `reply_delivery` says: `latency_us` after they were made, and split in
 //!   two parts `split_delay_us` apart (the line keeps their order); all 0 by default.
@@ -85,6 +90,10 @@ pub const ER_CODE_COMMAND: i32 = 2;
 /// reports position errors like command errors, as error mode II (max-hans/movemaster-lib:
 /// 1 = hardware error, 2 = position or format error).
 pub const ER_CODE_RANGE: i32 = 2;
+/// `ER` code: the arm ran into something (`scene.contacts`: the gripper or the forearm's end
+/// against the table or the cube) and stopped there; latched until `RS`, like a real arm's
+/// servo alarm (max-hans/movemaster-lib: 1 = hardware error).
+pub const ER_CODE_CONTACT: i32 = 1;
 /// `ER` code: an MJ number finer than the controller's resolution (`mj_decimals`); refused.
 /// Error mode II, like a position or format error (no public source gives the real code).
 pub const ER_CODE_RESOLUTION: i32 = 2;

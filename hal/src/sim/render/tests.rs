@@ -1,7 +1,7 @@
 //! The renderer's tests (moved out of `render.rs`, which passed 700 lines).
 use super::*;
 use crate::sim::camera::Camera;
-use crate::sim::kinematics::{tool_point, START_POSE};
+use crate::sim::kinematics::{tool_point, ToolPose, START_POSE};
 use crate::sim::scene::{SceneConfig, SCENE_MARKERS};
 use std::vec;
 
@@ -19,6 +19,9 @@ fn references(r: &Renderer) -> Vec<([f32; 3], Option<SceneMarker>)> {
     }
     refs.push((yuv_f(c.effector.colour), Some(SceneMarker::Effector)));
     refs.push((yuv_f(c.fixed_mark.colour), Some(SceneMarker::Fixed)));
+    if r.scene().gripper_drawn() {
+        refs.push((yuv_f(c.gripper.colour), None));
+    }
     refs
 }
 
@@ -422,5 +425,134 @@ fn gain_scales_the_noise_and_the_webcam_settings_are_validated() {
             ..d
         }),
         "white_balance_period_s"
+    );
+}
+
+/// The gripper mounting (the gripper drawn), noise off, the cube at `cube`.
+fn on_the_gripper(cube: [f64; 3]) -> Renderer {
+    let mut scene = SceneConfig::default();
+    scene.effector.mounting = crate::sim::scene::Mounting::Gripper;
+    scene.object.centre = cube;
+    renderer(
+        RenderSettings {
+            noise: 0,
+            ..RenderSettings::default()
+        },
+        scene,
+    )
+}
+
+/// (area, mean u, mean v) of the pixels whose luma is exactly `colour`'s (noise off, no
+/// gradient: a shape's pixels all have its luma; the chroma of a pixel pair an edge splits is
+/// mixed, so the luma alone tells the shapes apart pixel by pixel).
+fn luma_blob(r: &Renderer, frame: &[u8], colour: [u8; 3]) -> (f64, f64, f64) {
+    let y = rgb_to_yuv(colour)[0];
+    let w = usize::from(r.scene().camera.width);
+    let (mut n, mut su, mut sv) = (0.0, 0.0, 0.0);
+    for (p, px) in frame.chunks_exact(2).enumerate() {
+        if px[0] == y {
+            n += 1.0;
+            su += (p % w) as f64;
+            sv += (p / w) as f64;
+        }
+    }
+    (n, su / n, sv / n)
+}
+
+/// The effector's rendered pixels against its expected blob (occlusion and border counted).
+fn assert_effector_matches(r: &mut Renderer, pose: &ToolPose, what: &str) -> f64 {
+    let mut frame = vec![0u8; r.frame_len()];
+    r.render_exposure(&[*pose], false, 0, &Conditions::default(), &mut frame)
+        .unwrap();
+    let (area, u, v) = luma_blob(r, &frame, r.scene().config.effector.colour);
+    match r.scene().expected_blob_at(SceneMarker::Effector, pose) {
+        None => assert_eq!(area, 0.0, "{what}: drawn but expected hidden"),
+        Some(want) => {
+            assert!(
+                (area - want.area).abs() <= 0.05 * want.area + 6.0,
+                "{what}: area {area} vs expected {}",
+                want.area
+            );
+            assert!(
+                (u - want.u).hypot(v - want.v) <= 0.75,
+                "{what}: ({u}, {v}) vs expected ({}, {})",
+                want.u,
+                want.v
+            );
+        }
+    }
+    area
+}
+
+#[test]
+fn the_disc_on_the_gripper_is_drawn_as_its_expected_blob_says() {
+    use crate::sim::kinematics::tool_pose;
+    let mut r = on_the_gripper([390.0, 0.0, -126.0]);
+    let start = tool_pose(&START_POSE);
+    let whole = assert_effector_matches(&mut r, &start, "start pose");
+    assert!(whole > 150.0, "{whole}");
+    // Tilted by the roll: an ellipse.
+    let rolled = tool_pose(&[0.0, 30.0, 90.0, 0.0, 30.0]);
+    let thin = assert_effector_matches(&mut r, &rolled, "roll 30°");
+    assert!(thin < 0.7 * whole, "{thin} vs {whole}");
+    // Seen from behind: nothing red.
+    let behind = tool_pose(&[0.0, 30.0, 90.0, 0.0, 180.0]);
+    assert_eq!(assert_effector_matches(&mut r, &behind, "from behind"), 0.0);
+    // Cut by the left border.
+    let mut left = start;
+    let c = r.scene().effector_disc(&start).unwrap().centre;
+    let q = r.scene().camera.project(c).unwrap();
+    left.position[0] -= (q[0] + 0.5) * q[2] / 400.0;
+    let cut = assert_effector_matches(&mut r, &left, "left border");
+    assert!((cut - whole / 2.0).abs() < 0.1 * whole, "{cut} vs {whole}");
+}
+
+#[test]
+fn the_cube_in_front_hides_part_or_all_of_the_disc_on_the_gripper() {
+    use crate::sim::kinematics::tool_pose;
+    let start = tool_pose(&START_POSE);
+    let probe = on_the_gripper([390.0, 0.0, -126.0]);
+    let c = probe.scene().effector_disc(&start).unwrap().centre;
+    let eye = probe.scene().camera.position;
+    let on_ray = |t: f64| [0, 1, 2].map(|k| eye[k] + t * (c[k] - eye[k]));
+    let mut all = on_the_gripper(on_ray(0.75));
+    assert_eq!(
+        assert_effector_matches(&mut all, &start, "cube in front"),
+        0.0
+    );
+    let mut right = on_ray(0.75);
+    right[0] += 30.0;
+    let mut part = on_the_gripper(right);
+    let seen = assert_effector_matches(&mut part, &start, "cube half in front");
+    let whole = assert_effector_matches(&mut on_the_gripper(on_ray(1.3)), &start, "cube behind");
+    assert!(seen > 0.0 && seen < 0.9 * whole, "{seen} of {whole}");
+}
+
+#[test]
+fn the_gripper_hides_the_cube_it_is_in_front_of() {
+    use crate::sim::kinematics::tool_pose;
+    // The cube just beyond the fingertips on the camera's line through the tool point, the
+    // gripper between: the depth test draws the gripper over it.
+    let start = tool_pose(&START_POSE);
+    let probe = on_the_gripper([390.0, 0.0, -126.0]);
+    let eye = probe.scene().camera.position;
+    let p = start.position;
+    let cube = [0, 1, 2].map(|k| eye[k] + 1.15 * (p[k] - eye[k]));
+    let mut r = on_the_gripper(cube);
+    let mut frame = vec![0u8; r.frame_len()];
+    r.render_exposure(&[start], false, 0, &Conditions::default(), &mut frame)
+        .unwrap();
+    let (area, _, _) = measure(&r, &frame)[SceneMarker::Object as usize];
+    let want = r.scene().expected_blob_at(SceneMarker::Object, &start);
+    let open = r
+        .scene()
+        .expected_blob(SceneMarker::Object, [0.0, 0.0, -1000.0]);
+    let (Some(want), Some(open)) = (want, open) else {
+        panic!("{want:?} {open:?}")
+    };
+    assert!(want.area < 0.8 * open.area, "{want:?} vs unhidden {open:?}");
+    assert!(
+        (area - want.area).abs() <= 0.05 * want.area + 10.0,
+        "{area} vs {want:?}"
     );
 }

@@ -1,7 +1,7 @@
 //! The gripper as the rig sees it: two fingers and a hand (palm) as boxes in the tool frame,
 //! and the forearm's end as a sphere at the wrist centre.
 //!
-//! Owns: [`GripperConfig`] (the box around the tool axis of `arm_geometry::GripperGeometry`,
+//! Owns: [`GripperConfig`] (the box around the tool axis of [`GripperGeometry`],
 //! plus the fingers' thickness and length that split it into two fingers and a palm, the
 //! colour it is drawn in and whether it is drawn), its validation, and the solids for a tool
 //! pose ([`GripperConfig::parts`], [`GripperConfig::wrist`]).
@@ -17,12 +17,13 @@
 //! guard's.
 
 use crate::sim::invalid_field::InvalidField;
-use crate::sim::kinematics::{ToolPose, DH_TABLE};
-use crate::sim::solid::{add_scaled, Obb, Sphere};
+use crate::sim::kinematics::{wrist_centre, GripperGeometry, Joints, ToolPose};
+use crate::sim::solid::{Obb, Sphere};
 use serde::{Deserialize, Serialize};
 use std::format;
 
-/// The gripper's size (defaults: a generic parallel gripper of the arm's size class).
+/// The gripper's size (defaults: `GripperGeometry::DEFAULT`, a generic parallel gripper of
+/// the arm's size class, with 10 mm thick, 60 mm long fingers).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GripperConfig {
@@ -48,12 +49,13 @@ pub struct GripperConfig {
 
 impl Default for GripperConfig {
     fn default() -> Self {
+        let g = GripperGeometry::DEFAULT;
         GripperConfig {
-            tip_beyond_tool_mm: 10.0,
-            half_width_mm: 40.0,
-            half_thickness_mm: 15.0,
-            length_mm: 100.0,
-            wrist_radius_mm: 40.0,
+            tip_beyond_tool_mm: g.tip_beyond_tool_mm,
+            half_width_mm: g.half_width_mm,
+            half_thickness_mm: g.half_thickness_mm,
+            length_mm: g.length_mm,
+            wrist_radius_mm: g.wrist_radius_mm,
             finger_thickness_mm: 10.0,
             finger_length_mm: 60.0,
             colour: [70, 70, 70],
@@ -86,6 +88,17 @@ impl ArmPart {
 }
 
 impl GripperConfig {
+    /// The box around the tool axis these fingers and palm fill (the floor guard's geometry).
+    pub fn geometry(&self) -> GripperGeometry {
+        GripperGeometry {
+            tip_beyond_tool_mm: self.tip_beyond_tool_mm,
+            half_width_mm: self.half_width_mm,
+            half_thickness_mm: self.half_thickness_mm,
+            length_mm: self.length_mm,
+            wrist_radius_mm: self.wrist_radius_mm,
+        }
+    }
+
     /// The fingers and the palm for the tool pose `pose`, with their kind.
     pub fn parts(&self, pose: &ToolPose) -> [(ArmPart, Obb); 3] {
         let (t, w, f) = (
@@ -106,12 +119,10 @@ impl GripperConfig {
         ]
     }
 
-    /// The forearm's end: a sphere at the wrist centre (DH frame 4's origin, d5 = 208 mm back
-    /// from the tool point along the approach axis).
-    pub fn wrist(&self, pose: &ToolPose) -> Sphere {
-        let z = [0, 1, 2].map(|i| pose.rotation[i][2]);
+    /// The forearm's end: a sphere at the wrist centre (DH frame 4's origin) for joints `j`.
+    pub fn wrist(&self, j: &Joints) -> Sphere {
         Sphere {
-            centre: add_scaled(pose.position, z, -DH_TABLE[4].d_mm),
+            centre: wrist_centre(j),
             radius: self.wrist_radius_mm,
         }
     }

@@ -1,7 +1,8 @@
 //! The scene's tests: projections, painter's order, expected blobs, validation (thesis
 //! mounting), and the gripper mounting's disc, occlusion and border clipping.
 use super::*;
-use crate::sim::kinematics::{tool_point, START_POSE};
+use crate::sim::kinematics::{tool_point, tool_pose, START_POSE};
+use std::string::ToString;
 use std::{vec, vec::Vec};
 
 fn thesis() -> Scene {
@@ -134,4 +135,167 @@ fn red_red_variant_and_validation() {
     let mut bad = SceneConfig::default();
     bad.fixed_mark.centre[2] = f64::INFINITY;
     assert_eq!(bad.validate().unwrap_err().field, "fixed_mark.centre");
+}
+
+// ---- The gripper mounting ----
+
+/// The gripper mounting with the given offset and normal (tool frame), gripper not drawn.
+fn mounted(offset_mm: [f64; 3], normal: [f64; 3]) -> Scene {
+    let mut c = SceneConfig::default();
+    c.effector.mounting = Mounting::Gripper;
+    c.effector.offset_mm = offset_mm;
+    c.effector.normal = normal;
+    c.gripper.visible = false;
+    Scene::new(Camera::thesis(), c).unwrap()
+}
+
+/// The 64-gon's area for a circle of radius `r`.
+fn polygon_area(r: f64) -> f64 {
+    0.5 * DISC_VERTICES as f64 * r * r * (core::f64::consts::TAU / DISC_VERTICES as f64).sin()
+}
+
+/// First-order image area of a small plane patch of area `a` at base point `p` with normal
+/// `n`: f²·a·|n·X|/Z³ (X the patch in camera coordinates).
+fn patch_area(s: &Scene, p: [f64; 3], n: [f64; 3], a: f64) -> f64 {
+    let x = s.camera.to_camera(p);
+    let r = &s.camera.rotation;
+    let nc = [0, 1, 2].map(|k| r[k][0] * n[0] + r[k][1] * n[1] + r[k][2] * n[2]);
+    let dot = nc[0] * x[0] + nc[1] * x[1] + nc[2] * x[2];
+    s.camera.fx * s.camera.fy * a * dot.abs() / x[2].powi(3)
+}
+
+#[test]
+fn a_disc_on_the_gripper_foreshortens_with_the_roll_as_a_tilted_disc_should() {
+    let s = mounted([0.0, -41.0, -40.0], [0.0, -1.0, 0.0]);
+    let mut areas = Vec::new();
+    for roll in [-60.0, -30.0, 0.0, 30.0] {
+        let pose = tool_pose(&[0.0, 30.0, 90.0, 0.0, roll]);
+        let d = s.effector_disc(&pose).unwrap();
+        let want = patch_area(&s, d.centre, d.normal, polygon_area(15.0));
+        let got = s.expected_blob_at(SceneMarker::Effector, &pose).unwrap();
+        assert!(
+            (got.area - want).abs() <= 0.005 * want,
+            "roll {roll}: {} vs analytic {want}",
+            got.area
+        );
+        areas.push(got.area);
+    }
+    // Seen obliquely from the camera, rolling one way turns the disc towards it, the other
+    // way away from it.
+    assert!(
+        areas[1] > 1.1 * areas[2] && areas[3] < 0.9 * areas[2],
+        "{areas:?}"
+    );
+    // The thesis mounting ignores the wrist: a circle of radius f·r/Z whatever the roll.
+    let t = thesis();
+    let a = t.expected_blob_at(SceneMarker::Effector, &tool_pose(&START_POSE));
+    let b = t.expected_blob_at(
+        SceneMarker::Effector,
+        &tool_pose(&[0.0, 30.0, 90.0, 0.0, 60.0]),
+    );
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_disc_on_the_gripper_seen_from_behind_is_invisible() {
+    let s = mounted([0.0, -41.0, -40.0], [0.0, -1.0, 0.0]);
+    let behind = tool_pose(&[0.0, 30.0, 90.0, 0.0, 180.0]);
+    assert_eq!(s.effector_disc(&behind), None);
+    assert_eq!(s.expected_blob_at(SceneMarker::Effector, &behind), None);
+    let mut out = FixedVec::new();
+    s.shapes_at(&behind, [false; 3], &mut out);
+    assert!(out
+        .iter()
+        .all(|sh| sh.marker != Some(SceneMarker::Effector)));
+}
+
+#[test]
+fn the_cube_in_front_of_the_disc_hides_it_and_behind_it_does_not() {
+    let pose = tool_pose(&START_POSE);
+    let mut s = mounted([0.0, -41.0, -40.0], [0.0, -1.0, 0.0]);
+    let full = s.expected_blob_at(SceneMarker::Effector, &pose).unwrap();
+    let c = s.effector_disc(&pose).unwrap().centre;
+    let eye = s.camera.position;
+    let on_ray = |t: f64| [0, 1, 2].map(|k| eye[k] + t * (c[k] - eye[k]));
+    // On the line of sight, 3/4 of the way to the disc: the whole disc hidden.
+    s.config.object.centre = on_ray(0.75);
+    assert_eq!(s.expected_blob_at(SceneMarker::Effector, &pose), None);
+    // Moved 30 mm to the right (+X_B): its left side crosses the disc's image.
+    let mut right = on_ray(0.75);
+    right[0] += 30.0;
+    s.config.object.centre = right;
+    let part = s.expected_blob_at(SceneMarker::Effector, &pose).unwrap();
+    assert!(
+        part.area > 0.1 * full.area && part.area < 0.9 * full.area,
+        "{part:?} of {full:?}"
+    );
+    assert!(part.u < full.u, "the visible part is on the left: {part:?}");
+    // Behind the disc on the same line: nothing hidden.
+    s.config.object.centre = on_ray(1.3);
+    assert_eq!(s.expected_blob_at(SceneMarker::Effector, &pose), Some(full));
+}
+
+#[test]
+fn the_image_border_cuts_the_disc_on_the_gripper() {
+    let s = mounted([0.0, -41.0, -40.0], [0.0, -1.0, 0.0]);
+    let pose = tool_pose(&START_POSE);
+    let d = s.effector_disc(&pose).unwrap();
+    let q = s.camera.project(d.centre).unwrap();
+    // Shift the whole tool so that the disc's centre lands on the left border's line.
+    let dx = (-0.5 - q[0]) * q[2] / s.camera.fx;
+    let mut moved = pose;
+    moved.position[0] += dx;
+    let whole = s.expected_blob_at(SceneMarker::Effector, &pose).unwrap();
+    let cut = s.expected_blob_at(SceneMarker::Effector, &moved).unwrap();
+    assert!(
+        (cut.area - whole.area / 2.0).abs() < 0.01 * whole.area,
+        "{cut:?} vs {whole:?}"
+    );
+    assert!(cut.u > -0.5 && cut.u < 10.0, "{cut:?}");
+}
+
+#[test]
+fn the_gripper_mounting_validates_its_keys() {
+    let key = |doc: &str| match crate::sim::config::RigConfig::from_toml_str(doc) {
+        Err(crate::sim::config::ConfigError::Invalid { key, .. }) => key,
+        other => panic!("{doc:?}: expected an invalid key, got {other:?}"),
+    };
+    assert_eq!(
+        key("[scene.effector]\nnormal = [0.0, 0.0, 0.0]"),
+        "scene.effector.normal"
+    );
+    assert_eq!(
+        key("[scene.effector]\noffset_mm = [0.0, 2000.0, 0.0]"),
+        "scene.effector.offset_mm"
+    );
+    assert_eq!(
+        key("[scene.gripper]\nfinger_thickness_mm = 50.0"),
+        "scene.gripper.finger_thickness_mm"
+    );
+    assert_eq!(
+        key("[scene.gripper]\nfinger_length_mm = 110.0"),
+        "scene.gripper.finger_length_mm"
+    );
+    assert_eq!(
+        key("[scene.gripper]\nhalf_width_mm = -1.0"),
+        "scene.gripper.half_width_mm"
+    );
+    assert_eq!(key("[scene]\ntable_z_mm = 1e9"), "scene.table_z_mm");
+    match crate::sim::config::RigConfig::from_toml_str("[scene.effector]\nmounting = \"tape\"") {
+        Err(e @ crate::sim::config::ConfigError::Parse { .. }) => {
+            assert!(e.to_string().contains("mounting"), "{e}")
+        }
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+    let cfg = crate::sim::config::RigConfig::from_toml_str(
+        "[scene]\ncontacts = true\ntable_z_mm = -100.0\n[scene.effector]\nmounting = \"gripper\"\n",
+    )
+    .unwrap();
+    assert!(cfg.scene.contacts);
+    assert_eq!(cfg.scene.effector.mounting, Mounting::Gripper);
+    let text = cfg.to_toml_string().unwrap();
+    assert_eq!(
+        crate::sim::config::RigConfig::from_toml_str(&text).unwrap(),
+        cfg
+    );
 }
