@@ -22,9 +22,11 @@ use servo::runner::{
 };
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::config::RigConfig;
+use servo_hal::sim::contact::ContactRecord;
 use servo_hal::sim::kinematics::{tool_point, Joints};
 use servo_hal::sim::lockstep::{LockstepError, LockstepRig};
 use servo_hal::sim::render::RenderSettings;
+use servo_hal::sim::scene::Mounting;
 use std::fmt;
 
 /// The simulated work of one episode.
@@ -42,6 +44,11 @@ pub struct SimSetup {
     pub frame_period_us: u64,
     /// Probability that the camera drops a frame (`faults.camera.drop_probability`).
     pub drop_probability: f64,
+    /// The rig's solids stop the arm (`scene.contacts`): a contact ends in the controller's
+    /// `ER 1`.
+    pub contacts: bool,
+    /// How the effector marker is mounted (`scene.effector.mounting`).
+    pub mounting: Mounting,
 }
 
 /// Frame period of the rig's default 30 Hz camera.
@@ -62,6 +69,8 @@ impl SimSetup {
             render: RenderSettings::default(),
             frame_period_us: FRAME_PERIOD_US,
             drop_probability: 0.0,
+            contacts: false,
+            mounting: Mounting::Thesis,
         }
     }
 
@@ -85,6 +94,8 @@ impl SimSetup {
         rig.scene.object.centre = self.cube;
         rig.controller.start_pose = self.start_rounded();
         rig.faults.camera.drop_probability = self.drop_probability;
+        rig.scene.contacts = self.contacts;
+        rig.scene.effector.mounting = self.mounting;
         rig
     }
 
@@ -188,6 +199,8 @@ pub struct EpisodeResult {
     pub violation: Option<Violation>,
     /// Every move the motion-evidence rule judged (issue 24), in order.
     pub evidence: Vec<Judged>,
+    /// The contacts of the arm with the rig's solids (`SimSetup::contacts`), in order.
+    pub contacts: Vec<ContactRecord>,
 }
 
 impl EpisodeResult {
@@ -358,6 +371,7 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         transcript: camera.transcript().into_iter().map(|e| e.line).collect(),
         violation,
         evidence,
+        contacts: camera.contacts(),
     })
 }
 

@@ -2,21 +2,60 @@
 //!
 //! Owns: loading the rig's TOML configuration (with `clock = "realtime"` unless the file says
 //! otherwise, so a person at a serial terminal sees moves finish), starting the rig, printing
-//! `serial: PATH` and `camera: PATH` as the first two lines of standard output, and serving
-//! until SIGINT or SIGTERM.
-//! Never: busy-waits (the main thread sleeps in `sigwait` on the two signals, blocked before
-//! any thread starts so that only it receives them), or exits without stopping the rig and
-//! removing its socket.
+//! `serial: PATH` and `camera: PATH` as the first two lines of standard output, a
+//! `contact: …` line for each contact with the rig's solids (`scene.contacts`) as it happens
+//! (seen within [`CONTACT_POLL`]), and serving until SIGINT or SIGTERM; on the way out a
+//! `contacts: N (table n, cube n)` line on standard error when contacts are on.
+//! Never: busy-waits (the main thread sleeps in `poll` on a signalfd of the two signals,
+//! blocked before any thread starts so that only it receives them, waking every
+//! [`CONTACT_POLL`] to print new contacts), or exits without stopping the rig and removing
+//! its socket.
 //!
 //! Exit codes: 0 after a clean stop on a signal; 1 when the rig cannot start (PTY, socket);
 //! 2 for a bad command line or configuration (the message names the file and key).
 
+use nix::poll::{PollFd, PollFlags, PollTimeout};
 use nix::sys::signal::{SigSet, Signal};
+use nix::sys::signalfd::{SfdFlags, SignalFd};
 use servo_hal::sim::config::{ClockMode, RigConfig};
+use servo_hal::sim::contact::{ContactRecord, CONTACT_KINDS};
 use servo_hal::sim::rig::{Rig, RigError};
 use std::io::Write;
+use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
+
+/// How often the serving thread looks for new contacts between signals.
+pub const CONTACT_POLL: Duration = Duration::from_millis(100);
+
+/// Waits up to `timeout` for one of the signals `fd` takes (blocked in this thread);
+/// `Ok(None)` on timeout.
+fn wait_signal(fd: &SignalFd, timeout: Duration) -> nix::Result<Option<Signal>> {
+    let ms = u16::try_from(timeout.as_millis()).unwrap_or(u16::MAX);
+    let mut fds = [PollFd::new(fd.as_fd(), PollFlags::POLLIN)];
+    match nix::poll::poll(&mut fds, PollTimeout::from(ms)) {
+        Ok(0) | Err(nix::errno::Errno::EINTR) => return Ok(None),
+        Ok(_) => {}
+        Err(e) => return Err(e),
+    }
+    match fd.read_signal()? {
+        Some(info) => Signal::try_from(info.ssi_signo as i32).map(Some),
+        None => Ok(None),
+    }
+}
+
+/// `contacts: N (table n, cube n)`.
+pub fn contact_summary(contacts: &[ContactRecord]) -> String {
+    let by_kind: Vec<String> = CONTACT_KINDS
+        .iter()
+        .map(|k| {
+            let n = contacts.iter().filter(|c| c.kind == *k).count();
+            format!("{} {n}", k.name())
+        })
+        .collect();
+    format!("contacts: {} ({})", contacts.len(), by_kind.join(", "))
+}
 
 /// Arguments of `servo-tools rig`.
 #[derive(clap::Args, Debug)]
@@ -88,16 +127,43 @@ pub fn run(args: Args) -> ExitCode {
         let _ = writeln!(out, "camera: {}", rig.camera_path().display());
         let _ = out.flush();
     }
-    let code = match signals.wait() {
-        Ok(sig) => {
-            eprintln!("servo-tools rig: {sig} received, stopping");
-            ExitCode::SUCCESS
-        }
+    let fd = match SignalFd::with_flags(&signals, SfdFlags::SFD_NONBLOCK) {
+        Ok(fd) => fd,
         Err(e) => {
-            eprintln!("servo-tools rig: waiting for a signal failed: {e}");
-            ExitCode::from(1)
+            eprintln!("servo-tools rig: cannot open a signalfd for SIGINT/SIGTERM: {e}");
+            return ExitCode::from(1);
         }
     };
+    let mut printed = 0;
+    let mut print_new = |rig: &Rig| {
+        let contacts = rig.contacts();
+        if contacts.len() > printed {
+            let mut out = std::io::stdout().lock();
+            for c in &contacts[printed..] {
+                let _ = writeln!(out, "contact: {c}");
+            }
+            let _ = out.flush();
+            printed = contacts.len();
+        }
+    };
+    let code = loop {
+        print_new(&rig);
+        match wait_signal(&fd, CONTACT_POLL) {
+            Ok(None) => {}
+            Ok(Some(sig)) => {
+                eprintln!("servo-tools rig: {sig} received, stopping");
+                break ExitCode::SUCCESS;
+            }
+            Err(e) => {
+                eprintln!("servo-tools rig: waiting for a signal failed: {e}");
+                break ExitCode::from(1);
+            }
+        }
+    };
+    print_new(&rig);
+    if rig.config().scene.contacts {
+        eprintln!("servo-tools rig: {}", contact_summary(&rig.contacts()));
+    }
     rig.shutdown();
     code
 }

@@ -2,7 +2,8 @@
 //! an optional picture of it (the thesis's Fig. 5.10/5.11).
 //!
 //! Owns: the command line (cube, start pose, controller, PNG, marker offset, noise seed,
-//! iteration budget), the iteration lines and the `result:` line (the wording of `servo`'s),
+//! iteration budget, contacts, marker mounting), the iteration lines, a `contact:` line per
+//! contact and the `result:` line (the wording of `servo`'s),
 //! and the exit code (0 converged, 1 not converged, 2 bad usage).
 //! Never: runs anything but the core's controller on the in-process rig (see `episode`).
 
@@ -68,6 +69,12 @@ pub struct Args {
     /// Largest increment per joint and move, degrees (the `servo` program's default).
     #[arg(long, default_value_t = episode::PROGRAM_STEP_BOUND_DEG)]
     pub step_bound_deg: f32,
+    /// The rig's solids stop the arm (`scene.contacts`); each contact is printed.
+    #[arg(long)]
+    pub contacts: bool,
+    /// The effector marker's mounting (`scene.effector.mounting`): `thesis` or `gripper`.
+    #[arg(long, value_enum, default_value_t = eval::MarkerMounting::Thesis)]
+    pub mounting: eval::MarkerMounting,
     #[command(flatten)]
     pub learned: learned_nets::LearnedArgs,
 }
@@ -102,6 +109,8 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         cube: args.cube,
         start: args.start,
         seed: args.seed,
+        contacts: args.contacts,
+        mounting: args.mounting.mounting(),
         ..SimSetup::thesis(THESIS_CUBE_A)
     };
     let settings = episode::control_settings(&setup, args.step_bound_deg);
@@ -178,6 +187,9 @@ fn simulate(args: &Args) -> Result<bool, (u8, String)> {
         tp[1],
         tp[2]
     );
+    for c in &r.contacts {
+        println!("contact: {c}");
+    }
     println!("{}", r.result_line());
     if let Some(png) = &args.png {
         // The background: the scene as the camera sees it at the start pose.

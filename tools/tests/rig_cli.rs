@@ -15,6 +15,8 @@ struct Running {
     child: Child,
     serial: String,
     camera: PathBuf,
+    /// The rest of standard output.
+    out: std::io::Lines<BufReader<std::process::ChildStdout>>,
 }
 
 fn spawn(args: &[&str]) -> Running {
@@ -44,18 +46,75 @@ fn spawn(args: &[&str]) -> Running {
         child,
         serial,
         camera,
+        out: lines,
     }
 }
 
-fn terminate(mut r: Running) -> (Option<i32>, String) {
+fn terminate(r: Running) -> (Option<i32>, String) {
+    let (code, err, _) = terminate_reading(r);
+    (code, err)
+}
+
+/// SIGTERM, then the exit code, standard error and the rest of standard output.
+fn terminate_reading(mut r: Running) -> (Option<i32>, String, Vec<String>) {
     let pid = Pid::from_raw(i32::try_from(r.child.id()).expect("pid fits"));
     kill(pid, Signal::SIGTERM).expect("SIGTERM sent");
+    // Read to the end: stdout closes when the rig exits.
+    let rest: Vec<String> = r.out.by_ref().map_while(Result::ok).collect();
     let status = r.child.wait().expect("child waited for");
     let mut err = String::new();
     if let Some(mut e) = r.child.stderr.take() {
         let _ = e.read_to_string(&mut err);
     }
-    (status.code(), err)
+    (status.code(), err, rest)
+}
+
+fn open_port(path: &str) -> serialport::TTYPort {
+    serialport::new(path, 9600)
+        .data_bits(serialport::DataBits::Eight)
+        .parity(serialport::Parity::Even)
+        .stop_bits(serialport::StopBits::Two)
+        .timeout(Duration::from_secs(5))
+        .open_native()
+        .expect("PTY opens as 8E2")
+}
+
+fn read_line(port: &mut serialport::TTYPort) -> Vec<u8> {
+    let mut reply = Vec::new();
+    let mut byte = [0u8; 1];
+    while !reply.ends_with(b"\r") && reply.len() < 16 {
+        match port.read(&mut byte) {
+            Ok(1) => reply.push(byte[0]),
+            other => panic!("reading a reply: {other:?} after {reply:?}"),
+        }
+    }
+    reply
+}
+
+#[test]
+fn a_move_into_the_raised_table_answers_er_1_and_the_rig_prints_the_contact() {
+    let dir = std::env::temp_dir().join(format!("servo-rig-cli-contact-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let cfg = dir.join("rig.toml");
+    // The table 20 mm under the gripper's lowest corner at the start pose.
+    std::fs::write(&cfg, "[scene]\ncontacts = true\ntable_z_mm = 300.0\n").expect("config");
+    let r = spawn(&["--config", cfg.to_str().expect("utf-8 path")]);
+    let mut port = open_port(&r.serial);
+    port.write_all(b"SP 30\rMJ 0,10,0,0,0\rER\r")
+        .expect("write");
+    assert_eq!(read_line(&mut port), b"1\r");
+    port.write_all(b"RS\rER\r").expect("write");
+    assert_eq!(read_line(&mut port), b"0\r");
+    drop(port);
+    let (code, err, rest) = terminate_reading(r);
+    assert_eq!(code, Some(0), "stderr: {err}");
+    assert_eq!(rest.len(), 1, "{rest:?}");
+    assert!(rest[0].starts_with("contact: table ("), "{rest:?}");
+    assert!(rest[0].contains("command 1"), "{rest:?}");
+    assert!(
+        err.contains("contacts: 1 (table 1, cube 0)"),
+        "stderr: {err}"
+    );
 }
 
 #[test]

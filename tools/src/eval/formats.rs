@@ -160,7 +160,12 @@ pub fn markdown(
         super::CameraCondition::Ideal => String::new(),
         c => format!(" --camera-habits {}", c.as_str()),
     };
-    let flags = format!("--episodes {} --seed {}{habits}", args.episodes, args.seed);
+    let flags = format!(
+        "--episodes {} --seed {}{habits}{}",
+        args.episodes,
+        args.seed,
+        super::contacts::rig_flags(args)
+    );
     let _ = writeln!(s, "{}", command_sentence(&flags, names, args));
     let _ = writeln!(
         s,
@@ -210,6 +215,7 @@ pub fn markdown(
         settings.settle_frames
     );
     evidence_table(&mut s, summaries, settings);
+    super::contacts::table(&mut s, args, summaries, thesis);
     let _ = writeln!(s, "{DISTRIBUTION}\n");
     let _ = writeln!(
         s,
@@ -475,6 +481,7 @@ mod tests {
                 .collect(),
             violation,
             evidence: Vec::new(),
+            contacts: Vec::new(),
         }
     }
 

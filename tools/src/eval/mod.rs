@@ -8,12 +8,14 @@
 //! and CSV outputs ([`formats`]); with `--camera FILE | --cameras N`, the camera placements
 //! ([`placements`]: the camera file and the seeded random placements), their re-learning
 //! ([`relearn`]: collect + train of the compiled model's nets) and the run per placement
-//! with its tables ([`per_placement`]).
+//! with its tables ([`per_placement`]); with `--contacts`, the contacts by kind
+//! ([`contacts`]).
 //! The episodes run on `crate::workers` (results in input order, so the numbers do not
 //! depend on the thread count).
 //! Never: lets timing or the machine into the tables (same seed → byte-identical markdown and
 //! CSV; wall times go to stdout only), or runs a controller outside the core's guards.
 
+mod contacts;
 mod distribution;
 mod formats;
 mod per_placement;
@@ -52,6 +54,16 @@ pub struct Args {
     /// dropped). Not `--camera`: DESIGN.md §6 keeps that name for a camera file.
     #[arg(long, value_enum, default_value_t = CameraCondition::Ideal)]
     pub camera_habits: CameraCondition,
+    /// The rig's solids stop the arm (`scene.contacts`): the gripper (fingers, palm) and the
+    /// forearm's end against the table and the cube. A contact stops the move, the controller
+    /// answers `ER 1` and the episode ends `arm_error`; the contacts are counted by kind.
+    #[arg(long)]
+    pub contacts: bool,
+    /// The effector marker's mounting (`scene.effector.mounting`): `thesis` (a disc at the
+    /// tool point facing the camera, what the compiled-in nets learned) or `gripper` (a disc
+    /// fixed on the gripper, the gripper drawn; the rig's default mounting pose).
+    #[arg(long, value_enum, default_value_t = MarkerMounting::Thesis)]
+    pub mounting: MarkerMounting,
     /// Worker threads (default: the machine's cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -89,6 +101,37 @@ pub struct Args {
     /// re-learned and evaluated; `--seed` draws them.
     #[arg(long, value_name = "N")]
     pub cameras: Option<usize>,
+}
+
+/// `--mounting`: the rig's `scene.effector.mounting`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MarkerMounting {
+    Thesis,
+    Gripper,
+}
+
+impl MarkerMounting {
+    /// The word of the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MarkerMounting::Thesis => "thesis",
+            MarkerMounting::Gripper => "gripper",
+        }
+    }
+
+    /// The rig's mounting.
+    pub fn mounting(self) -> servo_hal::sim::scene::Mounting {
+        match self {
+            MarkerMounting::Thesis => servo_hal::sim::scene::Mounting::Thesis,
+            MarkerMounting::Gripper => servo_hal::sim::scene::Mounting::Gripper,
+        }
+    }
+}
+
+/// The rig settings of `--contacts` and `--mounting` on `setup`.
+pub fn apply_rig_flags(args: &Args, setup: &mut episode::SimSetup) {
+    setup.contacts = args.contacts;
+    setup.mounting = args.mounting.mounting();
 }
 
 /// Most renderer noise seeds `--thesis-seeds` runs per thesis experiment.

@@ -260,6 +260,7 @@ pub(super) fn run_set(
     // The camera condition changes the image and the stream, never the episodes.
     for spec in &mut specs {
         args.camera_habits.apply(&mut spec.setup);
+        super::apply_rig_flags(args, &mut spec.setup);
     }
     let mut thesis_setups = Vec::new();
     let mut experiments = Vec::new();
@@ -270,6 +271,7 @@ pub(super) fn run_set(
             ..SimSetup::thesis(cube)
         };
         args.camera_habits.apply(&mut setup);
+        super::apply_rig_flags(args, &mut setup);
         experiments.push((exp, setup));
         for &name in names {
             thesis_setups.push((exp, name, setup));

@@ -4,12 +4,13 @@
 //! an error ([`moves_until`]).
 //!
 //! Owns: what is counted (success, faults, joint-limit clamps, safety-invariant breaches,
-//! the reasons of the failures) and the quantiles (nearest rank).
+//! the reasons of the failures, contacts by kind) and the quantiles (nearest rank).
 //! Never: formats anything (that is `formats`) or reads the time.
 
 use crate::controllers::ControllerName;
 use crate::episode::EpisodeResult;
 use servo::runner::Ending;
+use servo_hal::sim::contact::CONTACT_KINDS;
 
 /// Aggregates of one controller over the random episodes.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,6 +37,10 @@ pub struct Summary {
     pub failures: Vec<(&'static str, usize)>,
     /// What the motion-evidence rule saw (issue 24).
     pub evidence: EvidenceStats,
+    /// Contacts with the rig's solids (`--contacts`), per `contact::CONTACT_KINDS`.
+    pub contacts: [usize; 2],
+    /// Episodes with at least one contact.
+    pub contact_episodes: usize,
 }
 
 /// The motion-evidence rule over a controller's episodes: how close clean runs come to its
@@ -146,6 +151,14 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
         invariant_breaches: results.iter().filter(|r| r.violation.is_some()).count(),
         failures,
         evidence: evidence_stats(results),
+        contacts: CONTACT_KINDS.map(|k| {
+            results
+                .iter()
+                .flat_map(|r| r.contacts.iter())
+                .filter(|c| c.kind == k)
+                .count()
+        }),
+        contact_episodes: results.iter().filter(|r| !r.contacts.is_empty()).count(),
     }
 }
 

@@ -188,6 +188,7 @@ pub fn draw(
         transcript: Vec::new(),
         violation: None,
         evidence: Vec::new(),
+        contacts: Vec::new(),
     };
     crate::trajectory_plot::write_png(
         path,
