@@ -125,23 +125,9 @@ fn rig_announces_serves_both_links_and_stops_cleanly_on_sigterm() {
 
     // Serial: a real client at the controller's settings. The default clock is realtime, so
     // the move finishes and ER is answered with nobody pulling frames.
-    let mut port = serialport::new(r.serial.as_str(), 9600)
-        .data_bits(serialport::DataBits::Eight)
-        .parity(serialport::Parity::Even)
-        .stop_bits(serialport::StopBits::Two)
-        .timeout(Duration::from_secs(5))
-        .open_native()
-        .expect("PTY opens as 8E2");
+    let mut port = open_port(&r.serial);
     port.write_all(b"SP 30\rMJ 1,0,0,0,0\rER\r").expect("write");
-    let mut reply = Vec::new();
-    let mut byte = [0u8; 1];
-    while !reply.ends_with(b"\r") && reply.len() < 16 {
-        match port.read(&mut byte) {
-            Ok(1) => reply.push(byte[0]),
-            other => panic!("reading the ER reply: {other:?} after {reply:?}"),
-        }
-    }
-    assert_eq!(reply, b"0\r");
+    assert_eq!(read_line(&mut port), b"0\r");
 
     // Camera: two frames, numbered and timed by the frame period.
     let mut cam = CameraLinkClient::connect(&r.camera).expect("camera connects");

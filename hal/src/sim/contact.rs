@@ -201,7 +201,7 @@ impl ContactModel {
             fresh_contact(set & !initial)
         };
         let travel = (0..5).map(|i| (to[i] - from[i]).abs()).fold(0.0, f64::max);
-        if !(travel > 0.0) {
+        if travel.is_nan() || travel <= 0.0 {
             return None;
         }
         let steps = libm::ceil(travel / SAMPLE_STEP_DEG).clamp(1.0, 1e6) as u32;

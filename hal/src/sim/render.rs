@@ -550,12 +550,15 @@ impl Renderer {
         let mut cover = core::mem::take(&mut self.row_cover);
         depth.fill(0.0);
         for shape in shapes.iter() {
-            match shape.inv_depth {
-                Some(plane) if !depth.is_empty() => {
-                    self.fill_tested(shape, plane, lighting, &mut depth, &mut cover, out)
-                }
-                _ => self.fill(shape, lighting, out),
-            }
+            let test = match shape.inv_depth {
+                Some(plane) if !depth.is_empty() => Some(raster::DepthTest {
+                    plane,
+                    depth: &mut depth,
+                    cover: &mut cover,
+                }),
+                _ => None,
+            };
+            self.fill_tested(shape, lighting, test, out);
         }
         self.inv_depth = depth;
         self.row_cover = cover;

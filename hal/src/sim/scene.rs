@@ -332,7 +332,7 @@ impl Scene {
         let m = [0, 1, 2].map(|k| r[k][0] * normal[0] + r[k][1] * normal[1] + r[k][2] * normal[2]);
         let q = self.camera.to_camera(point);
         let d = m[0] * q[0] + m[1] * q[1] + m[2] * q[2];
-        if !(d.abs() > 1e-9) {
+        if d.is_nan() || d.abs() <= 1e-9 {
             return None;
         }
         let (fx, fy, cx, cy) = (

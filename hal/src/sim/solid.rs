@@ -125,7 +125,7 @@ impl Obb {
             let (a, b) = if a < b { (a, b) } else { (b, a) };
             t0 = t0.max(a);
             t1 = t1.min(b);
-            if !(t0 <= t1) {
+            if t0.is_nan() || t1.is_nan() || t0 > t1 {
                 return None;
             }
         }
@@ -140,7 +140,7 @@ impl Obb {
         };
         let separated = |axis: [f64; 3]| -> bool {
             let n = dot(axis, axis);
-            if !(n > 1e-18) {
+            if n.is_nan() || n <= 1e-18 {
                 // Parallel edges give a zero cross product: not a separating axis.
                 return false;
             }
@@ -187,7 +187,7 @@ impl Sphere {
         let b = dot(oc, dir);
         let c = dot(oc, oc) - self.radius * self.radius;
         let disc = b * b - c;
-        if !(disc >= 0.0) {
+        if disc.is_nan() || disc < 0.0 {
             return None;
         }
         let t = -b - libm::sqrt(disc);

@@ -58,54 +58,27 @@ fn row_span(poly: &Polygon, y: f64, width: usize) -> Option<(usize, usize)> {
     Some((i0 as usize, i1 as usize))
 }
 
+/// The depth test of one fill: the shape's plane (`Shape::inv_depth`), the frame's inverse
+/// depth so far (updated), and one row of scratch for the pixels the shape won.
+pub(super) struct DepthTest<'a> {
+    pub plane: [f64; 3],
+    pub depth: &'a mut [f32],
+    pub cover: &'a mut [bool],
+}
+
 impl Renderer {
     /// Scanline fill of one convex shape over whatever is there.
     pub(super) fn fill(&self, shape: &Shape, lighting: f64, out: &mut [u8]) {
-        let width = usize::from(self.scene.camera.width);
-        let height = usize::from(self.scene.camera.height);
-        let poly = &shape.outline;
-        let Some((j0, j1)) = row_range(poly, height) else {
-            return;
-        };
-        let colour = yuv_cast(shape.colour, self.wb);
-        for j in j0..j1 {
-            let y = j as f64;
-            let Some((i0, i1)) = row_span(poly, y, width) else {
-                continue;
-            };
-            let (a, b) = self.gain_line(y, lighting);
-            let row = &mut out[j * width * 2..(j + 1) * width * 2];
-            for i in i0..i1 {
-                let c = scaled_yuv(colour, (a + b * i as f32).max(0.0));
-                row[2 * i] = c[0];
-            }
-            // Chroma per pixel pair.
-            for k in (i0 / 2)..=((i1 - 1) / 2) {
-                let covered = usize::from((i0..i1).contains(&(2 * k)))
-                    + usize::from((i0..i1).contains(&(2 * k + 1)));
-                let c = scaled_yuv(colour, (a + b * (2 * k) as f32 + b * 0.5).max(0.0));
-                let (pu, pv) = (4 * k + 1, 4 * k + 3);
-                if covered == 2 {
-                    row[pu] = c[1];
-                    row[pv] = c[2];
-                } else {
-                    row[pu] = (u16::from(row[pu]) + u16::from(c[1])).div_ceil(2) as u8;
-                    row[pv] = (u16::from(row[pv]) + u16::from(c[2])).div_ceil(2) as u8;
-                }
-            }
-        }
+        self.fill_tested(shape, lighting, None, out);
     }
 
-    /// Scanline fill of one convex shape whose plane is `plane` (inverse depth over the
-    /// image, `Shape::inv_depth`), drawn only where it is at least as near as what `depth`
-    /// holds, which it updates. `cover` is one row of scratch.
+    /// Scanline fill of one convex shape; with `test`, only where the shape is at least as
+    /// near as what was drawn there before.
     pub(super) fn fill_tested(
         &self,
         shape: &Shape,
-        plane: [f64; 3],
         lighting: f64,
-        depth: &mut [f32],
-        cover: &mut [bool],
+        mut test: Option<DepthTest<'_>>,
         out: &mut [u8],
     ) {
         let width = usize::from(self.scene.camera.width);
@@ -122,24 +95,24 @@ impl Renderer {
             };
             let (a, b) = self.gain_line(y, lighting);
             let row = &mut out[j * width * 2..(j + 1) * width * 2];
-            let zrow = &mut depth[j * width..(j + 1) * width];
-            let mut any = false;
             for i in i0..i1 {
-                let w = (plane[0] * i as f64 + plane[1] * y + plane[2]) as f32;
-                let visible = w > 0.0 && w >= zrow[i] * (1.0 - DEPTH_MARGIN);
-                cover[i] = visible;
-                if visible {
-                    any = true;
-                    zrow[i] = w;
-                    let c = scaled_yuv(colour, (a + b * i as f32).max(0.0));
-                    row[2 * i] = c[0];
+                if let Some(t) = test.as_mut() {
+                    let w = (t.plane[0] * i as f64 + t.plane[1] * y + t.plane[2]) as f32;
+                    let z = &mut t.depth[j * width + i];
+                    let visible = w > 0.0 && w >= *z * (1.0 - DEPTH_MARGIN);
+                    t.cover[i] = visible;
+                    if !visible {
+                        continue;
+                    }
+                    *z = w;
                 }
+                let c = scaled_yuv(colour, (a + b * i as f32).max(0.0));
+                row[2 * i] = c[0];
             }
-            if !any {
-                continue;
-            }
+            // Chroma per pixel pair.
+            let inside =
+                |i: usize| (i0..i1).contains(&i) && test.as_ref().is_none_or(|t| t.cover[i]);
             for k in (i0 / 2)..=((i1 - 1) / 2) {
-                let inside = |i: usize| (i0..i1).contains(&i) && cover[i];
                 let covered = usize::from(inside(2 * k)) + usize::from(inside(2 * k + 1));
                 if covered == 0 {
                     continue;

@@ -131,7 +131,7 @@ impl Scene {
             mu += sign * a * u;
             mv += sign * a * v;
         }
-        if !(area > 1e-6) {
+        if area.is_nan() || area <= 1e-6 {
             return None;
         }
         Some(ExpectedBlob {
