@@ -338,9 +338,10 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         phase = tel.state;
     }
     if let Some(failure) = runner.failure() {
-        if !matches!(failure, Failure::Reply(_)) {
+        if !matches!(failure, Failure::Reply(_) | Failure::Arm { .. }) {
             // The in-process rig itself failed (render, frame, link): not an episode outcome.
-            // A reply the firmware cannot place is one (fault `link`, as on the arm).
+            // A reply the firmware cannot place is one (fault `link`, as on the arm), and so
+            // is an arm alarm (`ER` non-zero: with `contacts`, the arm ran into something).
             return Err(SimError::Setup(failure.to_string()));
         }
     }
@@ -433,5 +434,35 @@ mod tests {
             libm::hypotf(e[0], e[1])
         };
         assert!(e(&r1.records[5]) < e(&r1.records[1]), "{:?}", r1.records);
+    }
+
+    #[test]
+    fn a_contact_ends_the_episode_as_an_arm_error_and_is_recorded() {
+        // An episode of `eval --episodes 100 --seed 1` whose approach, with the rig's solids
+        // on, runs the gripper into the table (without them it dips through it unseen).
+        let mut setup = SimSetup {
+            start: [-0.78, 19.58, 104.99, 8.26, 0.0],
+            contacts: true,
+            ..SimSetup::thesis([295.55, -125.0, -126.0])
+        };
+        let settings = control_settings(&setup, PROGRAM_STEP_BOUND_DEG);
+        let limits = EpisodeLimits::default();
+        let mut perception = default_perception().unwrap();
+        let mut run = |setup: &SimSetup| {
+            let (a, p) = thesis_policies(&settings);
+            let goal = servo_models::DEFAULT.goal;
+            run_episode(setup, &settings, &limits, &mut perception, a, p, goal).unwrap()
+        };
+        let hit = run(&setup);
+        assert_eq!(hit.contacts.len(), 1, "{:?}", hit.contacts);
+        assert_eq!(
+            hit.contacts[0].kind,
+            servo_hal::sim::contact::ContactKind::Table
+        );
+        assert_eq!(hit.ending().word(), "arm_error", "{}", hit.result_line());
+        setup.contacts = false;
+        let through = run(&setup);
+        assert!(through.contacts.is_empty());
+        assert_ne!(through.ending().word(), "arm_error");
     }
 }
