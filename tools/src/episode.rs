@@ -439,7 +439,8 @@ mod tests {
     #[test]
     fn a_contact_ends_the_episode_as_an_arm_error_and_is_recorded() {
         // An episode of `eval --episodes 100 --seed 1` whose approach, with the rig's solids
-        // on, runs the gripper into the table (without them it dips through it unseen).
+        // on, runs a finger into the cube at iteration 12 (without them the finger passes
+        // through it unseen and the episode converges).
         let mut setup = SimSetup {
             start: [-0.78, 19.58, 104.99, 8.26, 0.0],
             contacts: true,
@@ -455,14 +456,19 @@ mod tests {
         };
         let hit = run(&setup);
         assert_eq!(hit.contacts.len(), 1, "{:?}", hit.contacts);
+        let c = hit.contacts[0];
         assert_eq!(
-            hit.contacts[0].kind,
-            servo_hal::sim::contact::ContactKind::Table
+            (c.kind, c.part),
+            (
+                servo_hal::sim::contact::ContactKind::Cube,
+                servo_hal::sim::scene::ArmPart::Finger
+            )
         );
         assert_eq!(hit.ending().word(), "arm_error", "{}", hit.result_line());
+        assert_eq!(hit.final_joints, c.joints, "the arm stays where it stopped");
         setup.contacts = false;
         let through = run(&setup);
         assert!(through.contacts.is_empty());
-        assert_ne!(through.ending().word(), "arm_error");
+        assert!(through.converged(), "{}", through.result_line());
     }
 }
