@@ -7,7 +7,7 @@
 //! Never: counts anything (that is `summary`) or appears without `--contacts` (the tables of
 //! a run without it stay byte for byte as before).
 
-use super::summary::Summary;
+use super::summary::{Summary, ARM_PARTS};
 use super::{Args, MarkerMounting};
 use crate::controllers::ControllerName;
 use crate::episode::EpisodeResult;
@@ -24,6 +24,22 @@ pub(super) fn rig_flags(args: &Args) -> String {
         let _ = write!(s, " --mounting {}", args.mounting.as_str());
     }
     s
+}
+
+/// `n (finger a, palm b, wrist c)`, the parts left out when 0; `0` alone.
+fn cell(parts: &[usize; 3]) -> String {
+    let total: usize = parts.iter().sum();
+    let named: Vec<String> = ARM_PARTS
+        .iter()
+        .zip(parts)
+        .filter(|(_, n)| **n > 0)
+        .map(|(p, n)| format!("{} {n}", p.name()))
+        .collect();
+    if named.is_empty() {
+        total.to_string()
+    } else {
+        format!("{total} ({})", named.join(", "))
+    }
 }
 
 /// The contacts table (only with `--contacts`).
@@ -56,7 +72,7 @@ pub(super) fn table(
             .map(|(_, _, r)| r)
             .collect();
         let thesis_hits = mine.iter().filter(|r| !r.contacts.is_empty()).count();
-        let counts: Vec<String> = m.contacts.iter().map(|n| n.to_string()).collect();
+        let counts: Vec<String> = m.contacts.iter().map(|parts| cell(parts)).collect();
         let _ = writeln!(
             s,
             "| {} | {}/{} | {} | {}/{} |",
@@ -69,4 +85,15 @@ pub(super) fn table(
         );
     }
     let _ = writeln!(s);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cell_names_the_parts_that_touched() {
+        assert_eq!(cell(&[0, 0, 0]), "0");
+        assert_eq!(cell(&[4, 0, 2]), "6 (finger 4, wrist 2)");
+    }
 }

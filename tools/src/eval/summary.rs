@@ -11,6 +11,10 @@ use crate::controllers::ControllerName;
 use crate::episode::EpisodeResult;
 use servo::runner::Ending;
 use servo_hal::sim::contact::CONTACT_KINDS;
+use servo_hal::sim::scene::ArmPart;
+
+/// The arm's parts in the contacts' counts.
+pub const ARM_PARTS: [ArmPart; 3] = [ArmPart::Finger, ArmPart::Palm, ArmPart::Wrist];
 
 /// Aggregates of one controller over the random episodes.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,8 +41,9 @@ pub struct Summary {
     pub failures: Vec<(&'static str, usize)>,
     /// What the motion-evidence rule saw (issue 24).
     pub evidence: EvidenceStats,
-    /// Contacts with the rig's solids (`--contacts`), per `contact::CONTACT_KINDS`.
-    pub contacts: [usize; 2],
+    /// Contacts with the rig's solids (`--contacts`), per `contact::CONTACT_KINDS` and
+    /// `ARM_PARTS`.
+    pub contacts: [[usize; 3]; 2],
     /// Episodes with at least one contact.
     pub contact_episodes: usize,
 }
@@ -152,11 +157,13 @@ pub fn summarise(name: ControllerName, results: &[&EpisodeResult]) -> Summary {
         failures,
         evidence: evidence_stats(results),
         contacts: CONTACT_KINDS.map(|k| {
-            results
-                .iter()
-                .flat_map(|r| r.contacts.iter())
-                .filter(|c| c.kind == k)
-                .count()
+            ARM_PARTS.map(|p| {
+                results
+                    .iter()
+                    .flat_map(|r| r.contacts.iter())
+                    .filter(|c| c.kind == k && c.part == p)
+                    .count()
+            })
         }),
         contact_episodes: results.iter().filter(|r| !r.contacts.is_empty()).count(),
     }
