@@ -22,9 +22,11 @@ use servo::runner::{
 };
 use servo_hal::sim::camera::Camera;
 use servo_hal::sim::config::RigConfig;
+use servo_hal::sim::contact::ContactRecord;
 use servo_hal::sim::kinematics::{tool_point, Joints};
 use servo_hal::sim::lockstep::{LockstepError, LockstepRig};
 use servo_hal::sim::render::RenderSettings;
+use servo_hal::sim::scene::Mounting;
 use std::fmt;
 
 /// The simulated work of one episode.
@@ -42,6 +44,11 @@ pub struct SimSetup {
     pub frame_period_us: u64,
     /// Probability that the camera drops a frame (`faults.camera.drop_probability`).
     pub drop_probability: f64,
+    /// The rig's solids stop the arm (`scene.contacts`): a contact ends in the controller's
+    /// `ER 1`.
+    pub contacts: bool,
+    /// How the effector marker is mounted (`scene.effector.mounting`).
+    pub mounting: Mounting,
 }
 
 /// Frame period of the rig's default 30 Hz camera.
@@ -62,6 +69,8 @@ impl SimSetup {
             render: RenderSettings::default(),
             frame_period_us: FRAME_PERIOD_US,
             drop_probability: 0.0,
+            contacts: false,
+            mounting: Mounting::Thesis,
         }
     }
 
@@ -85,6 +94,8 @@ impl SimSetup {
         rig.scene.object.centre = self.cube;
         rig.controller.start_pose = self.start_rounded();
         rig.faults.camera.drop_probability = self.drop_probability;
+        rig.scene.contacts = self.contacts;
+        rig.scene.effector.mounting = self.mounting;
         rig
     }
 
@@ -188,6 +199,8 @@ pub struct EpisodeResult {
     pub violation: Option<Violation>,
     /// Every move the motion-evidence rule judged (issue 24), in order.
     pub evidence: Vec<Judged>,
+    /// The contacts of the arm with the rig's solids (`SimSetup::contacts`), in order.
+    pub contacts: Vec<ContactRecord>,
 }
 
 impl EpisodeResult {
@@ -325,9 +338,10 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         phase = tel.state;
     }
     if let Some(failure) = runner.failure() {
-        if !matches!(failure, Failure::Reply(_)) {
+        if !matches!(failure, Failure::Reply(_) | Failure::Arm { .. }) {
             // The in-process rig itself failed (render, frame, link): not an episode outcome.
-            // A reply the firmware cannot place is one (fault `link`, as on the arm).
+            // A reply the firmware cannot place is one (fault `link`, as on the arm), and so
+            // is an arm alarm (`ER` non-zero: with `contacts`, the arm ran into something).
             return Err(SimError::Setup(failure.to_string()));
         }
     }
@@ -358,6 +372,7 @@ pub fn run_episode<A: ApproachPolicy, P: PlanePolicy>(
         transcript: camera.transcript().into_iter().map(|e| e.line).collect(),
         violation,
         evidence,
+        contacts: camera.contacts(),
     })
 }
 
@@ -419,5 +434,41 @@ mod tests {
             libm::hypotf(e[0], e[1])
         };
         assert!(e(&r1.records[5]) < e(&r1.records[1]), "{:?}", r1.records);
+    }
+
+    #[test]
+    fn a_contact_ends_the_episode_as_an_arm_error_and_is_recorded() {
+        // An episode of `eval --episodes 100 --seed 1` whose approach, with the rig's solids
+        // on, runs a finger into the cube at iteration 12 (without them the finger passes
+        // through it unseen and the episode converges).
+        let mut setup = SimSetup {
+            start: [-0.78, 19.58, 104.99, 8.26, 0.0],
+            contacts: true,
+            ..SimSetup::thesis([295.55, -125.0, -126.0])
+        };
+        let settings = control_settings(&setup, PROGRAM_STEP_BOUND_DEG);
+        let limits = EpisodeLimits::default();
+        let mut perception = default_perception().unwrap();
+        let mut run = |setup: &SimSetup| {
+            let (a, p) = thesis_policies(&settings);
+            let goal = servo_models::DEFAULT.goal;
+            run_episode(setup, &settings, &limits, &mut perception, a, p, goal).unwrap()
+        };
+        let hit = run(&setup);
+        assert_eq!(hit.contacts.len(), 1, "{:?}", hit.contacts);
+        let c = hit.contacts[0];
+        assert_eq!(
+            (c.kind, c.part),
+            (
+                servo_hal::sim::contact::ContactKind::Cube,
+                servo_hal::sim::scene::ArmPart::Finger
+            )
+        );
+        assert_eq!(hit.ending().word(), "arm_error", "{}", hit.result_line());
+        assert_eq!(hit.final_joints, c.joints, "the arm stays where it stopped");
+        setup.contacts = false;
+        let through = run(&setup);
+        assert!(through.contacts.is_empty());
+        assert!(through.converged(), "{}", through.result_line());
     }
 }

@@ -15,6 +15,8 @@ struct Running {
     child: Child,
     serial: String,
     camera: PathBuf,
+    /// The rest of standard output.
+    out: std::io::Lines<BufReader<std::process::ChildStdout>>,
 }
 
 fn spawn(args: &[&str]) -> Running {
@@ -44,6 +46,7 @@ fn spawn(args: &[&str]) -> Running {
         child,
         serial,
         camera,
+        out: lines,
     }
 }
 
@@ -72,15 +75,46 @@ fn ask(port: &mut serialport::TTYPort, command: &[u8], max: usize) -> Vec<u8> {
     reply
 }
 
-fn terminate(mut r: Running) -> (Option<i32>, String) {
+fn terminate(r: Running) -> (Option<i32>, String) {
+    let (code, err, _) = terminate_reading(r);
+    (code, err)
+}
+
+/// SIGTERM, then the exit code, standard error and the rest of standard output.
+fn terminate_reading(mut r: Running) -> (Option<i32>, String, Vec<String>) {
     let pid = Pid::from_raw(i32::try_from(r.child.id()).expect("pid fits"));
     kill(pid, Signal::SIGTERM).expect("SIGTERM sent");
+    // Read to the end: stdout closes when the rig exits.
+    let rest: Vec<String> = r.out.by_ref().map_while(Result::ok).collect();
     let status = r.child.wait().expect("child waited for");
     let mut err = String::new();
     if let Some(mut e) = r.child.stderr.take() {
         let _ = e.read_to_string(&mut err);
     }
-    (status.code(), err)
+    (status.code(), err, rest)
+}
+
+#[test]
+fn a_move_into_the_raised_table_answers_er_1_and_the_rig_prints_the_contact() {
+    let dir = std::env::temp_dir().join(format!("servo-rig-cli-contact-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let cfg = dir.join("rig.toml");
+    // The table 20 mm under the gripper's lowest corner at the start pose.
+    std::fs::write(&cfg, "[scene]\ncontacts = true\ntable_z_mm = 300.0\n").expect("config");
+    let r = spawn(&["--config", cfg.to_str().expect("utf-8 path")]);
+    let mut port = open_port(&r.serial);
+    assert_eq!(ask(&mut port, b"SP 30\rMJ 0,10,0,0,0\rER\r", 16), b"1\r");
+    assert_eq!(ask(&mut port, b"RS\rER\r", 16), b"0\r");
+    drop(port);
+    let (code, err, rest) = terminate_reading(r);
+    assert_eq!(code, Some(0), "stderr: {err}");
+    assert_eq!(rest.len(), 1, "{rest:?}");
+    assert!(rest[0].starts_with("contact: table ("), "{rest:?}");
+    assert!(rest[0].contains("command 1"), "{rest:?}");
+    assert!(
+        err.contains("contacts: 1 (table 1, cube 0)"),
+        "stderr: {err}"
+    );
 }
 
 #[test]

@@ -20,9 +20,9 @@
 
 use crate::link::{ByteLink, Frame, FrameSource, PixelFormat};
 use crate::sim::config::{CameraFaults, ConfigError, RigConfig};
+use crate::sim::contact::{ContactModel, ContactRecord};
 use crate::sim::controller::TranscriptEntry;
-use crate::sim::kinematics::tool_point;
-use crate::sim::kinematics::Joints;
+use crate::sim::kinematics::{tool_pose, Joints, ToolPose};
 use crate::sim::render::{RenderError, RenderSettings, Renderer};
 use crate::sim::scene::Scene;
 use crate::sim::webcam::{FrameFate, BLUR_SAMPLES};
@@ -119,6 +119,7 @@ impl LockstepRig {
         let mut world = World::new(config.controller)
             .map_err(|e| LockstepError::Config(format!("{}: {}", e.key, e.reason)))?;
         world.attach_memory();
+        world.set_contacts(ContactModel::from_scene(&config.scene));
         let shared = Rc::new(RefCell::new(Shared {
             world,
             unplug_at_command: config.faults.serial.unplug_at_command,
@@ -160,6 +161,11 @@ impl LockstepCamera {
     /// Every command the controller received, in order.
     pub fn transcript(&self) -> Vec<TranscriptEntry> {
         self.world(|w| w.transcript().to_vec())
+    }
+
+    /// The contacts so far (`scene.contacts`), in order.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        self.world(|w| w.contacts().to_vec())
     }
 
     /// The renderer (its scene and settings).
@@ -306,9 +312,9 @@ pub fn render_frame(
 ) -> Result<(), RenderError> {
     let conditions = renderer.webcam_conditions(faults.conditions_at(seq), t_us);
     let holding = gripper_closed && renderer.scene().config.object.held_when_gripper_closed;
-    let mut points: FixedVec<[f64; 3], BLUR_SAMPLES> = FixedVec::new();
+    let mut points: FixedVec<ToolPose, BLUR_SAMPLES> = FixedVec::new();
     for j in exposure {
-        let _ = points.push(tool_point(j));
+        let _ = points.push(tool_pose(j));
     }
     renderer.render_exposure(&points, holding, seq, &conditions, out)
 }

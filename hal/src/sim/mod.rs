@@ -8,6 +8,7 @@
 pub mod camera;
 pub mod camera_server;
 pub mod config;
+pub mod contact;
 pub mod controller;
 pub mod invalid_field;
 pub mod kinematics;
@@ -17,5 +18,6 @@ pub mod rig;
 pub mod scene;
 pub mod scene_events;
 pub mod serial_server;
+pub mod solid;
 pub mod webcam;
 pub mod world;
