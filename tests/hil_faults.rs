@@ -447,7 +447,10 @@ fn target_out_of_reach_ends_when_the_image_stops_following() {
     // The same cube with the default evidence rule: at full stretch the effector's image
     // stops following the moves the nets predict (issue 24): two such moves in a row and the
     // run ends `marker_implausible`, before any joint reached its window.
-    let s = Scenario::thesis("out of reach, evidence").with_cube([390.0, 0.0, -400.0]);
+    // The cube lies 254 mm below the table: the floor guard would stop the approach first
+    // (`hil_floor`); here the floor is out of reach so that the evidence rule is what shows.
+    let mut s = Scenario::thesis("out of reach, evidence").with_cube([390.0, 0.0, -400.0]);
+    s.control.floor.floor_mm = -servo::control::FLOOR_MAX_ABS_MM;
     let r = run(&s);
     expect_ending(&r, "marker_implausible", 1);
     let clamped = r
@@ -484,7 +487,9 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
     // (`target_out_of_reach_ends_when_the_image_stops_following`): its still share at its
     // floor and its jump share at its ceiling here, so that the joint-limit clamp is what
     // this run shows.
+    // The floor out of reach (it would stop the approach at the table first, `hil_floor`).
     let mut s = Scenario::thesis("out of reach").with_cube([390.0, 0.0, -400.0]);
+    s.control.floor.floor_mm = -servo::control::FLOOR_MAX_ABS_MM;
     s.control.evidence.evidence_still_share = 0.001;
     s.control.evidence.evidence_jump_share = 10.0;
     let r = run(&s);

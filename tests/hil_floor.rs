@@ -58,3 +58,20 @@ fn the_default_floor_lets_the_thesis_episode_converge() {
     let lowest = GripperGeometry::DEFAULT.lowest_z(&r.final_joints);
     check(&r, lowest > -141.0, &format!("lowest point {lowest:.1} mm"));
 }
+
+/// The cube 254 mm below the table top (out of reach through the table): the approach goes
+/// down to the floor and no further, and ends `floor_blocked` (it ended at the elbow's joint
+/// limit or on the evidence rule before there was a floor).
+#[test]
+fn a_cube_below_the_table_is_not_reached_through_it() {
+    let s = Scenario::thesis("cube below the table").with_cube([390.0, 0.0, -400.0]);
+    let r = run(&s);
+    expect_ending(&r, "floor_blocked", 1);
+    let lowest = GripperGeometry::DEFAULT.lowest_z(&r.final_joints);
+    let allowed = f64::from(s.control.floor.floor_mm + s.control.floor.floor_margin_mm);
+    check(
+        &r,
+        lowest >= allowed - 0.01 && lowest < allowed + 30.0,
+        &format!("the gripper ended at {lowest:.1} mm (the floor plus margin: {allowed:.1})"),
+    );
+}
