@@ -209,7 +209,7 @@ fn the_socket_file_is_removed_after_a_fault_and_after_sigterm() {
     assert_eq!(out.status.code(), Some(0), "stderr:\n{}", out.stderr);
     let result = out.result_line();
     assert!(
-        result.starts_with("result: failed reason=stopped "),
+        result.starts_with("result: stopped reason=signal "),
         "{result}"
     );
     let got = got.expect("the feed line");

@@ -570,7 +570,18 @@ fn target_out_of_reach_stops_at_the_joint_limits() {
 
 #[test]
 fn sigterm_during_a_move_stops_cleanly() {
-    let s = Scenario::thesis("SIGTERM");
+    signal_during_a_move_stops_cleanly(Signal::SIGTERM);
+}
+
+/// Ctrl-C at a terminal: the same clean stop as SIGTERM, and its result line says so
+/// (issue 25: it said `result: failed reason=stopped`).
+#[test]
+fn sigint_during_a_move_stops_cleanly() {
+    signal_during_a_move_stops_cleanly(Signal::SIGINT);
+}
+
+fn signal_during_a_move_stops_cleanly(signal: Signal) {
+    let s = Scenario::thesis(signal.as_str());
     let mut signalled: Option<(usize, u32, bool)> = None;
     let r = run_with(&s, |rig, pid| {
         // The world stays locked from the MJ's receipt until the signal is sent: the rig
@@ -581,7 +592,7 @@ fn sigterm_during_a_move_stops_cleanly() {
             |t| t.len() > MJ_INDEX,
             |w| {
                 let moving = w.controller().is_moving(w.t_us());
-                let sent = kill(pid, Signal::SIGTERM).is_ok();
+                let sent = kill(pid, signal).is_ok();
                 (
                     w.transcript().len(),
                     w.transcript()[MJ_INDEX].frame,
@@ -594,7 +605,15 @@ fn sigterm_during_a_move_stops_cleanly() {
         fail(&r, "the rig never received the MJ")
     };
     check(&r, ok, "the signal was sent while the MJ was moving");
-    expect_ending(&r, "stopped", 0);
+    expect_ending(&r, "signal", 0);
+    check(
+        &r,
+        r.stdout
+            .lines()
+            .last()
+            .is_some_and(|l| l.starts_with("result: stopped reason=signal iterations=1 ")),
+        "the result line says the run was stopped by the signal, not that it failed",
+    );
     assert_line(&r, MJ_INDEX, "MJ ");
     // No motion after the signal; the outstanding ER was sent and answered.
     check(
@@ -615,7 +634,7 @@ fn sigterm_during_a_move_stops_cleanly() {
         .and_then(|t| t["seq"].as_u64())
         .unwrap_or_else(|| fail(&r, "telemetry never shows the stop request"));
     eprintln!(
-        "SIGTERM on frame {frame_at_signal} mid-move: stop seen on frame {stop_seen}, exit 0 after {} frames",
+        "{signal} on frame {frame_at_signal} mid-move: stop seen on frame {stop_seen}, exit 0 after {} frames",
         r.result.frames()
     );
 }

@@ -8,7 +8,7 @@
 //! camera's side (y < 100 mm: the visibility work of issue 14 is not in this branch) and
 //! converge from where the arm stood. The test waits for the firmware's third
 //! `track: converged n=3` line on stdout (no sleep), then sends SIGTERM: `result: stopped
-//! convergences=3 …`, exit 0, and the harness's checks (every safety invariant over the
+//! reason=signal … convergences=3`, exit 0, and the harness's checks (every safety invariant over the
 //! controller-side transcript, 0 allocations per frame, both transcripts equal) held.
 #![forbid(unsafe_code)]
 mod common;
@@ -78,14 +78,13 @@ fn track_mode_follows_the_cube_moved_twice_and_stops_on_sigterm() {
         third.is_some(),
         "the firmware never said `track: converged n=3`",
     );
-    expect_ending(&r, "stopped", 0);
+    expect_ending(&r, "signal", 0);
     check(
         &r,
-        r.stdout
-            .lines()
-            .last()
-            .is_some_and(|l| l.starts_with("result: stopped convergences=3 iterations=")),
-        "the track result line: `result: stopped convergences=3 iterations=N error_px=E frames=F`",
+        r.stdout.lines().last().is_some_and(|l| {
+            l.starts_with("result: stopped reason=signal iterations=") && l.ends_with(" convergences=3")
+        }),
+        "the track result line: `result: stopped reason=signal iterations=N error_px=E error_uv=U,V frames=F convergences=3`",
     );
 
     // The events of the run, said once each, in order.

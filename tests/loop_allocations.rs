@@ -90,7 +90,7 @@ fn servoing_loop_makes_no_heap_allocation_over_1200_frames() {
     // It ran to --max-frames: it neither converged nor faulted on the way.
     let result = result_line(&stdout);
     assert!(
-        result.starts_with("result: failed reason=max_frames "),
+        result.starts_with("result: stopped reason=max_frames "),
         "{result}"
     );
 
@@ -245,7 +245,7 @@ fn track_mode_loop_makes_no_heap_allocation() {
     assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
     let result = result_line(&stdout);
     assert!(
-        result.starts_with("result: failed reason=max_frames ")
+        result.starts_with("result: stopped reason=max_frames ")
             && result.ends_with(" convergences=3"),
         "{result}"
     );

@@ -188,7 +188,13 @@ fn the_lab_fixtures_replay_to_their_recorded_bytes() {
         for use_frames in [false, true] {
             let r = replay_identity(&rec, use_frames).unwrap();
             assert_eq!(r.divergence, None, "{}", dir.display());
-            assert_eq!(r.result.to_string(), rec.end.result, "{}", dir.display());
+            // Recorded before issue 25, whose clean stops say `stopped`: the same numbers.
+            let recorded = rec.end.result.replacen(
+                "result: failed reason=max_frames ",
+                "result: stopped reason=max_frames ",
+                1,
+            );
+            assert_eq!(r.result.to_string(), recorded, "{}", dir.display());
         }
         seen.push(rec.end.ending.clone());
     }

@@ -98,7 +98,7 @@ fn dry_run_sends_only_er_and_wh_and_prints_the_first_motion_it_would_send() {
         "the decision behind it: {stdout}"
     );
     assert!(
-        stdout.contains("result: failed reason=stopped iterations=0"),
+        stdout.contains("result: stopped reason=dry_run iterations=0"),
         "{stdout}"
     );
     assert!(
@@ -147,7 +147,7 @@ fn step_sends_one_motion_batch_per_enter_and_nothing_after_q() {
         assert!(stdout.contains("step: stopped by the operator"), "{stdout}");
         assert_no_loop_allocations(&out);
         assert!(
-            stdout.contains(&format!("result: failed reason=stopped iterations={k} ")),
+            stdout.contains(&format!("result: stopped reason=operator iterations={k} ")),
             "{stdout}"
         );
     }

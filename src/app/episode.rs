@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use heapless::spsc::Producer;
 use servo::control::Telemetry;
-use servo::runner::{CameraCounts, Edges, Release, RunResult, Runner, Step};
+use servo::runner::{CameraCounts, Edges, Release, RunResult, Runner, Step, StopReason};
 use servo_hal::link::{ByteLink, Frame, FrameSource};
 
 use super::alloc_count;
@@ -147,7 +147,11 @@ pub fn run<F: FrameSource + RetainsFrame, L: ByteLink>(
             (signals::stop_requested() || output_lost) && !runner.controller().stop_requested();
         if stop_asked {
             stopped_for_output |= output_lost;
-            runner.request_stop();
+            runner.request_stop(if output_lost {
+                StopReason::OutputLost
+            } else {
+                StopReason::Signal
+            });
         }
         let (features, ended) = match runner.step_with(&mut edges) {
             Step::Frame(report) => {

@@ -398,8 +398,9 @@ fn report(s: &Summary) -> ExitCode {
         );
     }
     println!("{}", s.result);
-    match s.result.ending {
-        Ending::Converged | Ending::Stopped | Ending::MaxFrames => ExitCode::SUCCESS,
-        Ending::Fault(_) => ExitCode::from(EXIT_FAULT),
+    if s.result.ending.is_clean() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_FAULT)
     }
 }

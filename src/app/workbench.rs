@@ -19,7 +19,7 @@
 use std::io::{BufRead, Write};
 
 use servo::control::Telemetry;
-use servo::runner::Release;
+use servo::runner::{Release, StopReason};
 
 use super::logger::IterationLine;
 
@@ -48,7 +48,7 @@ impl Gate {
                     "would send: \"{}\" (dry run: not sent)",
                     batch.escape_ascii()
                 );
-                Release::Stop
+                Release::Stop(StopReason::DryRun)
             }
             Gate::Step => {
                 println!("decision: {}", IterationLine(t));
@@ -73,18 +73,18 @@ fn ask(batch: &[u8]) -> Release {
             Ok(Some(n)) => n,
             Ok(None) => {
                 println!("step: end of input: stopping, nothing more is sent");
-                return Release::Stop;
+                return Release::Stop(StopReason::Operator);
             }
             Err(e) => {
                 println!("step: cannot read stdin ({e}): stopping, nothing more is sent");
-                return Release::Stop;
+                return Release::Stop(StopReason::Operator);
             }
         };
         match line[..got].trim_ascii() {
             b"" => return Release::SendAfterPause,
             b"q" | b"Q" => {
                 println!("step: stopped by the operator, nothing more is sent");
-                return Release::Stop;
+                return Release::Stop(StopReason::Operator);
             }
             other => println!(
                 "step: \"{}\" is neither an empty line nor q",

@@ -111,7 +111,8 @@ pub struct End {
     pub frames_missed: u64,
     /// The size cap (`record.max_mb`) was reached: nothing after `steps_written` was written.
     pub truncated: bool,
-    /// The run's ending word (`converged`, a fault reason, `stopped`, `max_frames`).
+    /// The run's ending word (`converged`, a fault reason, a stop reason such as `signal`,
+    /// `max_frames`; `stopped` for any stop before issue 25).
     pub ending: String,
     /// The result line the firmware printed.
     pub result: String,

@@ -12,7 +12,7 @@ use std::rc::Rc;
 
 use crate::config::Config;
 use crate::control::{ApproachPolicy, Controller, LearnedPlane, Telemetry};
-use crate::runner::{CameraLimits, RunOptions, RunResult, Runner, Seams, Step};
+use crate::runner::{CameraLimits, Ending, RunOptions, RunResult, Runner, Seams, Step, StopReason};
 use servo_models::ServoModel;
 
 use super::tape::{Divergence, SharedTape, Tape, TapeCamera, TapeEdges, TapeLink, TapePerception};
@@ -97,7 +97,19 @@ pub fn replay<A: ApproachPolicy>(
             },
         },
     );
-    let mut edges = TapeEdges { tape: tape.clone() };
+    let mut edges = TapeEdges {
+        tape: tape.clone(),
+        held_back: if rec.header.dry_run {
+            StopReason::DryRun
+        } else {
+            StopReason::Operator
+        },
+    };
+    // A stop the host asked for: the recorded ending's word says why (a signal unless the
+    // recording ended with another stop's word).
+    let asked = StopReason::from_word(&rec.end.ending)
+        .filter(|r| matches!(r, StopReason::Signal | StopReason::OutputLost))
+        .unwrap_or(StopReason::Signal);
     let mut telemetry = Vec::new();
     let mut steps = 0;
     let mut gap_at = None;
@@ -108,7 +120,7 @@ pub fn replay<A: ApproachPolicy>(
         }
         tape.borrow_mut().begin(at);
         if s.stop_requested && !runner.controller().stop_requested() {
-            runner.request_stop();
+            runner.request_stop(asked);
         }
         let ended = match runner.step_with(&mut edges) {
             Step::Frame(r) => {
@@ -142,7 +154,9 @@ pub fn replay<A: ApproachPolicy>(
     let complete = rec.end.complete() && gap_at.is_none();
     if check && complete && tape.borrow().divergence.is_none() && steps == rec.steps.len() {
         let word = result.ending.word();
-        if word != rec.end.ending && runner.ending().is_some() {
+        // Before issue 25 every stop was recorded as `stopped`.
+        let old_stop = rec.end.ending == "stopped" && matches!(result.ending, Ending::Stopped(_));
+        if word != rec.end.ending && !old_stop && runner.ending().is_some() {
             tape.borrow_mut().diverge(
                 format!("the replay ended {word}, the recording {}", rec.end.ending),
                 None,

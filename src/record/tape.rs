@@ -17,7 +17,7 @@ use std::string::ToString;
 
 use crate::control::Telemetry;
 use crate::perception::{Features, FrameError, Gate, Perception};
-use crate::runner::{Edges, Perceive, Release};
+use crate::runner::{Edges, Perceive, Release, StopReason};
 
 use super::{
     PerceptionOutcome, Pull, ReadOutcome, Recording, ReleaseMark, StepRecord, WriteOutcome,
@@ -369,13 +369,16 @@ impl Perceive for TapePerception {
 /// The recorded answers of the host's release edge.
 pub struct TapeEdges {
     pub tape: SharedTape,
+    /// Why a held-back batch stopped the recorded run (the recording says only that it was
+    /// held back: a dry run's gate holds back with `dry_run`, `--step`'s with `operator`).
+    pub held_back: StopReason,
 }
 
 impl Edges for TapeEdges {
     fn release(&mut self, _batch: &[u8], _telemetry: &Telemetry) -> Release {
         match self.tape.borrow().step().release {
             ReleaseMark::SendAfterPause => Release::SendAfterPause,
-            ReleaseMark::Stop => Release::Stop,
+            ReleaseMark::Stop => Release::Stop(self.held_back),
             ReleaseMark::Send | ReleaseMark::NotAsked => Release::Send,
         }
     }

@@ -1,15 +1,20 @@
 //! How a run ends, and the one `result:` line every host prints for it.
 //!
-//! Owns: [`Ending`] (converged, a fault with its reason, stopped, a frame limit), [`Failure`]
-//! (the driver error, refused frame, bad reply or arm error behind a fault, for the
-//! operator), and [`RunResult`], whose `Display` is the result line of DESIGN.md §6:
-//! `result: converged iterations=N error_px=E frames=F` or
-//! `result: failed reason=WORD iterations=N error_px=E error_uv=U,V frames=F`
-//! (`none` where no error was measured); an acquire timeout names the markers it waited for
-//! right after its reason (`reason=acquire_timeout missing=object …`). Track mode (issue 14):
-//! a stop is `result: stopped convergences=C iterations=N error_px=E frames=F`, and every
-//! other ending is the failed line with ` convergences=C` appended. Hosts may append fields of their own after it
-//! (`servo-tools sim` appends the 3D miss it alone can know).
+//! Owns: [`Ending`] (converged, a fault with its reason, stopped with its [`StopReason`], a
+//! frame limit), [`Failure`] (the driver error, refused frame, bad reply or arm error behind
+//! a fault, for the operator), and [`RunResult`], whose `Display` is the result line of
+//! DESIGN.md §6, in one of three forms:
+//! - `result: converged iterations=N error_px=E frames=F`;
+//! - `result: failed reason=WORD iterations=N error_px=E error_uv=U,V frames=F` (a fault, or
+//!   a stop that lost an output: `reason=output_lost`);
+//! - `result: stopped reason=WORD iterations=N error_px=E error_uv=U,V frames=F` (a clean
+//!   stop, exit 0: `signal`, `dry_run`, `operator`, `max_frames`; issue 25 added this form,
+//!   the other two are as they were).
+//!
+//! `none` where no error was measured; an acquire timeout names the markers it waited for
+//! right after its reason (`reason=acquire_timeout missing=object …`). Track mode (issue 14)
+//! appends ` convergences=C` to the failed and the stopped forms. Hosts may append fields of
+//! their own after it (`servo-tools sim` appends the 3D miss it alone can know).
 //! Never: allocates or formats on the per-frame path (the line is formatted once, at the end).
 
 use core::fmt;
@@ -26,22 +31,80 @@ pub enum Ending {
     Converged,
     /// The controller is in Fault: nothing is sent again.
     Fault(FaultReason),
-    /// A stop was requested (SIGINT/SIGTERM, a host's budget): no new motion was sent and the
-    /// outstanding reply (if any) had arrived.
-    Stopped,
-    /// The host's frame limit was reached.
+    /// A stop was requested (SIGINT/SIGTERM, a dry run's first motion, the operator) or a
+    /// batch was held back by the host: no new motion was sent and the outstanding reply (if
+    /// any) had arrived.
+    Stopped(StopReason),
+    /// The host's frame limit was reached (a clean stop: `result: stopped reason=max_frames`).
     MaxFrames,
 }
 
 impl Ending {
-    /// The word of the result line (`converged`, a fault reason, `stopped`, `max_frames`).
+    /// The word of the result line: `converged`, a fault reason, a [`StopReason`] word, or
+    /// `max_frames`.
     pub fn word(&self) -> &'static str {
         match self {
             Ending::Converged => "converged",
             Ending::Fault(r) => r.as_str(),
-            Ending::Stopped => "stopped",
+            Ending::Stopped(r) => r.as_str(),
             Ending::MaxFrames => "max_frames",
         }
+    }
+
+    /// Converged, or stopped as asked: the run did what it was told (exit 0). A fault or a
+    /// stop that lost an output is not.
+    pub fn is_clean(&self) -> bool {
+        match self {
+            Ending::Converged | Ending::MaxFrames => true,
+            Ending::Stopped(r) => r.is_clean(),
+            Ending::Fault(_) => false,
+        }
+    }
+}
+
+/// Why a run was stopped: the `reason=` word of its result line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// SIGINT or SIGTERM (Ctrl-C, `systemctl stop`), or a host's stop request.
+    Signal,
+    /// `--dry-run`: the controller's first motion was printed, not sent.
+    DryRun,
+    /// `--step`: the operator's `q` (or the end of stdin) at a confirmation.
+    Operator,
+    /// An output the operator asked for (transcript, telemetry, stdout) could not be
+    /// written: stopped like SIGTERM, but not a clean end (`result: failed`, exit 1).
+    OutputLost,
+    /// The run has not ended yet (a host asked for the result of a run still going).
+    NotEnded,
+}
+
+impl StopReason {
+    pub const ALL: [StopReason; 5] = [
+        StopReason::Signal,
+        StopReason::DryRun,
+        StopReason::Operator,
+        StopReason::OutputLost,
+        StopReason::NotEnded,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StopReason::Signal => "signal",
+            StopReason::DryRun => "dry_run",
+            StopReason::Operator => "operator",
+            StopReason::OutputLost => "output_lost",
+            StopReason::NotEnded => "not_ended",
+        }
+    }
+
+    /// The reason whose word is `word`.
+    pub fn from_word(word: &str) -> Option<StopReason> {
+        StopReason::ALL.into_iter().find(|r| r.as_str() == word)
+    }
+
+    /// Stopped as asked (the `stopped` form, exit 0).
+    pub fn is_clean(&self) -> bool {
+        !matches!(self, StopReason::OutputLost | StopReason::NotEnded)
     }
 }
 
@@ -136,13 +199,6 @@ impl fmt::Display for OrNone {
 impl fmt::Display for RunResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let e = OrNone(self.error_norm_px());
-        if let (Some(c), Ending::Stopped) = (self.convergences, self.ending) {
-            return write!(
-                f,
-                "result: stopped convergences={c} iterations={} error_px={e} frames={}",
-                self.iterations, self.frames
-            );
-        }
         match self.ending {
             Ending::Converged => write!(
                 f,
@@ -150,7 +206,12 @@ impl fmt::Display for RunResult {
                 self.iterations, self.frames
             ),
             other => {
-                write!(f, "result: failed reason={} ", other.word(),)?;
+                let form = if other.is_clean() {
+                    "stopped"
+                } else {
+                    "failed"
+                };
+                write!(f, "result: {form} reason={} ", other.word())?;
                 if let Ending::Fault(FaultReason::AcquireTimeout { missing }) = other {
                     write!(f, "missing={missing} ")?;
                 }
@@ -173,6 +234,7 @@ impl fmt::Display for RunResult {
 mod tests {
     use super::*;
     extern crate std;
+    use std::format;
     use std::string::ToString;
 
     #[test]
@@ -197,14 +259,57 @@ mod tests {
             "result: failed reason=marker_lost iterations=10 error_px=3.8 error_uv=-2.3,-3.0 frames=120"
         );
         let r = RunResult {
-            ending: Ending::Stopped,
+            ending: Ending::Stopped(StopReason::Signal),
             error_px: None,
             ..r
         };
         assert_eq!(
             r.to_string(),
-            "result: failed reason=stopped iterations=10 error_px=none error_uv=none frames=120"
+            "result: stopped reason=signal iterations=10 error_px=none error_uv=none frames=120"
         );
+    }
+
+    /// Issue 25: every clean ending says `stopped` with its word; a stop that lost an output
+    /// and a run not ended yet say `failed`.
+    #[test]
+    fn clean_stops_say_stopped_and_only_faults_say_failed() {
+        let line = |ending| {
+            RunResult {
+                ending,
+                iterations: 2,
+                frames: 40,
+                error_px: Some([3.0, -4.0]),
+                convergences: None,
+            }
+            .to_string()
+        };
+        let tail = "iterations=2 error_px=5.0 error_uv=3.0,-4.0 frames=40";
+        for (ending, head) in [
+            (Ending::Stopped(StopReason::Signal), "stopped reason=signal"),
+            (
+                Ending::Stopped(StopReason::DryRun),
+                "stopped reason=dry_run",
+            ),
+            (
+                Ending::Stopped(StopReason::Operator),
+                "stopped reason=operator",
+            ),
+            (Ending::MaxFrames, "stopped reason=max_frames"),
+            (
+                Ending::Stopped(StopReason::OutputLost),
+                "failed reason=output_lost",
+            ),
+            (
+                Ending::Stopped(StopReason::NotEnded),
+                "failed reason=not_ended",
+            ),
+            (Ending::Fault(FaultReason::Link), "failed reason=link"),
+        ] {
+            assert_eq!(line(ending), format!("result: {head} {tail}"));
+        }
+        for r in StopReason::ALL {
+            assert_eq!(StopReason::from_word(r.as_str()), Some(r));
+        }
     }
 
     #[test]
@@ -212,7 +317,7 @@ mod tests {
         use crate::control::MarkerSet;
         use crate::perception::Marker;
         let r = RunResult {
-            ending: Ending::Stopped,
+            ending: Ending::Stopped(StopReason::Signal),
             iterations: 31,
             frames: 4000,
             error_px: Some([0.3, -0.4]),
@@ -220,7 +325,7 @@ mod tests {
         };
         assert_eq!(
             r.to_string(),
-            "result: stopped convergences=3 iterations=31 error_px=0.5 frames=4000"
+            "result: stopped reason=signal iterations=31 error_px=0.5 error_uv=0.3,-0.4 frames=4000 convergences=3"
         );
         let r = RunResult {
             ending: Ending::Fault(FaultReason::ReplyTimeout),

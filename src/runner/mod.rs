@@ -19,7 +19,7 @@ pub mod ending;
 pub mod intake;
 pub mod seams;
 
-pub use ending::{Ending, Failure, RunResult};
+pub use ending::{Ending, Failure, RunResult, StopReason};
 pub use intake::{ReplyIntake, ReplyTrouble};
 pub use seams::{BadFrameLimit, CameraCounts, CameraLimits, Seams, ER_LINE, MAX_BAD_FRAME_WINDOW};
 
@@ -63,9 +63,10 @@ pub enum Release {
     /// taken for a camera fault, and the move's reply deadline and shortest time count from
     /// that frame instead of the decision frame.
     SendAfterPause,
-    /// Do not write it: the run ends here with [`Ending::Stopped`] and nothing is sent again
-    /// (a dry run's first batch, an operator's `q` at a step-by-step confirmation).
-    Stop,
+    /// Do not write it: the run ends here with [`Ending::Stopped`] with this reason and
+    /// nothing is sent again (a dry run's first batch, an operator's `q` at a step-by-step
+    /// confirmation).
+    Stop(StopReason),
 }
 
 /// A host's hooks inside the frame sequence (all default to nothing: every batch is sent).
@@ -144,6 +145,8 @@ pub struct Runner<
     options: RunOptions,
     error_px: Option<[f32; 2]>,
     ending: Option<Ending>,
+    /// Why the host asked the run to stop (its first request).
+    stop_reason: Option<StopReason>,
     /// Iterations the controller counted for a motion batch the host held back (never sent).
     withheld_iterations: u32,
     /// The last frame's report (built in place: no copy of it per frame).
@@ -181,6 +184,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
             options,
             error_px: None,
             ending: None,
+            stop_reason: None,
             withheld_iterations: 0,
             report: FrameReport {
                 features: Features::default(),
@@ -207,9 +211,11 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
         (self.seams, self.perception, self.controller)
     }
 
-    /// No new command from now on; the run ends ([`Ending::Stopped`]) once the outstanding
-    /// reply has arrived (or faults if its deadline passes).
-    pub fn request_stop(&mut self) {
+    /// No new command from now on; the run ends ([`Ending::Stopped`] with `why`) once the
+    /// outstanding reply has arrived (or faults if its deadline passes). The first request's
+    /// reason is the one kept.
+    pub fn request_stop(&mut self, why: StopReason) {
+        self.stop_reason.get_or_insert(why);
         self.controller.request_stop();
     }
 
@@ -221,7 +227,7 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
     /// The numbers of the run so far (its result once it has ended).
     pub fn result(&self) -> RunResult {
         RunResult {
-            ending: self.ending.unwrap_or(Ending::Stopped),
+            ending: self.ending.unwrap_or(Ending::Stopped(StopReason::NotEnded)),
             iterations: self
                 .controller
                 .iteration()
@@ -261,7 +267,8 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
         }
         let c = &self.controller;
         if c.stop_requested() && c.is_idle() && c.state() != State::Fault {
-            return self.end(Ending::Stopped);
+            let why = self.stop_reason.unwrap_or(StopReason::Signal);
+            return self.end(Ending::Stopped(why));
         }
         if self
             .options
@@ -318,13 +325,14 @@ impl<'p, F: FrameSource, L: ByteLink, A: ApproachPolicy, P: PlanePolicy, V: Perc
         if release == Release::SendAfterPause {
             self.controller.host_paused();
         }
-        if release == Release::Stop {
+        if let Release::Stop(why) = release {
             // Held back by the host: nothing is written, and nothing will be (the controller
             // still waits for the reply of a batch that never went out: the run ends here).
             self.controller.request_stop();
             self.withheld_iterations = self.controller.iteration() - iterations_before;
             written.clear();
-            ending = Some(Ending::Stopped);
+            self.stop_reason.get_or_insert(why);
+            ending = Some(Ending::Stopped(why));
         } else if !written.is_empty() {
             match self.seams.write(&written) {
                 Ok(()) => edges.batch_written(),

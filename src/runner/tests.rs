@@ -214,7 +214,7 @@ impl Edges for Gate {
         assert_eq!(telemetry.sent_deg.is_some(), batch.starts_with(b"MJ"));
         self.shown.push(batch.to_vec());
         if self.shown.len() > self.send {
-            Release::Stop
+            Release::Stop(StopReason::Operator)
         } else {
             Release::Send
         }
@@ -246,9 +246,10 @@ fn a_batch_the_host_holds_back_is_not_written_and_the_run_ends_stopped() {
     while let Step::Frame(report) = r.step_with(&mut gate) {
         last = Some((report.telemetry.seq, report.written.len(), report.ending));
     }
-    assert_eq!(last, Some((4, 0, Some(Ending::Stopped))));
-    assert_eq!(r.ending(), Some(Ending::Stopped));
-    assert_eq!(r.step_with(&mut gate), Step::Ended(Ending::Stopped));
+    let stopped = Ending::Stopped(StopReason::Operator);
+    assert_eq!(last, Some((4, 0, Some(stopped))));
+    assert_eq!(r.ending(), Some(stopped));
+    assert_eq!(r.step_with(&mut gate), Step::Ended(stopped));
     assert_eq!(
         gate.shown,
         [b"SP 4\rER\r".to_vec(), b"MJ 0,1,0,0,0\rER\r".to_vec()]
@@ -257,7 +258,7 @@ fn a_batch_the_host_holds_back_is_not_written_and_the_run_ends_stopped() {
     // The held move was never sent: it is not an iteration.
     assert_eq!(
         r.result().to_string(),
-        "result: failed reason=stopped iterations=0 error_px=30.0 error_uv=-30.0,0.0 frames=4"
+        "result: stopped reason=operator iterations=0 error_px=30.0 error_uv=-30.0,0.0 frames=4"
     );
     used_up(r);
 }
@@ -356,10 +357,12 @@ fn a_stop_waits_for_the_outstanding_reply_then_ends_stopped() {
     ];
     let mut r = runner(frames(4, &scene(0.0)), link, &mut p, Nudge, None);
     assert!(matches!(r.step(), Step::Frame(_)));
-    r.request_stop();
+    r.request_stop(StopReason::Signal);
+    // A second request (the output failing after the signal) keeps the first reason.
+    r.request_stop(StopReason::OutputLost);
     assert!(matches!(r.step(), Step::Frame(f) if f.written.is_empty()));
     assert!(matches!(r.step(), Step::Frame(f) if f.reply == Some(ErReply { code: 0 })));
-    assert_eq!(r.step(), Step::Ended(Ending::Stopped));
+    assert_eq!(r.step(), Step::Ended(Ending::Stopped(StopReason::Signal)));
     let (seams, _, _) = r.into_parts();
     let (camera, link) = seams.into_parts();
     assert_eq!(camera.remaining(), 1, "no frame is pulled once stopped");

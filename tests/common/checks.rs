@@ -183,7 +183,7 @@ pub fn judge(scenario: &Scenario, o: &Outputs) -> Judged {
         .find(|r| r["state"].as_str() == Some("fault"))
         .and_then(|r| r["seq"].as_u64())
         .map(|s| s as u32);
-    let is_fault = !matches!(result.word.as_str(), "converged" | "stopped" | "max_frames");
+    let is_fault = result.failed();
     let fault_frame = match (is_fault, fault_in_telemetry) {
         (false, None) => None,
         (false, Some(f)) => ctx.fail(&format!(

@@ -7,11 +7,15 @@
 //! right is for `checks` and the scenarios).
 use std::collections::BTreeMap;
 
-/// `result: converged iterations=N error_px=E frames=F` or `result: failed reason=WORD …`.
+/// `result: converged iterations=N error_px=E frames=F`, `result: failed reason=WORD …` (a
+/// fault) or `result: stopped reason=WORD …` (a clean stop: `signal`, `dry_run`, `operator`,
+/// `max_frames`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResultLine {
     /// `converged`, or the WORD of `reason=`.
     pub word: String,
+    /// The line's form: `converged`, `stopped` or `failed`.
+    pub form: String,
     pub fields: BTreeMap<String, String>,
 }
 
@@ -26,16 +30,23 @@ impl ResultLine {
             .collect();
         let word = match head {
             "converged" => "converged".to_string(),
-            // Track mode's stop (`result: stopped convergences=C …`).
-            "stopped" => "stopped".to_string(),
-            "failed" => fields.get("reason")?.clone(),
+            "stopped" | "failed" => fields.get("reason")?.clone(),
             _ => return None,
         };
-        Some(ResultLine { word, fields })
+        Some(ResultLine {
+            word,
+            form: head.to_string(),
+            fields,
+        })
     }
 
     pub fn converged(&self) -> bool {
         self.word == "converged"
+    }
+
+    /// A fault (`result: failed …`): anything else ended as asked.
+    pub fn failed(&self) -> bool {
+        self.form == "failed"
     }
 
     fn number<T: std::str::FromStr>(&self, key: &str) -> T {

@@ -406,6 +406,11 @@ fn the_run_view_follows_a_feed_to_its_result_in_a_real_browser() {
     );
     assert_eq!(text(&tab, "run-servo"), "not running");
     assert!(text(&tab, "run-status").starts_with("servo ended"));
+    // Issue 25: a converged run is not shown as an error (it was red, class `bad`).
+    assert_eq!(
+        eval(&tab, "document.getElementById('run-status').className"),
+        json!("msg ok")
+    );
     shot(&tab, "console_run_result.png");
 }
 

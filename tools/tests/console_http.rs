@@ -446,6 +446,8 @@ fn the_run_view_follows_a_feed_says_when_no_servo_runs_and_picks_up_a_restart() 
         r["status"].as_str().unwrap().starts_with("servo ended"),
         "{r}"
     );
+    // Issue 25: the page colours the status by this (a converged run is not an error).
+    assert_eq!(r["outcome"], json!("converged"), "{r}");
     // The last message had no frame: the last frame stays on show.
     assert!(r["snapshot"]["image"].is_string(), "{r}");
     drop(servo);

@@ -167,7 +167,7 @@ impl LoopSide<'_> {
             None => ReleaseMark::NotAsked,
             Some(Release::Send) => ReleaseMark::Send,
             Some(Release::SendAfterPause) => ReleaseMark::SendAfterPause,
-            Some(Release::Stop) => ReleaseMark::Stop,
+            Some(Release::Stop(_)) => ReleaseMark::Stop,
         };
         r.write = link.write.unwrap_or(WriteOutcome::None);
         r.tx = link.tx;

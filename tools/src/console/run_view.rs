@@ -262,7 +262,50 @@ impl RunView {
             "snapshot": snapshot,
             "history": history,
             "result": s.result,
+            "outcome": outcome(s.connected, s.snapshot.is_some(), s.result.as_deref()),
             "updates": s.updates,
         })
+    }
+}
+
+/// What the page colours the run's status by: `running` (connected), the result line's form
+/// (`converged`, `stopped`: clean ends; `failed`: a fault), `lost` (the feed ended without a
+/// result line: a servo that died), or `none` (no servo seen yet).
+fn outcome(connected: bool, seen: bool, result: Option<&str>) -> &'static str {
+    if connected {
+        return "running";
+    }
+    let Some(line) = result else {
+        return if seen { "lost" } else { "none" };
+    };
+    match line
+        .strip_prefix("result: ")
+        .and_then(|r| r.split(' ').next())
+    {
+        Some("converged") => "converged",
+        Some("stopped") => "stopped",
+        _ => "failed",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outcome;
+
+    /// Issue 25: a converged or cleanly stopped run is not shown as an error.
+    #[test]
+    fn the_outcome_follows_the_result_lines_form() {
+        let converged = "result: converged iterations=3 error_px=0.8 frames=103";
+        let stopped =
+            "result: stopped reason=signal iterations=2 error_px=4.0 error_uv=4.0,0.0 frames=90";
+        let failed =
+            "result: failed reason=link iterations=2 error_px=4.0 error_uv=4.0,0.0 frames=90";
+        assert_eq!(outcome(true, true, None), "running");
+        assert_eq!(outcome(true, true, Some(failed)), "running");
+        assert_eq!(outcome(false, false, None), "none");
+        assert_eq!(outcome(false, true, None), "lost");
+        assert_eq!(outcome(false, true, Some(converged)), "converged");
+        assert_eq!(outcome(false, true, Some(stopped)), "stopped");
+        assert_eq!(outcome(false, true, Some(failed)), "failed");
     }
 }

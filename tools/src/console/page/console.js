@@ -321,6 +321,7 @@ function drawRun() {
 }
 
 let runShown = -1;
+const RUN_STATUS_CLASS = { running: 'ok', converged: 'ok', stopped: 'ok', failed: 'bad', lost: 'bad' };
 let runFailed = false;
 
 async function pollRun() {
@@ -334,7 +335,8 @@ async function pollRun() {
       const s = r.snapshot;
       $('run-servo').textContent = r.connected ? `running (${r.socket})` : 'not running';
       $('run-status').textContent = r.status;
-      $('run-status').className = r.connected ? 'msg ok' : 'msg bad';
+      // A converged or cleanly stopped run is not an error; a fault or a lost feed is.
+      $('run-status').className = `msg ${RUN_STATUS_CLASS[r.outcome] || ''}`;
       $('run-state').textContent = s ? s.state : '–';
       $('run-iteration').textContent = s ? s.iteration : '–';
       $('run-error').textContent = s && s.error_px !== null ? fmt(s.error_px, 2) : '–';
