@@ -5,6 +5,7 @@
 //! or config), and the result line.
 //! Never: sends a byte to the arm before every check has passed.
 pub mod alloc_count;
+pub mod banner;
 pub mod camera;
 pub mod camera_clock;
 pub mod console_feed;
@@ -60,6 +61,14 @@ pub fn run(cli: Cli) -> ExitCode {
     if cli.clear_fault {
         return clear_fault(latch.as_ref());
     }
+    let gate = if cli.dry_run {
+        workbench::Gate::DryRun
+    } else if cli.step {
+        workbench::Gate::Step
+    } else {
+        workbench::Gate::Run
+    };
+    banner::print(cli.config.as_deref(), &cfg, gate);
     if cli.dry_run {
         // Nothing moves in a dry run: the latch is left as it is (a set one is only reported).
         if let Some(Err(e)) = latch.take().map(|l| l.check()) {
@@ -122,13 +131,7 @@ pub fn run(cli: Cli) -> ExitCode {
     let options = LoopOptions {
         pace_to_frame_time: cfg.camera.backend == CameraBackend::Builtin
             && cfg.sim.pace == Pace::Realtime,
-        gate: if cli.dry_run {
-            workbench::Gate::DryRun
-        } else if cli.step {
-            workbench::Gate::Step
-        } else {
-            workbench::Gate::Run
-        },
+        gate,
     };
     let latency = match latency::Latency::new() {
         Ok(l) => l,

@@ -37,7 +37,8 @@ pub fn stderr_of(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// Exit code 2, nothing on stdout, exactly one stderr line, containing every one of `names`.
+/// Exit code 2, nothing on stdout, exactly one stderr line, containing every one of `names`
+/// (besides the start-up banner's `start:` lines, printed before the devices are opened).
 /// Returns that line.
 pub fn assert_bad_input(out: &Output, names: &[&str]) -> String {
     let err = stderr_of(out);
@@ -52,7 +53,7 @@ pub fn assert_bad_input(out: &Output, names: &[&str]) -> String {
         "stdout must be empty on bad input: {:?}",
         String::from_utf8_lossy(&out.stdout)
     );
-    let lines: Vec<&str> = err.lines().collect();
+    let lines: Vec<&str> = err.lines().filter(|l| !l.starts_with("start: ")).collect();
     assert_eq!(lines.len(), 1, "expected one stderr line, got {lines:#?}");
     let line = lines[0];
     // Shown with `--nocapture`: the messages an operator reads.
