@@ -43,6 +43,10 @@ pub struct Cli {
     /// `record.frames`) and every byte written to DIR/run.srec, for `servo-tools replay DIR`.
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
+    /// With --record (or record.dir): overwrite an earlier recording in DIR instead of
+    /// refusing to start (sets record.replace).
+    #[arg(long)]
+    pub replace_recording: bool,
     /// Publish the run (the latest frame at `console.rate_hz`, the controller's state, the
     /// iterations) on the Unix socket SOCKET for `servo-tools console` (sets `console.socket`).
     #[arg(long, value_name = "SOCKET")]

@@ -5,18 +5,20 @@
 //! with, on the same stdout, what the run waits for once a second of frame time and track
 //! mode's convergences and replans ([`TrackLines`]),
 //! JSON lines (one per frame), and the transcript of every byte written to the serial link
-//! (one command per line). An [`Observer`] (the console's publisher) sees every record on
+//! (one command per line), both through [`LineFile`] (kept across runs, rotated by size: see
+//! `rotation`; a rotation's line goes to stderr). An [`Observer`] (the console's publisher) sees every record on
 //! this thread too.
 //! Never: runs on the loop thread, or blocks the loop (the queue is wait-free; a full queue
 //! is counted by the loop, not waited for).
-use std::fs::File;
-use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::io::{self, Write};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use heapless::spsc::Consumer;
 use servo::control::{Telemetry, BATCH_CAPACITY};
+
+use super::rotation::{LineFile, Policy};
 
 /// Records in flight between the loop and the logger (~1 s at 30 Hz, times 8).
 pub const QUEUE_LEN: usize = 256;
@@ -49,39 +51,30 @@ pub struct LoggerOptions {
     pub iterations_to_stdout: bool,
     pub json: Option<PathBuf>,
     pub transcript: Option<PathBuf>,
+    /// How both files are kept across runs and bounded (`telemetry.max_file_mb`,
+    /// `telemetry.keep_files`).
+    pub rotation: Policy,
 }
 
 pub struct Sinks {
     iterations: bool,
-    json: Option<Sink>,
-    transcript: Option<Sink>,
+    json: Option<LineFile>,
+    transcript: Option<LineFile>,
     json_line: String,
     track_lines: TrackLines,
 }
 
-/// An output file and what it is called in a message (`transcript`, `telemetry`).
-struct Sink {
-    what: &'static str,
-    path: PathBuf,
-    w: BufWriter<File>,
+fn failed(f: &LineFile, e: io::Error) -> OutputError {
+    OutputError {
+        what: f.what(),
+        text: format!("{} {}: cannot write: {e}", f.what(), f.path().display()),
+    }
 }
 
-impl Sink {
-    fn create(path: &Path, what: &'static str) -> Result<Sink, String> {
-        File::create(path)
-            .map(|f| Sink {
-                what,
-                path: path.to_path_buf(),
-                w: BufWriter::new(f),
-            })
-            .map_err(|e| format!("{what} {}: cannot create: {e}", path.display()))
-    }
-
-    fn failed(&self, e: io::Error) -> OutputError {
-        OutputError {
-            what: self.what,
-            text: format!("{} {}: cannot write: {e}", self.what, self.path.display()),
-        }
+/// A rotation's line (what was kept, what was deleted) on stderr: nothing is lost unsaid.
+fn say(note: Option<String>) {
+    if let Some(n) = note {
+        eprintln!("servo: {n}");
     }
 }
 
@@ -109,20 +102,22 @@ fn stdout_failed(e: io::Error) -> OutputError {
 
 impl Sinks {
     /// Opens the files before the loop starts (a path that cannot be written is a start-up
-    /// error, exit 2).
+    /// error, exit 2); an earlier run's file is rotated, not truncated (said on stderr).
     pub fn open(o: &LoggerOptions) -> Result<Sinks, String> {
+        let open = |path: &Option<PathBuf>, what| {
+            path.as_deref()
+                .map(|p| {
+                    LineFile::open(p, what, o.rotation).map(|(f, note)| {
+                        say(note);
+                        f
+                    })
+                })
+                .transpose()
+        };
         Ok(Sinks {
             iterations: o.iterations_to_stdout,
-            json: o
-                .json
-                .as_deref()
-                .map(|p| Sink::create(p, "telemetry"))
-                .transpose()?,
-            transcript: o
-                .transcript
-                .as_deref()
-                .map(|p| Sink::create(p, "transcript"))
-                .transpose()?,
+            json: open(&o.json, "telemetry")?,
+            transcript: open(&o.transcript, "transcript")?,
             json_line: String::with_capacity(1024),
             track_lines: TrackLines::default(),
         })
@@ -131,7 +126,7 @@ impl Sinks {
     /// Bytes written at start-up (the handshake), before the loop.
     pub fn transcript_bytes(&mut self, bytes: &[u8]) -> Result<(), OutputError> {
         if let Some(t) = &mut self.transcript {
-            write_transcript(&mut t.w, bytes).map_err(|e| t.failed(e))?;
+            write_transcript(t, bytes).map_err(|e| failed(t, e))?;
         }
         Ok(())
     }
@@ -141,13 +136,13 @@ impl Sinks {
         if let Some(j) = &mut self.json {
             self.json_line.clear();
             t.write_json(&mut self.json_line)
-                .map_err(|_| j.failed(io::Error::other("a record could not be formatted")))?;
-            j.w.write_all(self.json_line.as_bytes())
-                .and_then(|()| j.w.write_all(b"\n"))
-                .map_err(|e| j.failed(e))?;
+                .map_err(|_| failed(j, io::Error::other("a record could not be formatted")))?;
+            say(j
+                .write_line(self.json_line.as_bytes())
+                .map_err(|e| failed(j, e))?);
         }
         if let Some(tr) = &mut self.transcript {
-            write_transcript(&mut tr.w, r.batch()).map_err(|e| tr.failed(e))?;
+            write_transcript(tr, r.batch()).map_err(|e| failed(tr, e))?;
         }
         // A move that was not written (held back by --dry-run or --step's `q`, or a failed
         // write) was not made: no iteration line for it.
@@ -166,17 +161,16 @@ impl Sinks {
     /// (start-up calls it after the handshake, before the controller's first move).
     pub fn flush(&mut self) -> Result<(), OutputError> {
         for s in [&mut self.json, &mut self.transcript].into_iter().flatten() {
-            s.w.flush().map_err(|e| s.failed(e))?;
+            s.flush().map_err(|e| failed(s, e))?;
         }
         io::stdout().flush().map_err(stdout_failed)
     }
 }
 
 /// CR-terminated commands → one per line.
-fn write_transcript(w: &mut impl Write, bytes: &[u8]) -> io::Result<()> {
+fn write_transcript(f: &mut LineFile, bytes: &[u8]) -> io::Result<()> {
     for line in bytes.split(|&b| b == b'\r').filter(|l| !l.is_empty()) {
-        w.write_all(line)?;
-        w.write_all(b"\n")?;
+        say(f.write_line(line)?);
     }
     Ok(())
 }

@@ -15,6 +15,7 @@ pub mod logger;
 pub mod notify;
 pub mod realtime;
 pub mod recorder;
+pub mod rotation;
 pub mod signals;
 pub mod startup;
 pub mod workbench;
@@ -366,6 +367,9 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     }
     if let Some(d) = &cli.record {
         cfg.record.dir = Some(d.clone());
+    }
+    if cli.replace_recording {
+        cfg.record.replace = true;
     }
     if let Some(s) = &cli.console {
         cfg.console.socket = Some(s.clone());

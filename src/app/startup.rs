@@ -70,6 +70,10 @@ pub fn open(cfg: &Config, latch: Option<&Latch>, dry_run: bool) -> Result<Parts,
         iterations_to_stdout: cfg.telemetry.iterations,
         json: cfg.telemetry.json.clone(),
         transcript: cfg.telemetry.transcript.clone(),
+        rotation: super::rotation::Policy {
+            max_bytes: cfg.telemetry.max_file_bytes(),
+            keep: cfg.telemetry.keep_files,
+        },
     })
     .map_err(cfg_err)?;
     let notifier = SystemdNotifier::from_env()

@@ -28,11 +28,13 @@ mod control;
 mod markers;
 // [record] (issue 15)
 mod record;
+mod telemetry;
 pub use camera_controls::CameraControlsConfig;
 pub use console::ConsoleConfig;
 pub use control::{ControlConfig, PlaneNetConfig, RunModeConfig};
 pub use markers::{ConnectivityConfig, MarkerConfig, MarkersConfig};
 pub use record::RecordConfig;
+pub use telemetry::TelemetryConfig;
 
 /// A configuration problem: exit code 2, one line.
 #[derive(Debug)]
@@ -286,27 +288,6 @@ impl Default for SerialConfig {
     }
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TelemetryConfig {
-    /// One human-readable line per look-and-move iteration on stdout.
-    pub iterations: bool,
-    /// JSON lines, one record per frame.
-    pub json: Option<PathBuf>,
-    /// Every byte written to the serial link, one command per line.
-    pub transcript: Option<PathBuf>,
-}
-
-impl Default for TelemetryConfig {
-    fn default() -> Self {
-        TelemetryConfig {
-            iterations: true,
-            json: None,
-            transcript: None,
-        }
-    }
-}
-
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Pace {
@@ -368,6 +349,7 @@ impl Config {
     /// validation, whose field names are this file's keys).
     pub fn check(&self) -> Result<(), String> {
         self.record.check()?;
+        self.telemetry.check()?;
         self.console.check()?;
         let hardware = self.camera.backend == CameraBackend::V4l;
         if hardware && self.control.joint_limits_deg.is_none() {

@@ -23,6 +23,9 @@ pub struct RecordConfig {
     /// recording says it is incomplete (its steps up to there still replay). A cap, not a
     /// ring: a replay needs the run from its first step (the controller's state).
     pub max_mb: u64,
+    /// Overwrite an existing `DIR/run.srec` (`--replace-recording`); unset, a start that
+    /// would replace one is refused (exit 2) and the recording is left as it is.
+    pub replace: bool,
     /// Preallocated frame buffers between the loop and the writer (2..=16): a frame that finds
     /// none free is not recorded (counted; replayed from its features).
     pub frame_buffers: u16,
@@ -34,6 +37,7 @@ impl Default for RecordConfig {
             dir: None,
             frames: false,
             max_mb: 4000,
+            replace: false,
             frame_buffers: 8,
         }
     }

@@ -58,6 +58,9 @@ pub struct Plan {
     pub dir: PathBuf,
     pub frames: bool,
     pub max_bytes: u64,
+    /// `record.replace` (`--replace-recording`): an existing `DIR/run.srec` is overwritten;
+    /// otherwise a start with one there is refused.
+    pub replace: bool,
     pub frame_buffers: usize,
     /// Bytes of the largest frame (camera width × height × 2).
     pub frame_len: usize,
@@ -239,13 +242,26 @@ const END_RESERVE: u64 = 64 * 1024;
 
 impl Sink {
     /// Creates `DIR` (if needed) and `DIR/run.srec` (before anything is sent to the arm:
-    /// a directory that cannot be written is a config-class error).
+    /// a directory that cannot be written is a config-class error). An earlier recording
+    /// there is refused, untouched, unless the plan says to replace it.
     pub fn create(plan: &Plan) -> Result<Sink, String> {
         let path = plan.dir.join(servo::record::FILE_NAME);
         std::fs::create_dir_all(&plan.dir)
             .map_err(|e| format!("record.dir: cannot create {}: {e}", plan.dir.display()))?;
-        let file = File::create(&path)
-            .map_err(|e| format!("record.dir: cannot create {}: {e}", path.display()))?;
+        let mut open = std::fs::OpenOptions::new();
+        if plan.replace {
+            open.write(true).create(true).truncate(true);
+        } else {
+            // Atomic: a recording made meanwhile by another run is refused too.
+            open.write(true).create_new(true);
+        }
+        let file = open.open(&path).map_err(|e| match e.kind() {
+            io::ErrorKind::AlreadyExists => format!(
+                "record.dir: {} holds an earlier recording (left as it is); record into another                  directory, move it away, or pass --replace-recording (record.replace = true)                  to overwrite it",
+                path.display()
+            ),
+            _ => format!("record.dir: cannot create {}: {e}", path.display()),
+        })?;
         Ok(Sink {
             out: BufWriter::with_capacity(1 << 20, file),
             path,
@@ -367,6 +383,7 @@ impl Plan {
             dir: r.dir.clone()?,
             frames: r.frames,
             max_bytes: r.max_mb.saturating_mul(1_000_000),
+            replace: r.replace,
             frame_buffers: usize::from(r.frame_buffers),
             frame_len: usize::from(cfg.camera.width) * usize::from(cfg.camera.height) * 2,
         })
