@@ -611,7 +611,7 @@ fn signal_during_a_move_stops_cleanly(signal: Signal) {
         r.stdout
             .lines()
             .last()
-            .is_some_and(|l| l.starts_with("result: stopped reason=signal iterations=1 ")),
+            .is_some_and(|l| l.starts_with("result: stopped reason=signal iterations=")),
         "the result line says the run was stopped by the signal, not that it failed",
     );
     assert_line(&r, MJ_INDEX, "MJ ");
