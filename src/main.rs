@@ -30,10 +30,11 @@ pub struct Cli {
     /// Cube centre in mm, base frame (built-in rig only), e.g. 390,0,-126.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_cube)]
     pub cube: Option<[f64; 3]>,
-    /// Write every byte sent on the serial link to FILE, one command per line.
+    /// Write every byte sent on the serial link to FILE, one command per line. An earlier
+    /// FILE is kept as FILE.1 (FILE.1 as FILE.2, …), as at telemetry.max_file_mb.
     #[arg(long, value_name = "FILE")]
     pub transcript: Option<PathBuf>,
-    /// Write one JSON telemetry record per frame to FILE.
+    /// Write one JSON telemetry record per frame to FILE (kept and rotated as --transcript).
     #[arg(long, value_name = "FILE")]
     pub telemetry: Option<PathBuf>,
     /// Stop cleanly after N frames.
