@@ -50,9 +50,11 @@ pub struct Cli {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_cube)]
     pub cube: Option<[f64; 3]>,
     /// Write every byte sent to the arm to FILE, one command per line
-    #[arg(long, value_name = "FILE")]
+    ///
+    /// An earlier FILE is kept as FILE.1 (FILE.1 as FILE.2, …), as at telemetry.max_file_mb.
+    #[arg(long, value_name = "FILE", verbatim_doc_comment)]
     pub transcript: Option<PathBuf>,
-    /// Write one JSON telemetry record per frame to FILE
+    /// Write one JSON telemetry record per frame to FILE (kept and rotated as --transcript)
     #[arg(long, value_name = "FILE")]
     pub telemetry: Option<PathBuf>,
     /// Stop cleanly after N frames
@@ -64,6 +66,11 @@ pub struct Cli {
     /// with `record.frames = true`) and every byte written to the arm.
     #[arg(long, value_name = "DIR", verbatim_doc_comment)]
     pub record: Option<PathBuf>,
+    /// With --record (or record.dir): overwrite an earlier recording in DIR
+    ///
+    /// Without it an existing recording is refused (sets record.replace).
+    #[arg(long, verbatim_doc_comment)]
+    pub replace_recording: bool,
     /// Publish the run on the Unix socket SOCKET for `servo-tools console`
     ///
     /// The latest frame (at `console.rate_hz`), the controller's state and the

@@ -5,6 +5,7 @@
 //! or config), and the result line.
 //! Never: sends a byte to the arm before every check has passed.
 pub mod alloc_count;
+pub mod banner;
 pub mod camera;
 pub mod camera_clock;
 pub mod console_feed;
@@ -14,6 +15,7 @@ pub mod logger;
 pub mod notify;
 pub mod realtime;
 pub mod recorder;
+pub mod rotation;
 pub mod signals;
 pub mod startup;
 pub mod workbench;
@@ -60,6 +62,14 @@ pub fn run(cli: Cli) -> ExitCode {
     if cli.clear_fault {
         return clear_fault(latch.as_ref());
     }
+    let gate = if cli.dry_run {
+        workbench::Gate::DryRun
+    } else if cli.step {
+        workbench::Gate::Step
+    } else {
+        workbench::Gate::Run
+    };
+    banner::print(cli.config.as_deref(), &cfg, gate);
     if cli.dry_run {
         // Nothing moves in a dry run: the latch is left as it is (a set one is only reported).
         if let Some(Err(e)) = latch.take().map(|l| l.check()) {
@@ -124,13 +134,7 @@ pub fn run(cli: Cli) -> ExitCode {
     let options = LoopOptions {
         pace_to_frame_time: cfg.camera.backend == CameraBackend::Builtin
             && cfg.sim.pace == Pace::Realtime,
-        gate: if cli.dry_run {
-            workbench::Gate::DryRun
-        } else if cli.step {
-            workbench::Gate::Step
-        } else {
-            workbench::Gate::Run
-        },
+        gate,
     };
     let latency = match latency::Latency::new() {
         Ok(l) => l,
@@ -371,6 +375,9 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     if let Some(d) = &cli.record {
         cfg.record.dir = Some(d.clone());
     }
+    if cli.replace_recording {
+        cfg.record.replace = true;
+    }
     if let Some(s) = &cli.console {
         cfg.console.socket = Some(s.clone());
     }
@@ -410,8 +417,9 @@ fn report(s: &Summary) -> ExitCode {
         );
     }
     println!("{}", s.result);
-    match s.result.ending {
-        Ending::Converged | Ending::Stopped | Ending::MaxFrames => ExitCode::SUCCESS,
-        Ending::Fault(_) => ExitCode::from(EXIT_FAULT),
+    if s.result.ending.is_clean() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_FAULT)
     }
 }
