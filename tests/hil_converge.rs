@@ -241,18 +241,20 @@ fn thesis_cube_at_500_converges() {
     assert_latency(&r);
     assert_converged(
         &r,
-        // Measured (see the module doc): 10 iterations, 0.5 px, 122 frames, tool 3.5 mm from
-        // the cube centre (thesis: 16, 14 px). Before the plane step rode on the first approach move (issue 14, commits 073f228 + eaba33f): 11, 0.6 px, 128, 1.5 mm. Before the finish Jacobian (issue 14, commit
+        // Measured (see the module doc): 9 iterations, 0.9 px, 118 frames, tool 4.0 mm from
+        // the cube centre (thesis: 16, 14 px): the floor guard (issue 23) shrank the 8th move,
+        // which dipped towards the table. Before the floor guard: 10, 0.5 px, 122, 3.5 mm.
+        // Before the plane step rode on the first approach move (issue 14, commits 073f228 + eaba33f): 11, 0.6 px, 128, 1.5 mm. Before the finish Jacobian (issue 14, commit
         // 7740ea6): 11, 0.8 px, 124, 3.1 mm. Before issue 14's iteration settings: 13, 0.9 px,
         // 133, 1.9 mm. Before the depth stage: 10, 0.6 px, 118, 18.1 mm.
         // Before issue 14: 10, 3.3 px, 117.
         &Expect {
-            iterations: 10,
-            frames: 122,
-            error_px: 0.5,
+            iterations: 9,
+            frames: 118,
+            error_px: 0.9,
             zone: None,
             cube: [500.0, 0.0, -126.0],
-            miss_mm: 3.5,
+            miss_mm: 4.0,
         },
     );
 }

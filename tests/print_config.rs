@@ -116,6 +116,7 @@ fn measured_lab_config(dir: &std::path::Path) -> std::path::PathBuf {
         ),
         ("start_pose_deg", "[0.0, 30.0, 90.0, 0.0, 0.0]"),
         ("expected_wh", "[657.01, 0.0, 340.2]"),
+        ("floor_mm", "-146.0"),
     ] {
         let line = template
             .lines()

@@ -134,11 +134,12 @@ pub fn never_converge(dir: &Path, extra: &str) -> PathBuf {
         &path,
         // The out-of-reach cube these runs use keeps the arm pushing at full stretch, where a
         // move hardly moves the image: the motion-evidence rule (issue 24) would end the run
-        // as `marker_implausible` after a few such moves. These runs are about the loop's
-        // allocations and the feed, not evidence: its bounds are set to their widest.
+        // as `marker_implausible` after a few such moves, and the floor guard (issue 23) would
+        // stop it at the table. These runs are about the loop's allocations and the feed, not
+        // evidence nor the floor: its bounds are set to their widest, the floor out of reach.
         format!(
             "[control]\ntolerance_px = 0.01\nmax_iterations = 100000\n\
-             evidence_still_share = 0.001\nevidence_jump_share = 10\n{extra}"
+             evidence_still_share = 0.001\nevidence_jump_share = 10\nfloor_mm = -2000.0\n{extra}"
         ),
     )
     .expect("write config");

@@ -164,6 +164,7 @@ mod tests {
             done: AtomicU64::new(0),
             started: Instant::now(),
             last: Mutex::new(Instant::now()),
+            note: Mutex::new(String::new()),
         };
         assert_eq!(
             p.line(100, 10.0),

@@ -12,10 +12,10 @@ use servo_hal::sim::config::RigConfig;
 use servo_hal::sim::kinematics::tool_point;
 use std::process::{Command, Output};
 
-/// The README's camera table (the ```toml block starting `# moved-camera.toml`).
+/// The tools' README's camera table (the ```toml block starting `# moved-camera.toml`).
 fn readme_camera_table() -> String {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md"))
-        .expect("README.md");
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .expect("tools/README.md");
     let start = readme
         .find("```toml\n# moved-camera.toml")
         .expect("README: the moved camera's ```toml block");

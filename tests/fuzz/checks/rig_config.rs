@@ -24,11 +24,14 @@ pub fn check(data: &[u8]) {
             message: e.to_string(),
         }),
     };
-    assert_eq!(
-        RigConfig::from_toml_str(text),
-        checked,
-        "from_toml_str disagrees with strict_toml::from_str + validate"
-    );
+    // A parse error's wording may differ (the loader adds the nearest key's name).
+    match (RigConfig::from_toml_str(text), &checked) {
+        (Err(ConfigError::Parse { .. }), Err(ConfigError::Parse { .. })) => {}
+        (loaded, checked) => assert_eq!(
+            &loaded, checked,
+            "from_toml_str disagrees with strict_toml::from_str + validate"
+        ),
+    }
     let cfg = match checked {
         Ok(cfg) => cfg,
         Err(e) => {

@@ -27,6 +27,7 @@ fn empty_result() -> EpisodeResult {
         transcript: Vec::new(),
         violation: None,
         evidence: Vec::new(),
+        contacts: Vec::new(),
     }
 }
 
