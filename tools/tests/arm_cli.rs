@@ -551,7 +551,7 @@ fn jog_floor_teaches_the_table_height_and_writes_it_and_the_guard_refuses_a_step
     assert!(stdout.contains("below the floor"), "{stdout}");
     assert_eq!(
         received(&high),
-        ["ER", "WH", "SP 2", "ER"],
-        "no motion sent"
+        ["ER", "WH", "SP 2", "ER", "WH"],
+        "no motion sent (the last WH: jog's end, against the start pose)"
     );
 }
