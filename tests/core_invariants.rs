@@ -293,6 +293,49 @@ fn range() -> impl Strategy<Value = [(f32, f32); 2]> {
     ]
 }
 
+/// `outputs` shifted by `bias` (most of the runs' moves go one way: into a limit).
+fn biased(outputs: &[[f32; 3]], bias: [f32; 3]) -> Vec<[f32; 3]> {
+    outputs
+        .iter()
+        .map(|o| [o[0] + bias[0], o[1] + bias[1], o[2] + bias[2]])
+        .collect()
+}
+
+/// Never converging and never stopped by the iteration limit: long runs. The scripted world's
+/// effector jitters on every frame (it never looks still): for runs that must not fault, ER
+/// alone ends a move (the stop check has its own tests in control::exchange and the HIL
+/// suite).
+fn long(s: ControlSettings) -> ControlSettings {
+    ControlSettings {
+        tolerance_px: 0.01,
+        max_iterations: u32::MAX,
+        stop_still_frames: 0,
+        ..s
+    }
+}
+
+/// A long run of `n` regular frames with the scripted nets.
+fn long_run(
+    s: &ControlSettings,
+    outputs: &[[f32; 3]],
+    targets: &[f32],
+    n: usize,
+) -> Result<Outcome, TestCaseError> {
+    run(
+        s,
+        ScriptedApproach {
+            outputs: outputs.to_vec(),
+            range: [(-40.0, 40.0), (-30.0, 30.0)],
+            i: 0,
+        },
+        ScriptedPlane {
+            targets: targets.to_vec(),
+            i: 0,
+        },
+        &regular_frames(n),
+    )
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
@@ -323,21 +366,9 @@ proptest! {
         targets in prop::collection::vec(-400.0f32..400.0, 1..4),
         n in 200usize..600,
     ) {
-        let outputs: Vec<[f32; 3]> = outputs
-            .iter()
-            .map(|o| [o[0] + bias[0], o[1] + bias[1], o[2] + bias[2]])
-            .collect();
-        // Never converging and never stopped by the iteration limit: long runs.
-        // The scripted world's effector jitters on every frame (it never looks still): for
-        // runs that must not fault, ER alone ends a move (the stop check has its own tests in
-        // control::exchange and the HIL suite).
-        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, stop_still_frames: 0, floor: NO_FLOOR, ..s };
-        let out = run(
-            &s,
-            ScriptedApproach { outputs: outputs.clone(), range: [(-40.0, 40.0), (-30.0, 30.0)], i: 0 },
-            ScriptedPlane { targets: targets.clone(), i: 0 },
-            &regular_frames(n),
-        )?;
+        let outputs = biased(&outputs, bias);
+        let s = ControlSettings { floor: NO_FLOOR, ..long(s) };
+        let out = long_run(&s, &outputs, &targets, n)?;
         // With prompt replies and visible markers the run only stops early on a poisoned value,
         // and it moves unless every output and target asks for no motion at all (below the
         // MJ resolution and the plane tolerance).
@@ -362,17 +393,8 @@ proptest! {
         targets in prop::collection::vec(-400.0f32..400.0, 1..4),
         n in 200usize..600,
     ) {
-        let outputs: Vec<[f32; 3]> = outputs
-            .iter()
-            .map(|o| [o[0] + bias[0], o[1] + bias[1], o[2] + bias[2]])
-            .collect();
-        let s = ControlSettings { tolerance_px: 0.01, max_iterations: u32::MAX, stop_still_frames: 0, ..s };
-        let out = run(
-            &s,
-            ScriptedApproach { outputs: outputs.clone(), range: [(-40.0, 40.0), (-30.0, 30.0)], i: 0 },
-            ScriptedPlane { targets, i: 0 },
-            &regular_frames(n),
-        )?;
+        let outputs = biased(&outputs, bias);
+        let out = long_run(&long(s), &outputs, &targets, n)?;
         let poisoned = outputs.iter().flatten().any(|v| !v.is_finite());
         if !poisoned && out.faulted {
             prop_assert_eq!(out.fault, Some(FaultReason::FloorBlocked));
