@@ -103,7 +103,7 @@ impl FloorGuard {
         }
         let g2: f64 = g.iter().map(|v| v * v).sum();
         let d: f64 = g.iter().zip(inc_cd).map(|(a, &b)| a * f64::from(b)).sum();
-        if !(g2 > 1e-12 && d < 0.0) {
+        if g2 <= 1e-12 || g2.is_nan() || d >= 0.0 || d.is_nan() {
             return None;
         }
         let k = (d - SLIDE_RISE_MM) / g2;

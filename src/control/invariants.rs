@@ -17,9 +17,9 @@
 //!    sent until an ER reply has arrived: one request outstanding, ever;
 //! 5. (strict form) after Fault nothing at all is sent;
 //! 11. after every MJ/DJ the gripper's lowest point at the dead-reckoned pose is at or above
-//!    `floor_mm + floor_margin_mm`. Computed here from the closed form of the DIGEST's annex C
-//!    (tool point and approach axis) and the box's extent along z derived by hand, not with
-//!    `arm_geometry`'s matrix product that the guard uses ([`lowest_point_mm`]).
+//!     `floor_mm + floor_margin_mm`. Computed here from the closed form of the DIGEST's annex
+//!     C (tool point and approach axis) and the box's extent along z derived by hand, not with
+//!     `arm_geometry`'s matrix product that the guard uses ([`lowest_point_mm`]).
 
 use servo_hal::command::{Command, ParseError};
 
@@ -306,7 +306,7 @@ impl InvariantChecker {
             }
         }
         let lowest = lowest_point_mm(&self.gripper, &self.theta_deg());
-        if !(lowest >= self.lowest_allowed_mm - EPS_MM) {
+        if lowest.is_nan() || lowest < self.lowest_allowed_mm - EPS_MM {
             return Err(ViolationKind::BelowFloor {
                 lowest_mm: lowest as f32,
             });

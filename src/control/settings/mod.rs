@@ -411,7 +411,8 @@ impl ControlSettings {
         self.evidence.validate()?;
         self.floor.validate()?;
         let start = self.start_pose_deg.map(f64::from);
-        if !(self.floor.gripper.lowest_z(&start) >= self.floor.lowest_allowed_mm()) {
+        let lowest = self.floor.gripper.lowest_z(&start);
+        if lowest.is_nan() || lowest < self.floor.lowest_allowed_mm() {
             return Err(err("start_pose_deg", Problem::BelowFloor));
         }
         let res_deg = self.mj_resolution_centideg() as f32 / 100.0;

@@ -34,7 +34,7 @@ pub fn teach(joints: &Joints, wh_xyz: [f64; 3], floor: &FloorSettings) -> Result
         + (kin[1] - wh_xyz[1]).powi(2)
         + (kin[2] - wh_xyz[2]).powi(2))
     .sqrt();
-    if !(off <= WH_AGREEMENT_MM) {
+    if off.is_nan() || off > WH_AGREEMENT_MM {
         return Err(format!(
             "WH says the tool point is at ({:.1}, {:.1}, {:.1}) mm, the dead-reckoned pose \
              {joints:?} puts it at ({:.1}, {:.1}, {:.1}) mm ({off:.1} mm apart, more than \

@@ -18,12 +18,16 @@ use servo_hal::camera_link::{CameraLinkClient, ClientOptions};
 use servo_hal::link::{ByteLink, FrameSource};
 use servo_hal::serial::{SerialLink, SerialSettings};
 
+/// Saves a checkpoint: `save(source, progress, samples so far)`.
+pub(super) type SaveCheckpoint<'a> =
+    &'a dyn Fn(&str, &Progress, &[Sample]) -> Result<(), CollectError>;
+
 /// Where a run starts (a fresh run, or a stopped one's checkpoint) and how it saves its
-/// checkpoints (`save(source, progress, samples so far)`).
+/// checkpoints.
 pub(super) struct Start<'a> {
     pub progress: Progress,
     pub samples: Vec<Sample>,
-    pub save: &'a dyn Fn(&str, &Progress, &[Sample]) -> Result<(), CollectError>,
+    pub save: SaveCheckpoint<'a>,
 }
 
 impl Start<'_> {

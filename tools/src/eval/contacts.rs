@@ -72,7 +72,7 @@ pub(super) fn table(
             .map(|(_, _, r)| r)
             .collect();
         let thesis_hits = mine.iter().filter(|r| !r.contacts.is_empty()).count();
-        let counts: Vec<String> = m.contacts.iter().map(|parts| cell(parts)).collect();
+        let counts: Vec<String> = m.contacts.iter().map(cell).collect();
         let _ = writeln!(
             s,
             "| {} | {}/{} | {} | {}/{} |",
