@@ -338,7 +338,11 @@ mod tests {
             a.check(&Method::Post, &headers(&[host, (TOKEN_HEADER, &t)])),
             Ok(())
         );
-        let wrong = format!("{}0", &t[..31]);
+        // The real token with its last character changed (never the token itself: a fixed
+        // replacement character would equal it whenever the token ends in that character).
+        let last = if t.ends_with('0') { '1' } else { '0' };
+        let wrong = format!("{}{last}", &t[..t.len() - 1]);
+        assert_ne!(wrong, t);
         for h in [vec![host], vec![host, (TOKEN_HEADER, wrong.as_str())]] {
             let e = a.check(&Method::Post, &headers(&h)).unwrap_err();
             assert_eq!((e.status, e.field), (403, TOKEN_HEADER), "{h:?}");
