@@ -314,6 +314,20 @@ fn long(s: ControlSettings) -> ControlSettings {
     }
 }
 
+/// The long runs' inputs: settings, a bias of the nets' outputs (into a limit), the outputs
+/// (mostly finite), the plane targets and the frame count.
+#[allow(clippy::type_complexity)]
+fn long_run_inputs(
+) -> impl Strategy<Value = (ControlSettings, [f32; 3], Vec<[f32; 3]>, Vec<f32>, usize)> {
+    (
+        settings(),
+        [-30.0f32..30.0, -30.0f32..30.0, -30.0f32..30.0],
+        prop::collection::vec([mostly_finite(), mostly_finite(), mostly_finite()], 1..8),
+        prop::collection::vec(-400.0f32..400.0, 1..4),
+        200usize..600,
+    )
+}
+
 /// A long run of `n` regular frames with the scripted nets.
 fn long_run(
     s: &ControlSettings,
@@ -360,11 +374,7 @@ proptest! {
     /// their limits, so the step bound and the joint-limit clamp are exercised hard.
     #[test]
     fn long_runs_into_the_joint_limits_stay_inside(
-        s in settings(),
-        bias in [-30.0f32..30.0, -30.0f32..30.0, -30.0f32..30.0],
-        outputs in prop::collection::vec([mostly_finite(), mostly_finite(), mostly_finite()], 1..8),
-        targets in prop::collection::vec(-400.0f32..400.0, 1..4),
-        n in 200usize..600,
+        (s, bias, outputs, targets, n) in long_run_inputs(),
     ) {
         let outputs = biased(&outputs, bias);
         let s = ControlSettings { floor: NO_FLOOR, ..long(s) };
@@ -387,11 +397,7 @@ proptest! {
     /// where the floor guard has nothing left to send (`floor_blocked`), if at all.
     #[test]
     fn long_runs_into_the_floor_stay_above(
-        s in settings(),
-        bias in [-30.0f32..30.0, -30.0f32..30.0, -30.0f32..30.0],
-        outputs in prop::collection::vec([mostly_finite(), mostly_finite(), mostly_finite()], 1..8),
-        targets in prop::collection::vec(-400.0f32..400.0, 1..4),
-        n in 200usize..600,
+        (s, bias, outputs, targets, n) in long_run_inputs(),
     ) {
         let outputs = biased(&outputs, bias);
         let out = long_run(&long(s), &outputs, &targets, n)?;
